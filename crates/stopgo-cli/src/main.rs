@@ -1,0 +1,546 @@
+//! `stopgo`: the command-line front end. All logic lives in the libraries;
+//! this file parses arguments, calls them and prints.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use stopgo_core::controllers::{AvInput, ControllerSpec, FollowerStopperParams};
+use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
+use stopgo_core::metrics::{
+    analyze, percent_change, scenario_interval_starts, Analysis, AnalyzeOptions, FuelAveraging,
+    IntervalMetrics, IntervalStart,
+};
+use stopgo_core::panel::Panel;
+use stopgo_core::scenario::BUILT_INS;
+use stopgo_core::study::{analyze_run, simulate, Summary};
+use stopgo_core::{paper, Scenario};
+
+mod report;
+
+#[derive(Parser)]
+#[command(
+    name = "stopgo",
+    version,
+    about = "Simulate, control and analyse stop-and-go traffic waves (Stern et al. 2018)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scenario (built-in name or TOML file) and print its summary.
+    Run {
+        /// Built-in scenario name (see `stopgo scenario list`) or a TOML file.
+        scenario: String,
+        /// Write the trajectory here (.csv or .parquet).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Seed of every random stream (overrides the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Simulated time in s (overrides the scenario's).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Print the interval table (with the paper's numbers for the built-in experiments).
+        #[arg(long)]
+        report: bool,
+    },
+    /// List or show built-in scenarios.
+    Scenario {
+        #[command(subcommand)]
+        action: ScenarioCmd,
+    },
+    /// Use the AV controllers outside a simulation.
+    Control {
+        #[command(subcommand)]
+        action: ControlCmd,
+    },
+    /// Compute the paper's metrics on a trajectory file (simulated or recorded).
+    Analyze {
+        /// Trajectory file (.csv or .parquet) in the Arizona data set's schema.
+        traj: PathBuf,
+        /// Ring circumference in m (default: the file's, else 260).
+        #[arg(long)]
+        ring_length_m: Option<f64>,
+        /// Interval starts, e.g. "Exp. start=0,Waves start=79,Autonomy=126".
+        #[arg(long)]
+        intervals: Option<String>,
+        /// End of the last interval in s (default: end of the data).
+        #[arg(long)]
+        end_s: Option<f64>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = OutFormat::Markdown)]
+        format: OutFormat,
+        /// Wave threshold on the instantaneous velocity std, m/s.
+        #[arg(long, default_value_t = 2.5)]
+        wave_threshold_mps: f64,
+        /// Fuel averaging: total fuel over total distance, or the paper's per-sample mean.
+        #[arg(long, value_enum, default_value_t = FuelMode::Total)]
+        fuel_averaging: FuelMode,
+    },
+}
+
+#[derive(Subcommand)]
+enum ScenarioCmd {
+    /// List the built-in scenarios.
+    List,
+    /// Print a scenario as a TOML file to start from, every parameter written out.
+    Show {
+        /// Built-in name or TOML file.
+        name: String,
+    },
+}
+
+#[derive(Subcommand)]
+enum ControlCmd {
+    /// Print the commanded velocity (m/s) of FollowerStopper for one input.
+    Eval {
+        /// Law: follower-stopper.
+        law: String,
+        /// Gap to the leader in m.
+        #[arg(long, allow_hyphen_values = true)]
+        gap_m: f64,
+        /// Velocity difference v_lead - v_AV in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        dv_mps: f64,
+        /// Lead vehicle speed in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        v_lead_mps: f64,
+        /// Desired velocity U in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        u_mps: f64,
+    },
+    /// Run a law over a recorded time series (t_s, gap_m, v_av_mps, v_lead_mps[, u_mps]).
+    Replay {
+        /// Law: follower-stopper, pi-saturation, trained-human.
+        law: String,
+        /// Input CSV.
+        input: PathBuf,
+        /// Output CSV: the input columns plus v_cmd_mps.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print the 1 m/s step-response figures of the low-level controller's two modes.
+    StepResponse,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OutFormat {
+    Markdown,
+    Csv,
+    Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FuelMode {
+    Total,
+    PerSample,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    if let Err(e) = dispatch(cli) {
+        let msg = format!("{e:#}").replace('\n', " ");
+        eprintln!("stopgo: error: {msg}");
+        std::process::exit(2);
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            seed,
+            duration,
+            report,
+        } => cmd_run(&scenario, out.as_deref(), seed, duration, report),
+        Command::Scenario {
+            action: ScenarioCmd::List,
+        } => {
+            for b in BUILT_INS {
+                let s = Scenario::built_in(b.name)?;
+                println!("{:<16} {}", b.name, s.description);
+            }
+            Ok(())
+        }
+        Command::Scenario {
+            action: ScenarioCmd::Show { name },
+        } => {
+            let s = load_scenario(&name)?;
+            print!("{}", s.to_toml());
+            Ok(())
+        }
+        Command::Control { action } => match action {
+            ControlCmd::Eval {
+                law,
+                gap_m,
+                dv_mps,
+                v_lead_mps,
+                u_mps,
+            } => {
+                if law != "follower-stopper" {
+                    bail!("control eval: law `{law}` is stateful or unknown; eval takes follower-stopper (use `control replay` for the others)");
+                }
+                for (n, x) in [
+                    ("--gap-m", gap_m),
+                    ("--dv-mps", dv_mps),
+                    ("--v-lead-mps", v_lead_mps),
+                    ("--u-mps", u_mps),
+                ] {
+                    if !x.is_finite() {
+                        bail!("control eval: {n} must be a finite number");
+                    }
+                }
+                if u_mps < 0.0 {
+                    bail!("control eval: --u-mps must be >= 0, got {u_mps}");
+                }
+                println!(
+                    "{}",
+                    FollowerStopperParams::default().command(u_mps, gap_m, dv_mps, v_lead_mps)
+                );
+                Ok(())
+            }
+            ControlCmd::Replay { law, input, out } => cmd_replay(&law, &input, &out),
+            ControlCmd::StepResponse => {
+                let (spec, plant) = (LowLevelSpec::default(), PlantSpec::default());
+                println!("| mode | step | rise time (s) | overshoot (%) | settling time (s) | paper rise / overshoot / settling |");
+                println!("|---|---|---|---|---|---|");
+                for (name, mode, step, paper) in [
+                    ("h1 (accelerate)", Mode::Accelerate, 1.0, "1.6 / 5 / 5.52"),
+                    ("h2 (brake)", Mode::Brake, -1.0, "0.8 / 11 / 1.94"),
+                ] {
+                    let f = step_response(spec, plant, mode, 7.0, step);
+                    println!(
+                        "| {name} | {step:+.0} m/s | {:.2} | {:.1} | {:.2} | {paper} |",
+                        f.rise_s, f.overshoot_pct, f.settling_s
+                    );
+                }
+                println!("\ngains: h1 kp {} ki {} kd {}; h2 kp {} ki {} kd {}; plant lag {} s (throttle), {} s (brake)", spec.h1.kp, spec.h1.ki, spec.h1.kd, spec.h2.kp, spec.h2.ki, spec.h2.kd, plant.lag_s, plant.brake_lag_s);
+                Ok(())
+            }
+        },
+        Command::Analyze {
+            traj,
+            ring_length_m,
+            intervals,
+            end_s,
+            format,
+            wave_threshold_mps,
+            fuel_averaging,
+        } => cmd_analyze(
+            &traj,
+            ring_length_m,
+            intervals.as_deref(),
+            end_s,
+            format,
+            wave_threshold_mps,
+            fuel_averaging,
+        ),
+    }
+}
+
+/// A built-in scenario by name, or a TOML file.
+fn load_scenario(name: &str) -> Result<Scenario> {
+    if BUILT_INS.iter().any(|b| b.name == name) {
+        return Ok(Scenario::built_in(name)?);
+    }
+    let p = Path::new(name);
+    if p.extension().is_some_and(|e| e == "toml") || p.exists() {
+        let text = std::fs::read_to_string(p).map_err(|e| anyhow!("{name}: cannot read: {e}"))?;
+        return Ok(Scenario::from_toml_str(&text, name)?);
+    }
+    Ok(Scenario::built_in(name)?)
+}
+
+fn cmd_run(
+    name: &str,
+    out: Option<&Path>,
+    seed: Option<u64>,
+    duration: Option<f64>,
+    report: bool,
+) -> Result<()> {
+    let mut sc = load_scenario(name)?;
+    if let Some(s) = seed {
+        sc.seed = s;
+    }
+    if let Some(d) = duration {
+        sc.duration_s = d;
+    }
+    sc.validate(name)?;
+    if let Some(o) = out {
+        stopgo_io::format_of(o)?;
+    }
+    let start = Instant::now();
+    let terminal = std::io::stderr().is_terminal();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut progress = |f: f64| {
+        if terminal && bar.is_none() && start.elapsed().as_secs_f64() > 1.0 {
+            let b = indicatif::ProgressBar::new(1000);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {percent:>3}% simulated, eta {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar = Some(b);
+        }
+        if let Some(b) = &bar {
+            b.set_position((f * 1000.0) as u64);
+        }
+    };
+    let run = simulate(&sc, &mut progress)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let panel = Panel::from_trajectory(&run.trajectory, name, Some(sc.road.length_m()))?;
+    let summary = Summary::of(&panel, stopgo_core::metrics::WAVE_THRESHOLD_MPS);
+    println!("scenario:          {} (seed {})", sc.name, sc.seed);
+    for l in summary.lines() {
+        println!("{l}");
+    }
+    println!("collisions:        {}", run.outcome.collisions.len());
+    for c in run.outcome.collisions.iter().take(5) {
+        println!(
+            "  t = {:.2} s: vehicle {} ran into vehicle {}",
+            c.t_s, c.follower_id, c.leader_id
+        );
+    }
+    if let Some(o) = out {
+        stopgo_io::write_trajectory(&run.trajectory, o)?;
+        println!(
+            "trajectory:        {} ({} rows)",
+            o.display(),
+            run.trajectory.len()
+        );
+    }
+    if report {
+        let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default())?;
+        println!();
+        print!("{}", report::run_report(&sc, &a));
+    }
+    Ok(())
+}
+
+fn parse_intervals(s: &str) -> Result<Vec<IntervalStart>> {
+    let mut out = Vec::new();
+    for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (label, t) = part
+            .rsplit_once('=')
+            .ok_or_else(|| anyhow!("--intervals: `{part}` is not LABEL=START_S"))?;
+        let start_s: f64 = t.trim().parse().map_err(|_| {
+            anyhow!(
+                "--intervals: start `{}` of `{}` is not a number",
+                t.trim(),
+                label.trim()
+            )
+        })?;
+        if !start_s.is_finite() || start_s < 0.0 {
+            bail!("--intervals: start of `{}` must be >= 0", label.trim());
+        }
+        out.push(IntervalStart {
+            label: label.trim().to_string(),
+            start_s,
+        });
+    }
+    if out.is_empty() {
+        bail!("--intervals: no interval given");
+    }
+    Ok(out)
+}
+
+fn cmd_analyze(
+    traj: &Path,
+    ring: Option<f64>,
+    intervals: Option<&str>,
+    end_s: Option<f64>,
+    format: OutFormat,
+    threshold: f64,
+    fuel: FuelMode,
+) -> Result<()> {
+    if let Some(l) = ring {
+        if !(l.is_finite() && l > 0.0) {
+            bail!("--ring-length-m must be positive, got {l}");
+        }
+    }
+    let tr = stopgo_io::read_trajectory(traj)?;
+    let src = traj.display().to_string();
+    let ring = ring.or(tr.ring_length_m).or(Some(260.0));
+    let panel = Panel::from_trajectory(&tr, &src, ring)?;
+    let opts = AnalyzeOptions {
+        wave_threshold_mps: threshold,
+        end_s,
+        fuel: match fuel {
+            FuelMode::Total => FuelAveraging::TotalOverDistance,
+            FuelMode::PerSample => FuelAveraging::PerSample,
+        },
+    };
+    let summary = Summary::of(&panel, threshold);
+    let starts = match intervals {
+        Some(s) => parse_intervals(s)?,
+        None => scenario_interval_starts(&[], summary.onset_s),
+    };
+    let a = analyze(&panel, &starts, &opts).map_err(|e| anyhow!("{src}: {e}"))?;
+    match format {
+        OutFormat::Markdown => {
+            println!("# {src}\n");
+            for l in summary.lines() {
+                println!("- {l}");
+            }
+            println!(
+                "- braking threshold tau: {:.3} m/s^2 (from `{}`, {:.2}-{:.2} s)",
+                a.tau_mps2, a.tau_interval.0, a.tau_interval.1, a.tau_interval.2
+            );
+            if panel.derived_velocity + panel.derived_accel > 0 {
+                println!(
+                    "- derived from cam_distance: {} velocity and {} acceleration samples",
+                    panel.derived_velocity, panel.derived_accel
+                );
+            }
+            println!();
+            print!("{}", report::interval_table(&a));
+            if let Some(c) = report::comparison_table(&a) {
+                println!();
+                print!("{c}");
+            }
+        }
+        OutFormat::Csv => print!("{}", report::interval_csv(&a)),
+        OutFormat::Json => println!("{}", report::analysis_json(&a, &summary)),
+    }
+    Ok(())
+}
+
+fn cmd_replay(law: &str, input: &Path, out: &Path) -> Result<()> {
+    let spec = ControllerSpec::from_name(law).filter(|s| !matches!(s, ControllerSpec::External)).ok_or_else(|| anyhow!("control replay: unknown law `{law}` (known: follower-stopper, pi-saturation, trained-human)"))?;
+    let src = input.display().to_string();
+    let mut rd = csv_reader(input)?;
+    let headers = rd
+        .headers()
+        .with_context(|| format!("{src}: cannot read the header"))?
+        .clone();
+    let idx = |n: &str| headers.iter().position(|h| h.trim() == n);
+    let mut cols = Vec::new();
+    for n in ["t_s", "gap_m", "v_av_mps", "v_lead_mps"] {
+        cols.push(idx(n).ok_or_else(|| anyhow!("{src}: missing required column `{n}`"))?);
+    }
+    let u_col = idx("u_mps");
+    let mut rows: Vec<(csv::StringRecord, [f64; 4], Option<f64>)> = Vec::new();
+    for (k, rec) in rd.records().enumerate() {
+        let rec = rec.with_context(|| format!("{src}: line {}", k + 2))?;
+        let mut v = [0.0; 4];
+        for (j, &c) in cols.iter().enumerate() {
+            let cell = rec.get(c).unwrap_or("");
+            v[j] = cell
+                .trim()
+                .parse()
+                .ok()
+                .filter(|x: &f64| x.is_finite())
+                .ok_or_else(|| {
+                    anyhow!(
+                        "{src}: line {}, column `{}`: `{cell}` is not a number",
+                        k + 2,
+                        headers.get(c).unwrap_or("?")
+                    )
+                })?;
+        }
+        let u = match u_col {
+            Some(c) => Some(
+                rec.get(c)
+                    .unwrap_or("")
+                    .trim()
+                    .parse::<f64>()
+                    .map_err(|_| anyhow!("{src}: line {}, column `u_mps`: not a number", k + 2))?,
+            ),
+            None => None,
+        };
+        if let Some((_, prev, _)) = rows.last() {
+            if v[0] <= prev[0] {
+                bail!("{src}: line {}: t_s {} does not increase", k + 2, v[0]);
+            }
+        }
+        rows.push((rec, v, u));
+    }
+    if rows.is_empty() {
+        bail!("{src}: no rows");
+    }
+    let mut dts: Vec<f64> = rows.windows(2).map(|w| w[1].1[0] - w[0].1[0]).collect();
+    dts.sort_by(f64::total_cmp);
+    let dt = dts.get(dts.len() / 2).copied().unwrap_or(0.05);
+    let mut c = spec.build(dt);
+    if c.needs_desired_speed() && u_col.is_none() {
+        bail!("{src}: law `{law}` needs a desired speed: add a `u_mps` column");
+    }
+    let mut out_rows = Vec::with_capacity(rows.len());
+    for (k, (rec, v, u)) in rows.iter().enumerate() {
+        let input = AvInput {
+            t_s: v[0],
+            dt_s: if k == 0 { dt } else { v[0] - rows[k - 1].1[0] },
+            v_av_mps: v[2],
+            gap_m: v[1],
+            dv_mps: v[3] - v[2],
+            v_lead_mps: v[3],
+            u_mps: *u,
+        };
+        if k == 0 {
+            c.activate(&input, &[]);
+        }
+        out_rows.push((rec.clone(), c.command(&input).max(0.0)));
+    }
+    stopgo_io::write_atomically(out, |w| {
+        let mut cw = csv::Writer::from_writer(w);
+        let mut h: Vec<&str> = headers.iter().collect();
+        h.push("v_cmd_mps");
+        cw.write_record(&h)?;
+        for (rec, vc) in &out_rows {
+            let mut r: Vec<String> = rec.iter().map(str::to_string).collect();
+            r.push(format!("{vc}"));
+            cw.write_record(&r)?;
+        }
+        cw.flush()
+    })?;
+    println!("{}: {} rows, law {law}", out.display(), out_rows.len());
+    Ok(())
+}
+
+fn csv_reader(p: &Path) -> Result<csv::Reader<std::fs::File>> {
+    csv::Reader::from_path(p).map_err(|e| anyhow!("{}: cannot read: {e}", p.display()))
+}
+
+/// Metrics rows as `(label, values)` for tables.
+pub(crate) fn values(m: &IntervalMetrics) -> [f64; 4] {
+    [
+        m.velocity_std_mps,
+        m.fuel_l_per_100km,
+        m.braking_events_per_veh_km,
+        m.throughput_veh_per_h,
+    ]
+}
+
+/// Table 5's pair for an analysis: the waves interval and the best controlled one.
+pub(crate) fn waves_and_best(a: &Analysis) -> Option<(&IntervalMetrics, &IntervalMetrics)> {
+    let ws = a
+        .intervals
+        .iter()
+        .find(|m| stopgo_core::metrics::is_waves_label(&m.label))?;
+    let ca = a
+        .intervals
+        .iter()
+        .filter(|m| {
+            let l = m.label.to_ascii_lowercase();
+            l.starts_with("autonomy") || l.starts_with("control")
+        })
+        .min_by(|x, y| x.velocity_std_mps.total_cmp(&y.velocity_std_mps))?;
+    Some((ws, ca))
+}
+
+pub(crate) fn pct(from: f64, to: f64) -> f64 {
+    percent_change(from, to)
+}
+
+pub(crate) fn paper_rows(exp: &str) -> Vec<paper::PaperRow> {
+    paper::table(exp)
+}

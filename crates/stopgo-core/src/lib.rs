@@ -1,0 +1,26 @@
+//! stopgo core: a ring-road traffic engine with human driver models, AV
+//! controllers, metrics and fuel models, after Stern et al. 2018.
+#![warn(missing_docs)]
+
+pub mod controllers;
+pub mod engine;
+pub mod error;
+pub mod fleet;
+pub mod fuel;
+pub mod lowlevel;
+pub mod metrics;
+pub mod models;
+pub mod noise;
+pub mod panel;
+pub mod paper;
+pub mod road;
+pub mod scenario;
+pub mod sensing;
+pub mod stability;
+pub mod study;
+pub mod trajectory;
+
+pub use engine::{RunOutcome, Sim};
+pub use error::{Result, StopgoError};
+pub use scenario::Scenario;
+pub use trajectory::Trajectory;

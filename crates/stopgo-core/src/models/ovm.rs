@@ -1,0 +1,78 @@
+//! Plain optimal velocity model (Bando et al. 1995): `a = alpha (V(s) - v)`.
+
+use super::{positive, CarFollowing, OptimalVelocity};
+use serde::{Deserialize, Serialize};
+
+/// The optimal velocity model.
+#[derive(Debug, Clone, Copy)]
+pub struct Ovm;
+
+/// OVM parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OvmParams {
+    /// Relaxation rate alpha in 1/s.
+    pub alpha_per_s: f64,
+    /// Maximum speed Vm of V(s) in m/s.
+    pub vm_mps: f64,
+    /// Length scale d0 of V(s) in m.
+    pub d0_m: f64,
+    /// Offset d* of V(s).
+    pub d_star: f64,
+}
+
+impl Default for OvmParams {
+    /// The Arizona fit's V(s) with alpha = 1 1/s.
+    fn default() -> Self {
+        OvmParams {
+            alpha_per_s: 1.0,
+            vm_mps: 8.9368,
+            d0_m: 2.2146,
+            d_star: 2.815,
+        }
+    }
+}
+
+impl OvmParams {
+    /// The optimal velocity function of these parameters.
+    pub fn ov(&self) -> OptimalVelocity {
+        OptimalVelocity {
+            vm_mps: self.vm_mps,
+            d0_m: self.d0_m,
+            d_star: self.d_star,
+        }
+    }
+}
+
+impl CarFollowing for Ovm {
+    type Params = OvmParams;
+    const NAME: &'static str = "ovm";
+
+    #[inline]
+    fn accel(p: &OvmParams, gap_m: f64, v_mps: f64, _v_lead_mps: f64) -> f64 {
+        p.alpha_per_s * (p.ov().speed(gap_m) - v_mps)
+    }
+
+    fn equilibrium_speed(p: &OvmParams, gap_m: f64) -> f64 {
+        p.ov().speed(gap_m)
+    }
+
+    fn validate(p: &OvmParams) -> Result<(), (&'static str, String)> {
+        positive("alpha_per_s", p.alpha_per_s)?;
+        positive("vm_mps", p.vm_mps)?;
+        positive("d0_m", p.d0_m)?;
+        if !p.d_star.is_finite() {
+            return Err(("d_star", "must be finite".into()));
+        }
+        Ok(())
+    }
+
+    fn perturbed(p: &OvmParams, f: &mut dyn FnMut() -> f64) -> OvmParams {
+        OvmParams {
+            alpha_per_s: p.alpha_per_s * f(),
+            vm_mps: p.vm_mps * f(),
+            d0_m: p.d0_m * f(),
+            d_star: p.d_star,
+        }
+    }
+}

@@ -1,0 +1,106 @@
+//! Roads: the geometry the engine moves vehicles on.
+//!
+//! Only the single-lane ring exists today. The engine asks the road for each
+//! vehicle's leader and gap, so an open road (inflow/outflow) or several lanes
+//! are a new variant here, not a new engine.
+
+use serde::{Deserialize, Serialize};
+
+/// A road type.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Road {
+    /// A single-lane closed ring of circumference `length_m` (the paper: 260 m).
+    Ring {
+        /// Circumference at the lane centre in metres.
+        length_m: f64,
+    },
+}
+
+impl Default for Road {
+    fn default() -> Self {
+        Road::Ring { length_m: 260.0 }
+    }
+}
+
+impl Road {
+    /// Length of the road in metres.
+    pub fn length_m(&self) -> f64 {
+        match *self {
+            Road::Ring { length_m } => length_m,
+        }
+    }
+
+    /// Index of vehicle `i`'s leader, for vehicles indexed in driving order.
+    #[inline]
+    pub fn leader_of(&self, i: usize, n: usize) -> Option<usize> {
+        match self {
+            Road::Ring { .. } => Some(if i + 1 == n { 0 } else { i + 1 }),
+        }
+    }
+
+    /// Index of vehicle `i`'s follower, for vehicles indexed in driving order.
+    #[inline]
+    pub fn follower_of(&self, i: usize, n: usize) -> Option<usize> {
+        match self {
+            Road::Ring { .. } => Some(if i == 0 { n - 1 } else { i - 1 }),
+        }
+    }
+
+    /// Bumper-to-bumper gap in front of every vehicle, and its leader's speed.
+    ///
+    /// `x_m` are positions (front bumper, unwrapped distance along the road)
+    /// in driving order: `x[0] < x[1] < ... < x[n-1] < x[0] + L` on a ring.
+    #[inline]
+    pub fn compute_gaps(
+        &self,
+        x_m: &[f64],
+        v_mps: &[f64],
+        length_m: &[f64],
+        gap_m: &mut [f64],
+        v_lead_mps: &mut [f64],
+    ) {
+        let n = x_m.len();
+        if n == 0 {
+            return;
+        }
+        match *self {
+            Road::Ring { length_m: ring } => {
+                for i in 0..n - 1 {
+                    gap_m[i] = x_m[i + 1] - x_m[i] - length_m[i + 1];
+                    v_lead_mps[i] = v_mps[i + 1];
+                }
+                gap_m[n - 1] = x_m[0] + ring - x_m[n - 1] - length_m[0];
+                v_lead_mps[n - 1] = v_mps[0];
+            }
+        }
+    }
+
+    /// Position `x_m` folded onto the road, in `[0, L)`.
+    pub fn wrap(&self, x_m: f64) -> f64 {
+        match *self {
+            Road::Ring { length_m } => x_m.rem_euclid(length_m),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_gaps_wrap_around() {
+        let road = Road::Ring { length_m: 100.0 };
+        let x = [0.0, 30.0, 60.0];
+        let v = [1.0, 2.0, 3.0];
+        let len = [5.0, 4.0, 3.0];
+        let mut g = [0.0; 3];
+        let mut vl = [0.0; 3];
+        road.compute_gaps(&x, &v, &len, &mut g, &mut vl);
+        assert_eq!(g, [26.0, 27.0, 35.0]);
+        assert_eq!(vl, [2.0, 3.0, 1.0]);
+        assert_eq!(road.leader_of(2, 3), Some(0));
+        assert_eq!(road.follower_of(0, 3), Some(2));
+        assert_eq!(road.wrap(250.0), 50.0);
+    }
+}

@@ -1,0 +1,667 @@
+//! Scenarios: everything that defines a run, as a TOML file.
+//!
+//! A run is a pure function of (scenario, seed). Built-in scenarios are TOML
+//! files compiled into the library (`crates/stopgo-core/scenarios/`).
+
+use crate::controllers::{trained_human::MPS_PER_MPH, ControllerSpec, CONTROLLER_NAMES};
+use crate::error::{Result, StopgoError};
+use crate::fleet::PAPER_FLEET;
+use crate::fuel::FuelSpec;
+use crate::lowlevel::{LowLevelSpec, PlantSpec};
+use crate::models::{HumanModelSpec, HUMAN_MODEL_NAMES};
+use crate::noise::NoiseSpec;
+use crate::road::Road;
+use crate::sensing::SensingSpec;
+use serde::{Deserialize, Serialize};
+
+/// What the engine does when two vehicles collide.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CollisionPolicy {
+    /// End the run with an error (the default).
+    #[default]
+    Stop,
+    /// Record it, put the follower just behind its leader, and go on.
+    Continue,
+}
+
+/// Where the vehicles start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartKind {
+    /// Equal front-to-front spacing, at rest (the paper's start).
+    #[default]
+    UniformRest,
+    /// Equal gaps, each vehicle at the model's equilibrium speed for that gap.
+    UniformEquilibrium,
+    /// `positions_m` and `speeds_mps` as given.
+    Explicit,
+}
+
+/// Which fleet provides the vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fleet {
+    /// The paper's fleet, vehicles 1..count (appendix table).
+    Paper,
+}
+
+/// The vehicles on the road.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehiclesSpec {
+    /// Number of vehicles.
+    pub count: usize,
+    /// Take lengths (and makes) from a fleet; otherwise `lengths_m` or `length_m`.
+    pub fleet: Option<Fleet>,
+    /// One length for every vehicle, in m (when no fleet and no `lengths_m`).
+    pub length_m: f64,
+    /// A length per vehicle, in m.
+    pub lengths_m: Option<Vec<f64>>,
+    /// Start configuration.
+    pub start: StartKind,
+    /// Explicit front-bumper positions in m, increasing (with `start = "explicit"`).
+    pub positions_m: Option<Vec<f64>>,
+    /// Explicit speeds in m/s (with `start = "explicit"`).
+    pub speeds_mps: Option<Vec<f64>>,
+    /// Moves vehicle 1 forward by this many metres after placing (a perturbation).
+    pub perturbation_m: f64,
+}
+
+impl Default for VehiclesSpec {
+    fn default() -> Self {
+        Self {
+            count: 22,
+            fleet: Some(Fleet::Paper),
+            length_m: 4.5,
+            lengths_m: None,
+            start: StartKind::UniformRest,
+            positions_m: None,
+            speeds_mps: None,
+            perturbation_m: 0.0,
+        }
+    }
+}
+
+/// The human drivers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct HumanSpec {
+    /// Car-following model and nominal parameters.
+    pub model: HumanModelSpec,
+    /// Relative spread of each driver's parameters around the nominal
+    /// (factor 1 + spread N(0,1), truncated at 2 standard deviations).
+    pub heterogeneity: f64,
+    /// Lower bound on human acceleration in m/s^2 (braking limit), if any.
+    pub min_accel_mps2: Option<f64>,
+    /// Upper bound on human acceleration in m/s^2, if any.
+    pub max_accel_mps2: Option<f64>,
+}
+
+/// The automated vehicles' hardware: sensing, low-level control, plant.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct AvSpec {
+    /// Gap sensor.
+    pub sensing: SensingSpec,
+    /// Two-mode PID.
+    pub lowlevel: LowLevelSpec,
+    /// Vehicle plant.
+    pub plant: PlantSpec,
+    /// Ideal actuation: the speed follows the command with a 0.5 s first-order
+    /// lag within the plant's limits (for tests and quick studies).
+    pub ideal_actuation: bool,
+}
+
+/// Where a controller's desired speed U comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum USource {
+    /// A fixed set point, changed by later events.
+    Fixed,
+    /// An external observer: the mean speed of all vehicles over the AV's previous lap.
+    Observer,
+}
+
+/// One entry of the timeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventSpec {
+    /// When, in s.
+    pub t_s: f64,
+    /// Which vehicle (its id: fleet number, or 1..n).
+    pub vehicle: u32,
+    /// Switch the vehicle to this controller.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<ControllerSpec>,
+    /// Return the vehicle to human driving.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub human: bool,
+    /// Set point U in m/s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_mps: Option<f64>,
+    /// Set point U in mph (as told to a human driver).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_mph: Option<f64>,
+    /// Take U from a source instead of a fixed value.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_source: Option<USource>,
+    /// Label of the interval this event starts, for reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
+}
+
+impl EventSpec {
+    /// The set point of this event in m/s, if it sets one.
+    pub fn set_point_mps(&self) -> Option<f64> {
+        self.u_mps.or(self.u_mph.map(|m| m * MPS_PER_MPH))
+    }
+}
+
+/// A labelled interval start, as in the paper's tables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntervalSpec {
+    /// Label, e.g. "Waves start".
+    pub label: String,
+    /// Start time in s.
+    pub start_s: f64,
+}
+
+/// A complete scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name.
+    pub name: String,
+    /// What it is.
+    #[serde(default)]
+    pub description: String,
+    /// Seed of every random stream.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Simulated time in s.
+    pub duration_s: f64,
+    /// Integration step in s.
+    #[serde(default = "default_step")]
+    pub step_s: f64,
+    /// Trajectory output rate in Hz (independent of the step).
+    #[serde(default = "default_output_hz")]
+    pub output_hz: f64,
+    /// What a collision does.
+    #[serde(default)]
+    pub on_collision: CollisionPolicy,
+    /// The paper experiment this reproduces ("A", "B", "C"), for reports.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_experiment: Option<String>,
+    /// Road.
+    #[serde(default)]
+    pub road: Road,
+    /// Vehicles.
+    #[serde(default)]
+    pub vehicles: VehiclesSpec,
+    /// Human drivers.
+    #[serde(default)]
+    pub human: HumanSpec,
+    /// Human driver noise.
+    #[serde(default)]
+    pub noise: NoiseSpec,
+    /// AV hardware.
+    #[serde(default)]
+    pub av: AvSpec,
+    /// Fuel model that fills `obd_fuel_rate`.
+    #[serde(default)]
+    pub fuel: FuelSpec,
+    /// Labelled intervals for reports (default: derived from the events).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub intervals: Vec<IntervalSpec>,
+    /// Timeline.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub events: Vec<EventSpec>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_step() -> f64 {
+    0.05
+}
+fn default_output_hz() -> f64 {
+    30.0
+}
+
+/// A built-in scenario: name, one-line description, TOML text.
+pub struct BuiltIn {
+    /// Name.
+    pub name: &'static str,
+    /// TOML text.
+    pub toml: &'static str,
+}
+
+/// The built-in scenarios.
+pub const BUILT_INS: &[BuiltIn] = &[
+    BuiltIn {
+        name: "ring-human-21",
+        toml: include_str!("../scenarios/ring-human-21.toml"),
+    },
+    BuiltIn {
+        name: "ring-human-22",
+        toml: include_str!("../scenarios/ring-human-22.toml"),
+    },
+    BuiltIn {
+        name: "sugiyama",
+        toml: include_str!("../scenarios/sugiyama.toml"),
+    },
+    BuiltIn {
+        name: "experiment-a",
+        toml: include_str!("../scenarios/experiment-a.toml"),
+    },
+    BuiltIn {
+        name: "experiment-b",
+        toml: include_str!("../scenarios/experiment-b.toml"),
+    },
+    BuiltIn {
+        name: "experiment-c",
+        toml: include_str!("../scenarios/experiment-c.toml"),
+    },
+];
+
+impl Scenario {
+    /// A built-in scenario by name.
+    pub fn built_in(name: &str) -> Result<Scenario> {
+        let b = BUILT_INS
+            .iter()
+            .find(|b| b.name == name)
+            .ok_or_else(|| StopgoError::Unknown {
+                what: "scenario",
+                name: name.to_string(),
+                known: BUILT_INS
+                    .iter()
+                    .map(|b| b.name)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
+        Scenario::from_toml_str(b.toml, b.name)
+    }
+
+    /// Parses and validates a scenario; `source_name` names it in errors.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Scenario> {
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| parse_error(text, source_name, &e, None))?;
+        let sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            parse_error(text, source_name, e.inner(), Some(path))
+        })?;
+        sc.validate(source_name)?;
+        Ok(sc)
+    }
+
+    /// The scenario as TOML, every parameter written out.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
+    }
+
+    /// Vehicle lengths in driving order.
+    pub fn lengths_m(&self) -> Vec<f64> {
+        let v = &self.vehicles;
+        if let Some(l) = &v.lengths_m {
+            return l.clone();
+        }
+        match v.fleet {
+            Some(Fleet::Paper) => PAPER_FLEET
+                .iter()
+                .take(v.count)
+                .map(|f| f.length_m)
+                .collect(),
+            None => vec![v.length_m; v.count],
+        }
+    }
+
+    /// Vehicle ids in driving order (fleet numbers, or 1..n).
+    pub fn vehicle_ids(&self) -> Vec<u32> {
+        (1..=self.vehicles.count as u32).collect()
+    }
+
+    /// The ids of vehicles that some event puts under a controller.
+    pub fn av_ids(&self) -> Vec<u32> {
+        let mut ids: Vec<u32> = self
+            .events
+            .iter()
+            .filter(|e| e.controller.is_some())
+            .map(|e| e.vehicle)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
+
+    /// Labelled interval starts: the scenario's own, else one per labelled event.
+    pub fn interval_starts(&self) -> Vec<IntervalSpec> {
+        if !self.intervals.is_empty() {
+            return self.intervals.clone();
+        }
+        self.events
+            .iter()
+            .filter_map(|e| {
+                e.label.as_ref().map(|l| IntervalSpec {
+                    label: l.clone(),
+                    start_s: e.t_s,
+                })
+            })
+            .collect()
+    }
+
+    /// Checks every value; the error names the field.
+    pub fn validate(&self, source: &str) -> Result<()> {
+        let err = |field: &str, message: String| StopgoError::ScenarioInvalid {
+            source_name: source.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let pos = |field: &str, x: f64| -> Result<()> {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(err(field, format!("must be a positive number, got {x}")))
+            }
+        };
+        pos("duration_s", self.duration_s)?;
+        pos("step_s", self.step_s)?;
+        pos("output_hz", self.output_hz)?;
+        if self.step_s > 1.0 {
+            return Err(err(
+                "step_s",
+                format!("{} s is too coarse (at most 1 s)", self.step_s),
+            ));
+        }
+        let ring = self.road.length_m();
+        pos("road.length_m", ring)?;
+        let v = &self.vehicles;
+        if v.count < 2 {
+            return Err(err(
+                "vehicles.count",
+                format!("needs at least 2 vehicles, got {}", v.count),
+            ));
+        }
+        if v.fleet == Some(Fleet::Paper) && v.lengths_m.is_none() && v.count > PAPER_FLEET.len() {
+            return Err(err(
+                "vehicles.count",
+                format!(
+                    "the paper fleet has {} vehicles, asked for {}",
+                    PAPER_FLEET.len(),
+                    v.count
+                ),
+            ));
+        }
+        if v.fleet.is_none() && v.lengths_m.is_none() {
+            pos("vehicles.length_m", v.length_m)?;
+        }
+        if let Some(l) = &v.lengths_m {
+            if l.len() != v.count {
+                return Err(err(
+                    "vehicles.lengths_m",
+                    format!("has {} entries for {} vehicles", l.len(), v.count),
+                ));
+            }
+            for (i, x) in l.iter().enumerate() {
+                pos(&format!("vehicles.lengths_m[{i}]"), *x)?;
+            }
+        }
+        let lengths = self.lengths_m();
+        let total: f64 = lengths.iter().sum();
+        if total >= ring {
+            return Err(err(
+                "road.length_m",
+                format!(
+                    "ring of {ring} m is too short for {} vehicles of total length {total:.2} m",
+                    v.count
+                ),
+            ));
+        }
+        if !v.perturbation_m.is_finite() {
+            return Err(err("vehicles.perturbation_m", "must be finite".into()));
+        }
+        match v.start {
+            StartKind::Explicit => {
+                let p = v.positions_m.as_ref().ok_or_else(|| {
+                    err(
+                        "vehicles.positions_m",
+                        "required with start = \"explicit\"".into(),
+                    )
+                })?;
+                let s = v.speeds_mps.as_ref().ok_or_else(|| {
+                    err(
+                        "vehicles.speeds_mps",
+                        "required with start = \"explicit\"".into(),
+                    )
+                })?;
+                if p.len() != v.count {
+                    return Err(err(
+                        "vehicles.positions_m",
+                        format!("has {} entries for {} vehicles", p.len(), v.count),
+                    ));
+                }
+                if s.len() != v.count {
+                    return Err(err(
+                        "vehicles.speeds_mps",
+                        format!("has {} entries for {} vehicles", s.len(), v.count),
+                    ));
+                }
+                for (i, x) in s.iter().enumerate() {
+                    if !(x.is_finite() && *x >= 0.0) {
+                        return Err(err(
+                            &format!("vehicles.speeds_mps[{i}]"),
+                            format!("must be >= 0, got {x}"),
+                        ));
+                    }
+                }
+                for i in 0..v.count {
+                    let next = if i + 1 == v.count {
+                        p[0] + ring
+                    } else {
+                        p[i + 1]
+                    };
+                    let gap = next - p[i] - lengths[(i + 1) % v.count];
+                    if !(p[i].is_finite() && gap > 0.0) {
+                        return Err(err(
+                            &format!("vehicles.positions_m[{i}]"),
+                            format!("vehicle {} overlaps its leader (gap {gap:.3} m); positions must increase with room for each car", i + 1),
+                        ));
+                    }
+                }
+            }
+            _ => {
+                if v.positions_m.is_some() || v.speeds_mps.is_some() {
+                    return Err(err(
+                        "vehicles.start",
+                        "positions_m / speeds_mps need start = \"explicit\"".into(),
+                    ));
+                }
+                let min_gap = lengths
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| ring / v.count as f64 - lengths[(i + 1) % v.count])
+                    .fold(f64::INFINITY, f64::min);
+                if v.start == StartKind::UniformRest && min_gap <= 0.0 {
+                    return Err(err(
+                        "road.length_m",
+                        format!(
+                            "uniform spacing leaves no room between vehicles (gap {min_gap:.2} m)"
+                        ),
+                    ));
+                }
+            }
+        }
+        let h = &self.human;
+        if !(h.heterogeneity.is_finite() && (0.0..0.5).contains(&h.heterogeneity)) {
+            return Err(err(
+                "human.heterogeneity",
+                format!("must be in [0, 0.5), got {}", h.heterogeneity),
+            ));
+        }
+        h.model.validate().map_err(|(f, m)| {
+            err(
+                &format!("human.model.{f}"),
+                format!(
+                    "{m} (model {}, known models: {HUMAN_MODEL_NAMES})",
+                    h.model.name()
+                ),
+            )
+        })?;
+        if let Some(x) = h.min_accel_mps2 {
+            if !(x.is_finite() && x < 0.0) {
+                return Err(err(
+                    "human.min_accel_mps2",
+                    format!("must be negative, got {x}"),
+                ));
+            }
+        }
+        if let Some(x) = h.max_accel_mps2 {
+            pos("human.max_accel_mps2", x)?;
+        }
+        self.noise
+            .validate()
+            .map_err(|(f, m)| err(&format!("noise.{f}"), m))?;
+        self.av
+            .sensing
+            .validate()
+            .map_err(|(f, m)| err(&format!("av.sensing.{f}"), m))?;
+        self.av
+            .lowlevel
+            .validate()
+            .map_err(|(f, m)| err(&format!("av.lowlevel.{f}"), m))?;
+        self.av
+            .plant
+            .validate()
+            .map_err(|(f, m)| err(&format!("av.plant.{f}"), m))?;
+        self.fuel
+            .validate()
+            .map_err(|(f, m)| err(&format!("fuel.{f}"), m))?;
+        let ids = self.vehicle_ids();
+        let mut last_t = f64::NEG_INFINITY;
+        for (k, e) in self.events.iter().enumerate() {
+            let f = |name: &str| format!("events[{k}].{name}");
+            if !(e.t_s.is_finite() && e.t_s >= 0.0) {
+                return Err(err(&f("t_s"), format!("must be >= 0, got {}", e.t_s)));
+            }
+            if e.t_s < last_t {
+                return Err(err(
+                    &f("t_s"),
+                    format!(
+                        "events must be in time order ({} s after {} s)",
+                        e.t_s, last_t
+                    ),
+                ));
+            }
+            last_t = e.t_s;
+            if !ids.contains(&e.vehicle) {
+                return Err(err(
+                    &f("vehicle"),
+                    format!("no vehicle {} (ids are 1..{})", e.vehicle, v.count),
+                ));
+            }
+            if let Some(c) = &e.controller {
+                c.validate().map_err(|(p, m)| {
+                    err(
+                        &f(&format!("controller.{p}")),
+                        format!("{m} (controller {}, known: {CONTROLLER_NAMES})", c.name()),
+                    )
+                })?;
+            }
+            if e.human && e.controller.is_some() {
+                return Err(err(
+                    &f("human"),
+                    "an event either switches to a controller or back to human, not both".into(),
+                ));
+            }
+            if e.u_mps.is_some() && e.u_mph.is_some() {
+                return Err(err(&f("u_mph"), "give u_mps or u_mph, not both".into()));
+            }
+            if let Some(u) = e.set_point_mps() {
+                if !(u.is_finite() && u >= 0.0) {
+                    return Err(err(&f("u_mps"), format!("must be >= 0, got {u}")));
+                }
+            }
+            if e.controller.is_none()
+                && !e.human
+                && e.set_point_mps().is_none()
+                && e.u_source.is_none()
+                && e.label.is_none()
+            {
+                return Err(err(&f("controller"), "the event does nothing: give controller, human, u_mps, u_mph, u_source or label".into()));
+            }
+        }
+        for (k, iv) in self.intervals.iter().enumerate() {
+            if !(iv.start_s.is_finite() && iv.start_s >= 0.0) {
+                return Err(err(
+                    &format!("intervals[{k}].start_s"),
+                    format!("must be >= 0, got {}", iv.start_s),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn parse_error(text: &str, source: &str, e: &toml::de::Error, path: Option<String>) -> StopgoError {
+    let position = e
+        .span()
+        .map(|s| {
+            let before = &text[..s.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map(|i| i + 1).unwrap_or(0) + 1;
+            format!(" (line {line}, column {col})")
+        })
+        .unwrap_or_default();
+    let message = e.message().trim().replace('\n', " ");
+    let field = match path {
+        Some(p) if p != "." && !p.is_empty() => format!("field `{p}`: "),
+        _ => String::new(),
+    };
+    StopgoError::ScenarioParse {
+        source_name: source.to_string(),
+        message: format!("{field}{message}{position}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_built_in_parses_and_round_trips() {
+        for b in BUILT_INS {
+            let s = Scenario::built_in(b.name).unwrap();
+            let again = Scenario::from_toml_str(&s.to_toml(), "again").unwrap();
+            assert_eq!(s, again, "{}", b.name);
+        }
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let e = Scenario::from_toml_str(
+            "name = \"x\"\nduration_s = 10\n[vehicles]\ncount = 3\nbogus = 1\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        let m = e.to_string();
+        assert!(
+            m.contains("f.toml") && m.contains("bogus") && m.contains("line 5"),
+            "{m}"
+        );
+        let e = Scenario::from_toml_str("name = \"x\"\nduration_s = -1\n", "f.toml").unwrap_err();
+        assert!(e.to_string().contains("duration_s"), "{e}");
+        let e = Scenario::from_toml_str(
+            "name = \"x\"\nduration_s = 1\n[road]\nkind = \"ring\"\nlength_m = 50\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("too short"), "{e}");
+        let e = Scenario::from_toml_str(
+            "name = \"x\"\nduration_s = 1\n[human.model]\nkind = \"krauss\"\n",
+            "f.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("krauss"), "{e}");
+    }
+}

@@ -1,0 +1,247 @@
+//! Trajectory files in the Arizona ring data set's schema: CSV and Parquet.
+//!
+//! Writers go through a temporary file in the target folder and rename it at
+//! the end, so a failure never leaves a half-written file under the final name.
+//! Readers accept the data set's files as they are: "nan" for missing values,
+//! optional columns absent, vehicles with missing samples.
+#![warn(missing_docs)]
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
+use thiserror::Error;
+
+mod csv_format;
+mod parquet_format;
+
+/// An I/O error, naming the file.
+#[derive(Debug, Error)]
+pub enum IoError {
+    /// The file could not be read or written.
+    #[error("{path}: {message}")]
+    File {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+impl IoError {
+    pub(crate) fn at(path: &Path, message: impl Into<String>) -> Self {
+        IoError::File {
+            path: path.display().to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Result alias.
+pub type Result<T> = std::result::Result<T, IoError>;
+
+/// File formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Comma-separated values.
+    Csv,
+    /// Apache Parquet.
+    Parquet,
+}
+
+/// The format of a path by its extension.
+pub fn format_of(path: &Path) -> Result<Format> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("csv") => Ok(Format::Csv),
+        Some("parquet") | Some("pq") => Ok(Format::Parquet),
+        _ => Err(IoError::at(path, "unknown file type: use .csv or .parquet")),
+    }
+}
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "out".into());
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// Writes `write` to `path` through a temporary file and a rename.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(IoError::at(
+                path,
+                format!("cannot write: folder {} does not exist", dir.display()),
+            ));
+        }
+    }
+    let tmp = temp_path(path);
+    let result = (|| {
+        let f = File::create(&tmp)?;
+        let mut w = BufWriter::new(f);
+        write(&mut w)?;
+        w.flush()?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(IoError::at(path, format!("cannot write: {e}")));
+    }
+    Ok(())
+}
+
+/// Writes a trajectory; the format follows the extension.
+pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<()> {
+    match format_of(path)? {
+        Format::Csv => write_atomically(path, |w| csv_format::write(tr, w)),
+        Format::Parquet => {
+            let batch = parquet_format::to_batch(tr).map_err(|e| IoError::at(path, e))?;
+            write_atomically(path, |w| parquet_format::write(&batch, w))
+        }
+    }
+}
+
+/// Reads a trajectory; the format follows the extension.
+pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
+    let fmt = format_of(path)?;
+    if !path.is_file() {
+        return Err(IoError::at(path, "no such file"));
+    }
+    match fmt {
+        Format::Csv => csv_format::read(path),
+        Format::Parquet => parquet_format::read(path),
+    }
+}
+
+/// The columns a file must have.
+pub const REQUIRED_COLUMNS: [&str; 2] = ["veh_id", "timestamp"];
+
+/// Parses a cell as a number; empty, "nan" and "NA" are NaN.
+pub(crate) fn parse_num(s: &str) -> Option<f64> {
+    let t = s.trim();
+    if t.is_empty()
+        || t.eq_ignore_ascii_case("nan")
+        || t.eq_ignore_ascii_case("na")
+        || t.eq_ignore_ascii_case("null")
+    {
+        return Some(f64::NAN);
+    }
+    t.parse::<f64>().ok()
+}
+
+/// Parses an id cell; missing gives None.
+pub(crate) fn parse_id(s: &str) -> Option<Option<u32>> {
+    let x = parse_num(s)?;
+    if x.is_nan() {
+        return Some(None);
+    }
+    if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 {
+        Some(Some(x as u32))
+    } else {
+        None
+    }
+}
+
+pub(crate) fn role_or_human(s: &str) -> Role {
+    Role::parse(s).unwrap_or(Role::Human)
+}
+
+/// The column order written (re-exported for tests).
+pub fn columns() -> &'static [&'static str] {
+    &COLUMNS
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stopgo_core::trajectory::Row;
+
+    fn sample() -> Trajectory {
+        let mut t = Trajectory::new("test", Some(260.0));
+        let av = t.intern_controller("follower-stopper");
+        for k in 0..5 {
+            for id in 1..=3u32 {
+                t.push(&Row {
+                    veh_id: id,
+                    length_m: 4.5 + id as f64 * 0.1,
+                    timestamp_s: k as f64 / 30.0,
+                    distance_m: 0.1 * k as f64 + 1.0 / 3.0,
+                    velocity_mps: 6.0 + 0.1 * id as f64,
+                    acceleration_mps2: -0.25,
+                    leader_id: Some(id % 3 + 1),
+                    leader_gap_m: 7.123456789,
+                    follower_id: if id == 1 { None } else { Some(id - 1) },
+                    follower_gap_m: f64::NAN,
+                    fuel_rate_l_per_h: if k == 2 { f64::NAN } else { 1.5 },
+                    role: if id == 3 { Role::Av } else { Role::Human },
+                    controller: if id == 3 { av } else { 0 },
+                    position_m: 12.5,
+                });
+            }
+        }
+        t
+    }
+
+    fn same(a: &Trajectory, b: &Trajectory) {
+        assert_eq!(a.len(), b.len());
+        assert_eq!(a.exp_id, b.exp_id);
+        assert_eq!(a.ring_length_m, b.ring_length_m);
+        for k in 0..a.len() {
+            let (x, y) = (a.row(k), b.row(k));
+            assert_eq!(x.veh_id, y.veh_id);
+            for (p, q) in [
+                (x.length_m, y.length_m),
+                (x.timestamp_s, y.timestamp_s),
+                (x.distance_m, y.distance_m),
+                (x.velocity_mps, y.velocity_mps),
+                (x.acceleration_mps2, y.acceleration_mps2),
+                (x.leader_gap_m, y.leader_gap_m),
+                (x.follower_gap_m, y.follower_gap_m),
+                (x.fuel_rate_l_per_h, y.fuel_rate_l_per_h),
+                (x.position_m, y.position_m),
+            ] {
+                assert!(p == q || (p.is_nan() && q.is_nan()), "row {k}: {p} vs {q}");
+            }
+            assert_eq!(x.leader_id, y.leader_id);
+            assert_eq!(x.follower_id, y.follower_id);
+            assert_eq!(x.role, y.role);
+            assert_eq!(
+                a.controller_names[x.controller as usize],
+                b.controller_names[y.controller as usize]
+            );
+        }
+    }
+
+    #[test]
+    fn csv_and_parquet_round_trip_exactly() {
+        let dir = tempfile::tempdir().unwrap();
+        let t = sample();
+        for name in ["t.csv", "t.parquet"] {
+            let p = dir.path().join(name);
+            write_trajectory(&t, &p).unwrap();
+            same(&t, &read_trajectory(&p).unwrap());
+        }
+    }
+
+    #[test]
+    fn failed_write_leaves_no_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("missing").join("t.csv");
+        assert!(write_trajectory(&sample(), &p).is_err());
+        let p = dir.path().join("t.csv");
+        let r = write_atomically(&p, |_| Err(std::io::Error::other("boom")));
+        assert!(r.is_err());
+        assert!(!p.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}
