@@ -43,7 +43,7 @@ enum Command {
         #[arg(long)]
         seed: Option<u64>,
         /// Simulated time in s (overrides the scenario's).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
         /// Print the interval table (with the paper's numbers for the built-in experiments).
         #[arg(long)]

@@ -99,6 +99,7 @@ pub struct Sim {
     events: Vec<EventSpec>,
     next_event: usize,
     ideal_actuation: bool,
+    aeb_ttc_s: f64,
     plant_limits: (f64, f64),
     policy: CollisionPolicy,
     collisions: Vec<CollisionRecord>,
@@ -247,6 +248,7 @@ impl Sim {
             events: sc.events.clone(),
             next_event: 0,
             ideal_actuation: sc.av.ideal_actuation,
+            aeb_ttc_s: sc.av.aeb_ttc_s,
             plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
             policy: sc.on_collision,
             collisions: Vec::new(),
@@ -492,6 +494,11 @@ impl Sim {
                     slot.v_cmd_mps = c.command(&input).max(0.0);
                     if c.actuation() == Actuation::Vehicle && !self.ideal_actuation {
                         slot.pedal = slot.pid.update(v, slot.v_cmd_mps, slot.control_dt_s);
+                        // Emergency braking under the law: time to collision too short.
+                        let closing = -dv;
+                        if self.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * self.aeb_ttc_s {
+                            slot.pedal = -100.0;
+                        }
                     }
                 }
             }

@@ -199,17 +199,17 @@ impl Panel {
     /// Sample spacing at each time (forward difference; the last repeats the previous).
     pub fn dt_s(&self) -> Vec<f64> {
         let n = self.times_s.len();
-        let mut dt = vec![0.0; n];
-        for j in 0..n {
-            dt[j] = if j + 1 < n {
-                self.times_s[j + 1] - self.times_s[j]
-            } else if n >= 2 {
-                self.times_s[n - 1] - self.times_s[n - 2]
-            } else {
-                0.0
-            };
-        }
-        dt
+        (0..n)
+            .map(|j| {
+                if j + 1 < n {
+                    self.times_s[j + 1] - self.times_s[j]
+                } else if n >= 2 {
+                    self.times_s[n - 1] - self.times_s[n - 2]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
     }
 
     /// Index range of samples with start <= t < end.

@@ -14,6 +14,9 @@ use crate::road::Road;
 use crate::sensing::SensingSpec;
 use serde::{Deserialize, Serialize};
 
+/// Vehicle length when none is given, m.
+pub const DEFAULT_LENGTH_M: f64 = 4.5;
+
 /// What the engine does when two vehicles collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -54,8 +57,8 @@ pub struct VehiclesSpec {
     pub count: usize,
     /// Take lengths (and makes) from a fleet; otherwise `lengths_m` or `length_m`.
     pub fleet: Option<Fleet>,
-    /// One length for every vehicle, in m (when no fleet and no `lengths_m`).
-    pub length_m: f64,
+    /// One length for every vehicle, in m (default 4.5 m when no fleet and no `lengths_m`).
+    pub length_m: Option<f64>,
     /// A length per vehicle, in m.
     pub lengths_m: Option<Vec<f64>>,
     /// Start configuration.
@@ -72,8 +75,8 @@ impl Default for VehiclesSpec {
     fn default() -> Self {
         Self {
             count: 22,
-            fleet: Some(Fleet::Paper),
-            length_m: 4.5,
+            fleet: None,
+            length_m: None,
             lengths_m: None,
             start: StartKind::UniformRest,
             positions_m: None,
@@ -99,7 +102,7 @@ pub struct HumanSpec {
 }
 
 /// The automated vehicles' hardware: sensing, low-level control, plant.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AvSpec {
     /// Gap sensor.
@@ -111,6 +114,22 @@ pub struct AvSpec {
     /// Ideal actuation: the speed follows the command with a 0.5 s first-order
     /// lag within the plant's limits (for tests and quick studies).
     pub ideal_actuation: bool,
+    /// Automatic emergency braking below the velocity law: full brake while the
+    /// time to collision (sensed gap over closing speed) is under this many
+    /// seconds. 0 disables it.
+    pub aeb_ttc_s: f64,
+}
+
+impl Default for AvSpec {
+    fn default() -> Self {
+        Self {
+            sensing: SensingSpec::default(),
+            lowlevel: LowLevelSpec::default(),
+            plant: PlantSpec::default(),
+            ideal_actuation: false,
+            aeb_ttc_s: 1.5,
+        }
+    }
 }
 
 /// Where a controller's desired speed U comes from.
@@ -313,7 +332,7 @@ impl Scenario {
                 .take(v.count)
                 .map(|f| f.length_m)
                 .collect(),
-            None => vec![v.length_m; v.count],
+            None => vec![v.length_m.unwrap_or(DEFAULT_LENGTH_M); v.count],
         }
     }
 
@@ -393,8 +412,22 @@ impl Scenario {
                 ),
             ));
         }
-        if v.fleet.is_none() && v.lengths_m.is_none() {
-            pos("vehicles.length_m", v.length_m)?;
+        let given = [
+            v.fleet.is_some(),
+            v.length_m.is_some(),
+            v.lengths_m.is_some(),
+        ]
+        .iter()
+        .filter(|g| **g)
+        .count();
+        if given > 1 {
+            return Err(err(
+                "vehicles",
+                "give one of fleet, length_m or lengths_m".into(),
+            ));
+        }
+        if let Some(l) = v.length_m {
+            pos("vehicles.length_m", l)?;
         }
         if let Some(l) = &v.lengths_m {
             if l.len() != v.count {

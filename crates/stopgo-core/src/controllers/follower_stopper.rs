@@ -43,11 +43,7 @@ impl FollowerStopperParams {
     /// The region boundaries dx_1, dx_2, dx_3 at velocity difference `dv_mps` (eq. 1).
     pub fn boundaries(&self, dv_mps: f64) -> [f64; 3] {
         let dvm = dv_mps.min(0.0);
-        let mut b = [0.0; 3];
-        for k in 0..3 {
-            b[k] = self.dx0_m[k] + dvm * dvm / (2.0 * self.d_mps2[k]);
-        }
-        b
+        std::array::from_fn(|k| self.dx0_m[k] + dvm * dvm / (2.0 * self.d_mps2[k]))
     }
 
     /// The commanded velocity of equation (2).

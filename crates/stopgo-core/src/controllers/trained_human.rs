@@ -32,9 +32,9 @@ pub struct TrainedHumanParams {
 impl Default for TrainedHumanParams {
     fn default() -> Self {
         Self {
-            reaction_s: 0.6,
+            reaction_s: 0.5,
             speedometer_resolution_mph: 1.0,
-            gain_per_s: 0.8,
+            gain_per_s: 1.5,
             max_accel_mps2: 2.0,
             max_decel_mps2: 7.0,
             regions: FollowerStopperParams::default(),

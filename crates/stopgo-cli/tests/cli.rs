@@ -1,0 +1,491 @@
+//! The CLI as a user drives it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn stopgo(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_stopgo"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).to_string(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
+/// Runs and expects exit status 2 with one error line containing every `needle`.
+fn fails_with(args: &[&str], needles: &[&str]) {
+    let o = stopgo(args);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(
+        err.trim().lines().count(),
+        1,
+        "{args:?}: not one line: {err}"
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` not in `{err}`");
+    }
+}
+
+fn write(dir: &Path, name: &str, body: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p.display().to_string()
+}
+
+const GOOD: &str = "name = \"t\"\nduration_s = 20\n[vehicles]\ncount = 10\nlength_m = 4.5\n";
+
+#[test]
+fn readme_quick_start_runs() {
+    let o = stopgo(&["run", "experiment-a"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    for k in [
+        "vehicles:",
+        "21 (1 AV)",
+        "mean speed:",
+        "max inst. std:",
+        "wave onset:",
+        "collisions:        0",
+    ] {
+        assert!(out.contains(k), "{k} missing in {out}");
+    }
+}
+
+#[test]
+fn bad_scenarios_give_one_line_errors_naming_file_and_field() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let f = write(dir, "unknown.toml", &format!("{GOOD}bogus = 3\n"));
+    fails_with(&["run", &f], &["unknown.toml", "bogus"]);
+    let f = write(dir, "neg.toml", "name = \"t\"\nduration_s = 20\n[vehicles]\ncount = 10\nlengths_m = [4.5, 4.5, 4.5, 4.5, 4.5, 4.5, 4.5, 4.5, 4.5, -1.0]\n");
+    fails_with(
+        &["run", &f],
+        &["neg.toml", "vehicles.lengths_m[9]", "positive"],
+    );
+    let f = write(
+        dir,
+        "zero.toml",
+        "name = \"t\"\nduration_s = 20\n[vehicles]\ncount = 10\nlength_m = 0\n",
+    );
+    fails_with(&["run", &f], &["zero.toml", "vehicles.length_m"]);
+    let f = write(
+        dir,
+        "short.toml",
+        &format!("{GOOD}[road]\nkind = \"ring\"\nlength_m = 40\n"),
+    );
+    fails_with(&["run", &f], &["short.toml", "road.length_m", "too short"]);
+    let f = write(
+        dir,
+        "model.toml",
+        &format!("{GOOD}[human.model]\nkind = \"krauss\"\n"),
+    );
+    fails_with(&["run", &f], &["model.toml", "krauss"]);
+    let f = write(
+        dir,
+        "param.toml",
+        &format!("{GOOD}[human.model]\nkind = \"idm\"\nv9 = 3\n"),
+    );
+    fails_with(&["run", &f], &["param.toml", "v9"]);
+    let f = write(
+        dir,
+        "badval.toml",
+        &format!("{GOOD}[human.model]\nkind = \"idm\"\nv0_mps = -3\n"),
+    );
+    fails_with(&["run", &f], &["badval.toml", "human.model.v0_mps"]);
+    let f = write(dir, "malformed.toml", "name = \"t\nduration_s = = 3\n");
+    fails_with(&["run", &f], &["malformed.toml", "line"]);
+    let f = write(dir, "ok.toml", GOOD);
+    fails_with(
+        &["run", &f, "--out", "/nonexistent-dir/x.csv"],
+        &["/nonexistent-dir/x.csv", "does not exist"],
+    );
+    fails_with(
+        &["run", &f, "--out", &dir.join("x.txt").display().to_string()],
+        &["x.txt", ".csv or .parquet"],
+    );
+    fails_with(
+        &["run", "no-such-scenario"],
+        &["no-such-scenario", "unknown scenario"],
+    );
+    fails_with(&["run", &f, "--duration", "-5"], &["duration_s"]);
+}
+
+#[test]
+fn same_seed_same_bytes_and_files_read_back() {
+    let d = tempfile::tempdir().unwrap();
+    let (a, b, c) = (
+        d.path().join("a.csv"),
+        d.path().join("b.csv"),
+        d.path().join("c.csv"),
+    );
+    for (p, seed) in [(&a, "3"), (&b, "3"), (&c, "4")] {
+        let o = stopgo(&[
+            "run",
+            "ring-human-21",
+            "--duration",
+            "60",
+            "--seed",
+            seed,
+            "--out",
+            &p.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o).1);
+    }
+    let (ba, bb, bc) = (
+        std::fs::read(&a).unwrap(),
+        std::fs::read(&b).unwrap(),
+        std::fs::read(&c).unwrap(),
+    );
+    assert_eq!(ba, bb);
+    assert_ne!(ba, bc);
+    let pq = d.path().join("a.parquet");
+    assert!(stopgo(&[
+        "run",
+        "ring-human-21",
+        "--duration",
+        "60",
+        "--seed",
+        "3",
+        "--out",
+        &pq.display().to_string()
+    ])
+    .status
+    .success());
+    let from_csv = stopgo_io::read_trajectory(&a).unwrap();
+    let from_pq = stopgo_io::read_trajectory(&pq).unwrap();
+    assert_eq!(from_csv.len(), 21 * (60 * 30 + 1));
+    assert_eq!(from_csv.velocity_mps, from_pq.velocity_mps);
+    assert_eq!(from_csv.distance_m, from_pq.distance_m);
+    assert_eq!(from_csv.leader_id, from_pq.leader_id);
+    assert!(from_csv.fuel_rate_l_per_h.iter().all(|f| f.is_finite()));
+    // No temporary file is left behind.
+    assert!(std::fs::read_dir(d.path()).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
+}
+
+fn summary_value<'a>(out: &'a str, key: &str) -> &'a str {
+    out.lines()
+        .find(|l| l.trim_start_matches("- ").starts_with(key))
+        .map(|l| l.split(':').nth(1).unwrap().trim())
+        .unwrap_or("")
+}
+
+#[test]
+fn analyze_agrees_with_the_run_summary() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("run.parquet").display().to_string();
+    let run = stopgo(&["run", "experiment-c", "--out", &p]);
+    let (rout, rerr) = text(&run);
+    assert!(run.status.success(), "{rerr}");
+    let an = stopgo(&["analyze", &p]);
+    let (aout, aerr) = text(&an);
+    assert!(an.status.success(), "{aerr}");
+    for key in ["mean speed", "max inst. std", "wave onset", "vehicles"] {
+        assert_eq!(
+            summary_value(&rout, key),
+            summary_value(&aout, key),
+            "{key}\n{rout}\n{aout}"
+        );
+        assert!(!summary_value(&rout, key).is_empty());
+    }
+    let js = stopgo(&[
+        "analyze",
+        &p,
+        "--format",
+        "json",
+        "--intervals",
+        "Exp. start=0,Waves start=60,Autonomy=218",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&js.stdout).unwrap();
+    assert_eq!(v["intervals"].as_array().unwrap().len(), 3);
+    assert_eq!(v["intervals"][2]["label"], "Autonomy");
+    assert!(v["onset_s"].is_number());
+}
+
+/// A file in the data set's schema: nan rows, a vehicle with missing samples,
+/// a wrapped cam_distance and no velocity for one vehicle.
+fn recorded_file(dir: &Path) -> String {
+    let mut s = String::from("exp_id,veh_id,length,height,make,year,model,timestamp,cam_distance,cam_velocity,cam_acceleration,leader_id,cam_leader_gap,follower_id,cam_follower_gap,obd_velocity,obd_fuel_rate\n");
+    let l = 100.0;
+    for k in 0..=300 {
+        let t = k as f64 / 30.0;
+        for id in 1..=4u32 {
+            // Vehicle 1 oscillates; 2-4 cruise at 5 m/s.
+            let (x0, v) = (
+                25.0 * id as f64,
+                if id == 1 { 5.0 + (t * 0.8).sin() } else { 5.0 },
+            );
+            let x = if id == 1 {
+                x0 + 5.0 * t - ((t * 0.8).cos() - 1.0) / 0.8
+            } else {
+                x0 + 5.0 * t
+            };
+            if id == 3 && (100..130).contains(&k) {
+                continue; // vehicle 3 missing samples
+            }
+            let a = if id == 1 { 0.8 * (t * 0.8).cos() } else { 0.0 };
+            let vel = if id == 4 {
+                "nan".to_string()
+            } else {
+                format!("{v}")
+            };
+            let fuel = if k % 50 == 0 {
+                "nan".to_string()
+            } else {
+                "1.8".to_string()
+            };
+            let dist = if id == 2 { x % l } else { x };
+            s += &format!("G,{id},4.5,1.5,Chevrolet,2014,Malibu,{t},{dist},{vel},{a},{},20.5,{},20.5,{v},{fuel}\n", id % 4 + 1, (id + 2) % 4 + 1);
+        }
+    }
+    s += "G,2,4.5,1.5,Chevrolet,2014,Malibu,10.5,nan,nan,nan,nan,nan,nan,nan,nan,nan\n";
+    write(dir, "recorded.csv", &s)
+}
+
+#[test]
+fn analyze_recorded_data_in_three_formats() {
+    let d = tempfile::tempdir().unwrap();
+    let f = recorded_file(d.path());
+    let md = stopgo(&[
+        "analyze",
+        &f,
+        "--ring-length-m",
+        "100",
+        "--intervals",
+        "Exp. start=0,Later=5",
+    ]);
+    let (out, err) = text(&md);
+    assert!(md.status.success(), "{err}");
+    assert!(
+        out.contains("| Interval | Time (s) | Velocity st. dev. (m/s)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("| Exp. start | 0.0 |")
+            && out.contains("| Later | 5.0 |")
+            && out.contains("| Exp. end |"),
+        "{out}"
+    );
+    assert!(out.contains("derived from cam_distance"), "{out}");
+    let csv = stopgo(&[
+        "analyze",
+        &f,
+        "--ring-length-m",
+        "100",
+        "--intervals",
+        "Exp. start=0,Later=5",
+        "--format",
+        "csv",
+    ]);
+    let c = String::from_utf8_lossy(&csv.stdout).to_string();
+    assert!(
+        c.starts_with("label,start_s,end_s,mean_velocity_mps"),
+        "{c}"
+    );
+    assert_eq!(c.lines().count(), 3);
+    let js = stopgo(&[
+        "analyze",
+        &f,
+        "--ring-length-m",
+        "100",
+        "--intervals",
+        "Exp. start=0,Later=5",
+        "--format",
+        "json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&js.stdout).unwrap();
+    let iv = &v["intervals"][0];
+    // Mean speed: vehicles 2-4 at 5 m/s, vehicle 1 at 5 + sin: close to 5.
+    let mean = iv["mean_velocity_mps"].as_f64().unwrap();
+    assert!((mean - 5.0).abs() < 0.3, "{mean}");
+    // Throughput: n / L * mean * 3600 with L = 100 m and 4 vehicles.
+    assert!(
+        (iv["throughput_veh_per_h"].as_f64().unwrap() - 4.0 / 100.0 * mean * 3600.0).abs() < 1e-6
+    );
+    // Fuel: 1.8 l/h at about 5 m/s is 10 l/100 km.
+    assert!(
+        (iv["fuel_l_per_100km"].as_f64().unwrap() - 10.0).abs() < 0.5,
+        "{iv}"
+    );
+    for key in [
+        "label",
+        "start_s",
+        "end_s",
+        "velocity_std_mps",
+        "braking_events_per_veh_km",
+    ] {
+        assert!(!iv[key].is_null(), "{key}");
+    }
+    assert!(v["onset_s"].is_null());
+    assert!(v["tau_mps2"].is_number());
+}
+
+#[test]
+fn analyze_bad_inputs() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let f = write(dir, "nocol.csv", "veh_id,cam_velocity\n1,3\n");
+    fails_with(&["analyze", &f], &["nocol.csv", "timestamp"]);
+    let f = write(
+        dir,
+        "text.csv",
+        "veh_id,timestamp,cam_velocity\n1,0,3\n2,0,abc\n",
+    );
+    fails_with(
+        &["analyze", &f],
+        &["text.csv", "line 3", "cam_velocity", "abc"],
+    );
+    let f = write(
+        dir,
+        "back.csv",
+        "veh_id,timestamp,cam_velocity\n1,0,3\n2,0,3\n1,1,3\n2,1,3\n1,0.5,3\n",
+    );
+    fails_with(&["analyze", &f], &["back.csv", "goes backwards"]);
+    let f = write(
+        dir,
+        "one.csv",
+        "veh_id,timestamp,cam_velocity\n1,0,3\n1,1,3\n",
+    );
+    fails_with(&["analyze", &f], &["one.csv", "at least 2 vehicles"]);
+    let f = write(
+        dir,
+        "ok.csv",
+        "veh_id,timestamp,cam_velocity\n1,0,3\n2,0,3\n1,1,3\n2,1,3\n",
+    );
+    fails_with(
+        &["analyze", &f, "--intervals", "A=0,B=50"],
+        &["ok.csv", "interval `B`", "no samples"],
+    );
+    fails_with(
+        &["analyze", &f, "--intervals", "A"],
+        &["--intervals", "LABEL=START_S"],
+    );
+    fails_with(
+        &["analyze", &dir.join("none.csv").display().to_string()],
+        &["none.csv", "no such file"],
+    );
+}
+
+#[test]
+fn scenario_list_and_show() {
+    let o = stopgo(&["scenario", "list"]);
+    let out = text(&o).0;
+    for n in [
+        "ring-human-21",
+        "ring-human-22",
+        "sugiyama",
+        "experiment-a",
+        "experiment-b",
+        "experiment-c",
+    ] {
+        assert!(out.contains(n), "{n}");
+    }
+    let d = tempfile::tempdir().unwrap();
+    let shown = stopgo(&["scenario", "show", "experiment-a"]);
+    let toml = text(&shown).0;
+    for k in [
+        "t_s = 126.0",
+        "u_mps = 6.5",
+        "t_s = 463.0",
+        "duration_s = 567.0",
+        "kind = \"follower-stopper\"",
+        "dx0_m",
+        "count = 21",
+    ] {
+        assert!(toml.contains(k), "{k} missing in\n{toml}");
+    }
+    // What show prints runs as a file.
+    let f = write(d.path(), "a.toml", &toml);
+    assert!(stopgo(&["run", &f, "--duration", "30"]).status.success());
+}
+
+#[test]
+fn control_commands() {
+    let o = stopgo(&[
+        "control",
+        "eval",
+        "follower-stopper",
+        "--gap-m",
+        "12.375",
+        "--dv-mps",
+        "-3",
+        "--v-lead-mps",
+        "4",
+        "--u-mps",
+        "7",
+    ]);
+    assert_eq!(text(&o).0.trim(), "5.5");
+    let o = stopgo(&["control", "step-response"]);
+    let out = text(&o).0;
+    assert!(
+        out.contains("h1 (accelerate)") && out.contains("h2 (brake)"),
+        "{out}"
+    );
+    let d = tempfile::tempdir().unwrap();
+    let mut body = String::from("t_s,gap_m,v_av_mps,v_lead_mps,u_mps\n");
+    for k in 0..200 {
+        let t = k as f64 * 0.05;
+        body += &format!("{t},{},6,{},7\n", 20.0 - 0.5 * t, 5.5);
+    }
+    let f = write(d.path(), "rec.csv", &body);
+    for law in ["follower-stopper", "pi-saturation", "trained-human"] {
+        let out = d.path().join(format!("{law}.csv"));
+        let o = stopgo(&[
+            "control",
+            "replay",
+            law,
+            &f,
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.status.success(), "{law}: {}", text(&o).1);
+        let res = std::fs::read_to_string(&out).unwrap();
+        assert!(res.lines().next().unwrap().ends_with(",v_cmd_mps"));
+        assert_eq!(res.lines().count(), 201);
+    }
+    let f2 = write(
+        d.path(),
+        "nou.csv",
+        "t_s,gap_m,v_av_mps,v_lead_mps\n0,10,5,5\n",
+    );
+    fails_with(
+        &[
+            "control",
+            "replay",
+            "follower-stopper",
+            &f2,
+            "--out",
+            &d.path().join("o.csv").display().to_string(),
+        ],
+        &["nou.csv", "u_mps"],
+    );
+    fails_with(
+        &["control", "replay", "magic", &f2, "--out", "o.csv"],
+        &["magic"],
+    );
+}
+
+#[test]
+fn report_prints_the_papers_numbers_beside() {
+    let o = stopgo(&["run", "experiment-a", "--report"]);
+    let out = text(&o).0;
+    assert!(
+        out.contains("| Autonomy 7.50m/s | 292.0 | 292 |")
+            && out.contains("| 3.31 |")
+            && out.contains("Table 5 layout"),
+        "{out}"
+    );
+}

@@ -1,0 +1,247 @@
+//! The AV stack in the engine: the paper's experiments and AV safety.
+
+use proptest::prelude::*;
+use stopgo_core::controllers::{ControllerSpec, PiSaturationParams, SafetyDistance};
+use stopgo_core::metrics::{is_waves_label, AnalyzeOptions, IntervalMetrics};
+use stopgo_core::noise::NoiseSpec;
+use stopgo_core::scenario::EventSpec;
+use stopgo_core::study::{analyze_run, simulate};
+use stopgo_core::{paper, Scenario, Sim};
+
+/// Interval metrics of `name` averaged over seeds 1..=n, by position in the table.
+fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {
+    let base = Scenario::built_in(name).unwrap();
+    let mut acc: Vec<IntervalMetrics> = Vec::new();
+    let mut onsets = Vec::new();
+    let mut count = 0.0;
+    for seed in 1..=n {
+        let mut sc = base.clone();
+        sc.seed = seed;
+        let run = simulate(&sc, &mut |_| {}).unwrap();
+        let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default()).unwrap();
+        onsets.push(a.onset_s);
+        // Only seeds whose waves started before control have the paper's interval layout.
+        if !a.intervals.iter().any(|m| is_waves_label(&m.label)) {
+            continue;
+        }
+        count += 1.0;
+        if acc.is_empty() {
+            acc = a.intervals.clone();
+        } else {
+            for (s, m) in acc.iter_mut().zip(&a.intervals) {
+                s.velocity_std_mps += m.velocity_std_mps;
+                s.fuel_l_per_100km += m.fuel_l_per_100km;
+                s.braking_events_per_veh_km += m.braking_events_per_veh_km;
+                s.throughput_veh_per_h += m.throughput_veh_per_h;
+                s.mean_velocity_mps += m.mean_velocity_mps;
+            }
+        }
+    }
+    for s in acc.iter_mut() {
+        s.velocity_std_mps /= count;
+        s.fuel_l_per_100km /= count;
+        s.braking_events_per_veh_km /= count;
+        s.throughput_veh_per_h /= count;
+        s.mean_velocity_mps /= count;
+    }
+    (acc, onsets)
+}
+
+fn check_experiment(
+    name: &str,
+    exp: &str,
+    control_start_s: f64,
+    check_braking: bool,
+) -> Vec<IntervalMetrics> {
+    let (t, onsets) = mean_tables(name, 10);
+    let before = onsets
+        .iter()
+        .filter(|o| o.is_some_and(|t| t < control_start_s))
+        .count();
+    assert!(
+        before >= 9,
+        "{name}: waves before control in {before}/10 seeds ({onsets:?})"
+    );
+    let ws = t.iter().find(|m| is_waves_label(&m.label)).unwrap();
+    let best = t
+        .iter()
+        .filter(|m| m.label.starts_with("Autonomy") || m.label.starts_with("Control"))
+        .min_by(|a, b| a.velocity_std_mps.total_cmp(&b.velocity_std_mps))
+        .unwrap();
+    assert!(
+        best.velocity_std_mps < 0.5 * ws.velocity_std_mps,
+        "{name}: std {} vs waves {}",
+        best.velocity_std_mps,
+        ws.velocity_std_mps
+    );
+    assert!(
+        best.braking_events_per_veh_km < 0.26 * ws.braking_events_per_veh_km,
+        "{name}: braking {} vs {}",
+        best.braking_events_per_veh_km,
+        ws.braking_events_per_veh_km
+    );
+    assert!(
+        best.fuel_l_per_100km < 0.78 * ws.fuel_l_per_100km,
+        "{name}: fuel {} vs {}",
+        best.fuel_l_per_100km,
+        ws.fuel_l_per_100km
+    );
+    let (pws, _) = paper::waves_and_best(exp).unwrap();
+    let p_std = pws.velocity_std_mps.unwrap();
+    assert!(
+        (ws.velocity_std_mps - p_std).abs() / p_std <= 0.25,
+        "{name}: waves std {} vs paper {p_std}",
+        ws.velocity_std_mps
+    );
+    if check_braking {
+        let p_brake = pws.braking_events_per_veh_km.unwrap();
+        let ratio = ws.braking_events_per_veh_km / p_brake;
+        assert!(
+            (0.5..=2.0).contains(&ratio),
+            "{name}: waves braking {} vs paper {p_brake}",
+            ws.braking_events_per_veh_km
+        );
+    }
+    t
+}
+
+#[test]
+fn experiment_a_reproduces_the_papers_pattern() {
+    let t = check_experiment("experiment-a", "A", 126.0, true);
+    let std_of = |label: &str| {
+        t.iter()
+            .find(|m| m.label == label)
+            .unwrap()
+            .velocity_std_mps
+    };
+    // A set point above the traffic's mean speed brings waves back (8.00 m/s).
+    assert!(std_of("Autonomy 8.00m/s") > 3.0 * std_of("Autonomy 7.00m/s"));
+}
+
+#[test]
+fn experiment_b_reproduces_the_papers_pattern() {
+    check_experiment("experiment-b", "B", 112.0, true);
+}
+
+#[test]
+fn experiment_c_reproduces_the_papers_pattern() {
+    // Braking in C's waves interval is about 2.3x the paper's (docs/calibration.md).
+    check_experiment("experiment-c", "C", 218.0, false);
+}
+
+#[test]
+fn no_av_collision_in_200_seeds_of_each_experiment() {
+    for name in ["experiment-a", "experiment-b", "experiment-c"] {
+        for seed in 1..=200 {
+            let mut sc = Scenario::built_in(name).unwrap();
+            sc.seed = seed;
+            let mut sim = Sim::new(&sc).unwrap();
+            let r = sim.run(None, &mut |_| {});
+            assert!(r.is_ok(), "{name} seed {seed}: {:?}", r.err());
+        }
+    }
+}
+
+#[test]
+fn literal_pi_safety_distance_is_offered_and_differs() {
+    let mut sc = Scenario::built_in("experiment-c").unwrap();
+    sc.events[0].controller = Some(ControllerSpec::PiSaturation(PiSaturationParams {
+        safety_distance: SafetyDistance::Literal,
+        ..Default::default()
+    }));
+    sc.on_collision = stopgo_core::scenario::CollisionPolicy::Continue;
+    let lit = simulate(&sc, &mut |_| {}).unwrap().trajectory;
+    let def = simulate(&Scenario::built_in("experiment-c").unwrap(), &mut |_| {})
+        .unwrap()
+        .trajectory;
+    assert_ne!(lit.velocity_mps, def.velocity_mps);
+}
+
+fn av_scenario(
+    controller: ControllerSpec,
+    seed: u64,
+    sigma: f64,
+    u: f64,
+    start: f64,
+    perturb: f64,
+) -> Scenario {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.seed = seed;
+    sc.duration_s = 240.0;
+    sc.noise = NoiseSpec::OuAccel {
+        sigma_mps2: sigma,
+        tau_s: 5.0,
+    };
+    sc.vehicles.perturbation_m = perturb;
+    sc.events = vec![EventSpec {
+        t_s: start,
+        vehicle: 21,
+        controller: Some(controller),
+        human: false,
+        u_mps: Some(u),
+        u_mph: None,
+        u_source: None,
+        label: None,
+    }];
+    // Humans may touch under strong noise; the property is about the AV's own gap.
+    sc.on_collision = stopgo_core::scenario::CollisionPolicy::Continue;
+    sc
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(40))]
+
+    #[test]
+    fn follower_stopper_av_gap_stays_positive(seed in 0u64..10_000, sigma in 0.0f64..0.6, u in 4.0f64..9.0, start in 0.0f64..150.0, perturb in 0.0f64..3.0) {
+        let sc = av_scenario(ControllerSpec::FollowerStopper(Default::default()), seed, sigma, u, start, perturb);
+        let mut sim = Sim::new(&sc).unwrap();
+        while !sim.finished() {
+            prop_assert!(sim.step(None).is_ok());
+            prop_assert!(sim.gaps_m()[20] > 0.0, "AV gap {} at {} s", sim.gaps_m()[20], sim.time_s());
+        }
+        prop_assert!(sim.collisions().iter().all(|c| c.follower_id != 21), "{:?}", sim.collisions());
+    }
+
+    #[test]
+    fn pi_saturation_av_gap_stays_positive(seed in 0u64..10_000, sigma in 0.0f64..0.6, start in 0.0f64..150.0, perturb in 0.0f64..3.0) {
+        let sc = av_scenario(ControllerSpec::PiSaturation(Default::default()), seed, sigma, 0.0, start, perturb);
+        let mut sim = Sim::new(&sc).unwrap();
+        while !sim.finished() {
+            prop_assert!(sim.step(None).is_ok());
+            prop_assert!(sim.gaps_m()[20] > 0.0, "AV gap {} at {} s", sim.gaps_m()[20], sim.time_s());
+        }
+        prop_assert!(sim.collisions().iter().all(|c| c.follower_id != 21), "{:?}", sim.collisions());
+    }
+}
+
+#[test]
+fn external_controller_is_driven_step_by_step() {
+    let mut sc = Scenario::built_in("ring-human-21").unwrap();
+    sc.duration_s = 60.0;
+    sc.events = vec![EventSpec {
+        t_s: 10.0,
+        vehicle: 21,
+        controller: Some(ControllerSpec::External),
+        human: false,
+        u_mps: None,
+        u_mph: None,
+        u_source: None,
+        label: None,
+    }];
+    let mut sim = Sim::new(&sc).unwrap();
+    while sim.time_s() < 10.0 {
+        sim.step(None).unwrap();
+    }
+    sim.step(None).unwrap();
+    assert_eq!(sim.controller_of(21), "external");
+    while !sim.finished() {
+        sim.set_external_command(21, 3.0).unwrap();
+        sim.step(None).unwrap();
+    }
+    assert!(
+        (sim.speeds_mps()[20] - 3.0).abs() < 0.3,
+        "{}",
+        sim.speeds_mps()[20]
+    );
+    assert!(sim.set_external_command(5, 1.0).is_err());
+}
