@@ -7,8 +7,16 @@ use stopgo_core::noise::NoiseSpec;
 use stopgo_core::{Scenario, Sim};
 
 fn main() {
-    let a: Vec<f64> = std::env::args().skip(1).filter_map(|s| s.parse().ok()).collect();
-    let (n, ring, dur, dt) = (a.first().copied().unwrap_or(2200.0) as usize, a.get(1).copied().unwrap_or(26000.0), a.get(2).copied().unwrap_or(600.0), a.get(3).copied().unwrap_or(0.1));
+    let a: Vec<f64> = std::env::args()
+        .skip(1)
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    let (n, ring, dur, dt) = (
+        a.first().copied().unwrap_or(2200.0) as usize,
+        a.get(1).copied().unwrap_or(26000.0),
+        a.get(2).copied().unwrap_or(600.0),
+        a.get(3).copied().unwrap_or(0.1),
+    );
     let mut sc = Scenario::built_in("ring-human-22").unwrap();
     sc.vehicles.count = n;
     sc.vehicles.fleet = None;
