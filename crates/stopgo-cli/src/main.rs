@@ -81,6 +81,9 @@ enum Command {
         /// Fuel averaging: total fuel over total distance, or the paper's per-sample mean.
         #[arg(long, value_enum, default_value_t = FuelMode::Total)]
         fuel_averaging: FuelMode,
+        /// Model that fills samples without obd_fuel_rate (recorded values are kept).
+        #[arg(long, value_enum, default_value_t = FillModel::VtMicro)]
+        fuel_model: FillModel,
     },
 }
 
@@ -133,6 +136,15 @@ enum OutFormat {
     Markdown,
     Csv,
     Json,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FillModel {
+    VtMicro,
+    CirclesSedan,
+    CirclesSuv,
+    CirclesPickup,
+    None,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -232,6 +244,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             format,
             wave_threshold_mps,
             fuel_averaging,
+            fuel_model,
         } => cmd_analyze(
             &traj,
             ring_length_m,
@@ -240,6 +253,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             format,
             wave_threshold_mps,
             fuel_averaging,
+            fuel_model,
         ),
     }
 }
@@ -353,6 +367,7 @@ fn parse_intervals(s: &str) -> Result<Vec<IntervalStart>> {
     Ok(out)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_analyze(
     traj: &Path,
     ring: Option<f64>,
@@ -361,6 +376,7 @@ fn cmd_analyze(
     format: OutFormat,
     threshold: f64,
     fuel: FuelMode,
+    fill: FillModel,
 ) -> Result<()> {
     if let Some(l) = ring {
         if !(l.is_finite() && l > 0.0) {
@@ -370,7 +386,18 @@ fn cmd_analyze(
     let tr = stopgo_io::read_trajectory(traj)?;
     let src = traj.display().to_string();
     let ring = ring.or(tr.ring_length_m).or(Some(260.0));
-    let panel = Panel::from_trajectory(&tr, &src, ring)?;
+    let mut panel = Panel::from_trajectory(&tr, &src, ring)?;
+    use stopgo_core::fuel::{Circles, CirclesClass, FuelModel, VtMicro};
+    let model: Option<Box<dyn FuelModel>> = match fill {
+        FillModel::VtMicro => Some(Box::new(VtMicro::default())),
+        FillModel::CirclesSedan => Some(Box::new(Circles::new(CirclesClass::MidsizeSedan))),
+        FillModel::CirclesSuv => Some(Box::new(Circles::new(CirclesClass::MidsizeSuv))),
+        FillModel::CirclesPickup => Some(Box::new(Circles::new(CirclesClass::Pickup))),
+        FillModel::None => None,
+    };
+    let filled = model
+        .map(|m| panel.fill_missing_fuel(m.as_ref()))
+        .unwrap_or(0);
     let opts = AnalyzeOptions {
         wave_threshold_mps: threshold,
         end_s,
@@ -395,6 +422,9 @@ fn cmd_analyze(
                 "- braking threshold tau: {:.3} m/s^2 (from `{}`, {:.2}-{:.2} s)",
                 a.tau_mps2, a.tau_interval.0, a.tau_interval.1, a.tau_interval.2
             );
+            if filled > 0 {
+                println!("- fuel samples filled by the model: {filled}");
+            }
             if panel.derived_velocity + panel.derived_accel > 0 {
                 println!(
                     "- derived from cam_distance: {} velocity and {} acceleration samples",

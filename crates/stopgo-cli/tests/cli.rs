@@ -280,6 +280,17 @@ fn analyze_recorded_data_in_three_formats() {
         "{out}"
     );
     assert!(out.contains("derived from cam_distance"), "{out}");
+    // The nan fuel rows are filled by VT-Micro by default, and left out with --fuel-model none.
+    assert!(out.contains("fuel samples filled by the model"), "{out}");
+    let none = stopgo(&[
+        "analyze",
+        &f,
+        "--ring-length-m",
+        "100",
+        "--fuel-model",
+        "none",
+    ]);
+    assert!(!text(&none).0.contains("filled by the model"));
     let csv = stopgo(&[
         "analyze",
         &f,

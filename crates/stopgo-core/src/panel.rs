@@ -191,6 +191,22 @@ impl Panel {
         })
     }
 
+    /// Fills missing fuel samples from `model` at the sample's speed and acceleration;
+    /// returns how many were filled. Samples with recorded fuel are kept.
+    pub fn fill_missing_fuel(&mut self, model: &dyn crate::fuel::FuelModel) -> usize {
+        let mut filled = 0;
+        for vi in 0..self.ids.len() {
+            for j in 0..self.times_s.len() {
+                let (v, a) = (self.velocity_mps[vi][j], self.accel_mps2[vi][j]);
+                if self.fuel_l_per_h[vi][j].is_nan() && v.is_finite() && a.is_finite() {
+                    self.fuel_l_per_h[vi][j] = model.rate_l_per_h(v, a);
+                    filled += 1;
+                }
+            }
+        }
+        filled
+    }
+
     /// Number of vehicles.
     pub fn n_vehicles(&self) -> usize {
         self.ids.len()
