@@ -3,7 +3,7 @@
 use stopgo_core::models::{HumanModelSpec, IdmParams, OvFtlParams};
 use stopgo_core::noise::NoiseSpec;
 use stopgo_core::panel::Panel;
-use stopgo_core::scenario::{Fleet, StartKind};
+use stopgo_core::scenario::StartKind;
 use stopgo_core::stability::{partials, ring_growth_rate};
 use stopgo_core::study::{simulate, Summary};
 use stopgo_core::{Scenario, Sim};
@@ -181,5 +181,4 @@ fn collision_is_reported_with_time_and_vehicles() {
     let run = simulate(&sc, &mut |_| {}).unwrap();
     assert!(!run.outcome.collisions.is_empty());
     assert_eq!(run.outcome.collisions[0].follower_id, 1);
-    let _ = Fleet::Paper;
 }
