@@ -2,22 +2,21 @@
 //! this file parses arguments, calls them and prints.
 
 use anyhow::{anyhow, bail, Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use stopgo_core::controllers::{AvInput, ControllerSpec, FollowerStopperParams};
+use stopgo_core::fuel::{Circles, CirclesClass, FuelModel, VtMicro};
 use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
-use stopgo_core::metrics::{
-    analyze, percent_change, scenario_interval_starts, Analysis, AnalyzeOptions, FuelAveraging,
-    IntervalMetrics, IntervalStart,
-};
-use stopgo_core::panel::Panel;
+use stopgo_core::metrics::{AnalyzeOptions, FuelAveraging, IntervalStart};
 use stopgo_core::scenario::BUILT_INS;
-use stopgo_core::study::{analyze_run, simulate, Summary};
-use stopgo_core::{paper, Scenario};
+use stopgo_core::study::{prepare, simulate, Intervals, Prepared, SimRun};
+use stopgo_core::{Scenario, Trajectory};
+use stopgo_report::figures::{self, FigureInput, FigureKind};
+use stopgo_report::ReportInput;
 
-mod report;
+use stopgo_report::tables as report;
 
 #[derive(Parser)]
 #[command(
@@ -48,6 +47,58 @@ enum Command {
         /// Print the interval table (with the paper's numbers for the built-in experiments).
         #[arg(long)]
         report: bool,
+        /// Also write a report folder here: tables, figures, viewer, index.html.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+    },
+    /// Run a scenario and write a report folder: tables, every figure, the viewer, index.html.
+    Report {
+        /// Built-in scenario name (e.g. experiment-a) or a TOML file.
+        scenario: String,
+        /// The folder to write (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Seed of every random stream (overrides the scenario's).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Simulated time in s (overrides the scenario's).
+        #[arg(long, allow_hyphen_values = true)]
+        duration: Option<f64>,
+        /// Leave the trajectory (trajectory.parquet) out of the folder.
+        #[arg(long)]
+        no_trajectory: bool,
+    },
+    /// Draw the paper's figures (PNG and SVG) from a trajectory file.
+    Plot {
+        /// Trajectory file (.csv or .parquet); not needed for --kind regions.
+        traj: Option<PathBuf>,
+        /// Which figure.
+        #[arg(long, value_enum, default_value_t = PlotKind::All)]
+        kind: PlotKind,
+        /// Output folder (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        data: DataArgs,
+        /// FollowerStopper's boundary intercepts dx0_1,dx0_2,dx0_3 in m (regions figure).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        fs_dx0_m: Option<Vec<f64>>,
+        /// FollowerStopper's deceleration rates d_1,d_2,d_3 in m/s^2 (regions figure).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        fs_d_mps2: Option<Vec<f64>>,
+        /// Desired velocity U the regions figure is shaded for, m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        u_mps: Option<f64>,
+    },
+    /// Write a self-contained HTML page that animates the ring seen from above.
+    View {
+        /// Trajectory file (.csv or .parquet).
+        traj: PathBuf,
+        /// The page to write (.html).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        data: DataArgs,
     },
     /// List or show built-in scenarios.
     Scenario {
@@ -85,6 +136,37 @@ enum Command {
         #[arg(long, value_enum, default_value_t = FillModel::VtMicro)]
         fuel_model: FillModel,
     },
+}
+
+/// How a trajectory file is read and cut into intervals (plot, view).
+#[derive(Args)]
+struct DataArgs {
+    /// Ring circumference in m (default: the file's, else 260).
+    #[arg(long)]
+    ring_length_m: Option<f64>,
+    /// The scenario the file came from (built-in name or TOML): its intervals,
+    /// the paper's numbers and FollowerStopper's parameters.
+    #[arg(long)]
+    scenario: Option<String>,
+    /// Interval starts, e.g. "Exp. start=0,Waves start=79,Autonomy=126".
+    #[arg(long)]
+    intervals: Option<String>,
+    /// Title of the figures (default: the file name).
+    #[arg(long)]
+    title: Option<String>,
+    /// Wave threshold on the instantaneous velocity std, m/s.
+    #[arg(long, default_value_t = 2.5)]
+    wave_threshold_mps: f64,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum PlotKind {
+    Trajectories,
+    Velocity,
+    Std,
+    Regions,
+    Intervals,
+    All,
 }
 
 #[derive(Subcommand)]
@@ -170,7 +252,40 @@ fn dispatch(cli: Cli) -> Result<()> {
             seed,
             duration,
             report,
-        } => cmd_run(&scenario, out.as_deref(), seed, duration, report),
+            plots,
+        } => cmd_run(
+            &scenario,
+            out.as_deref(),
+            seed,
+            duration,
+            report,
+            plots.as_deref(),
+        ),
+        Command::Report {
+            scenario,
+            out,
+            seed,
+            duration,
+            no_trajectory,
+        } => cmd_report(&scenario, &out, seed, duration, !no_trajectory),
+        Command::Plot {
+            traj,
+            kind,
+            out,
+            data,
+            fs_dx0_m,
+            fs_d_mps2,
+            u_mps,
+        } => cmd_plot(
+            traj.as_deref(),
+            kind,
+            &out,
+            &data,
+            fs_dx0_m.as_deref(),
+            fs_d_mps2.as_deref(),
+            u_mps,
+        ),
+        Command::View { traj, out, data } => cmd_view(&traj, &out, &data),
         Command::Scenario {
             action: ScenarioCmd::List,
         } => {
@@ -271,13 +386,8 @@ fn load_scenario(name: &str) -> Result<Scenario> {
     Ok(Scenario::built_in(name)?)
 }
 
-fn cmd_run(
-    name: &str,
-    out: Option<&Path>,
-    seed: Option<u64>,
-    duration: Option<f64>,
-    report: bool,
-) -> Result<()> {
+/// Loads a scenario and applies the seed and duration overrides.
+fn scenario_with(name: &str, seed: Option<u64>, duration: Option<f64>) -> Result<Scenario> {
     let mut sc = load_scenario(name)?;
     if let Some(s) = seed {
         sc.seed = s;
@@ -286,35 +396,117 @@ fn cmd_run(
         sc.duration_s = d;
     }
     sc.validate(name)?;
+    Ok(sc)
+}
+
+/// A progress bar on a terminal, shown only for work that takes over a second.
+struct Progress {
+    start: Instant,
+    terminal: bool,
+    bar: Option<indicatif::ProgressBar>,
+    template: &'static str,
+}
+
+impl Progress {
+    fn new(template: &'static str) -> Self {
+        Progress {
+            start: Instant::now(),
+            terminal: std::io::stderr().is_terminal(),
+            bar: None,
+            template,
+        }
+    }
+
+    /// Reports `done` of `total`, with a message.
+    fn set(&mut self, done: u64, total: u64, msg: &str) {
+        if self.terminal && self.bar.is_none() && self.start.elapsed().as_secs_f64() > 1.0 {
+            let b = indicatif::ProgressBar::new(total);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(self.template)
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            self.bar = Some(b);
+        }
+        if let Some(b) = &self.bar {
+            b.set_length(total);
+            b.set_position(done);
+            b.set_message(msg.to_string());
+        }
+    }
+
+    fn finish(self) {
+        if let Some(b) = self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+/// Simulates a scenario with a progress bar on a terminal.
+fn simulate_with_progress(sc: &Scenario) -> Result<SimRun> {
+    let mut p = Progress::new("{bar:40} {percent:>3}% simulated, eta {eta}");
+    let run = simulate(sc, &mut |f: f64| p.set((f * 1000.0) as u64, 1000, ""))?;
+    p.finish();
+    Ok(run)
+}
+
+/// Prepares a simulated run of `sc` for tables and figures.
+fn prepare_run(sc: &Scenario, run: &SimRun, threshold: f64) -> Result<Prepared> {
+    let opts = AnalyzeOptions {
+        wave_threshold_mps: threshold,
+        ..AnalyzeOptions::default()
+    };
+    Ok(prepare(
+        &run.trajectory,
+        &sc.name,
+        Some(sc.road.length_m()),
+        None,
+        Intervals::Scenario(sc),
+        &opts,
+    )?)
+}
+
+fn write_report(
+    dir: &Path,
+    sc: &Scenario,
+    run: &SimRun,
+    prepared: &Prepared,
+    with_trajectory: bool,
+) -> Result<Vec<PathBuf>> {
+    let input = ReportInput {
+        title: format!("{} (seed {})", sc.name, sc.seed),
+        scenario: Some(sc),
+        trajectory: &run.trajectory,
+        panel: &prepared.panel,
+        analysis: &prepared.analysis,
+        summary: &prepared.summary,
+        wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
+        collisions: Some(run.outcome.collisions.len()),
+        write_trajectory: with_trajectory,
+    };
+    let mut p = Progress::new("{bar:40} {pos}/{len} writing {msg}");
+    let files = stopgo_report::write_report_folder(dir, &input, &mut |name, k, n| {
+        p.set(k as u64, n as u64, name)
+    })?;
+    p.finish();
+    Ok(files)
+}
+
+fn cmd_run(
+    name: &str,
+    out: Option<&Path>,
+    seed: Option<u64>,
+    duration: Option<f64>,
+    report: bool,
+    plots: Option<&Path>,
+) -> Result<()> {
+    let sc = scenario_with(name, seed, duration)?;
     if let Some(o) = out {
         stopgo_io::format_of(o)?;
     }
-    let start = Instant::now();
-    let terminal = std::io::stderr().is_terminal();
-    let mut bar: Option<indicatif::ProgressBar> = None;
-    let mut progress = |f: f64| {
-        if terminal && bar.is_none() && start.elapsed().as_secs_f64() > 1.0 {
-            let b = indicatif::ProgressBar::new(1000);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {percent:>3}% simulated, eta {eta}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            bar = Some(b);
-        }
-        if let Some(b) = &bar {
-            b.set_position((f * 1000.0) as u64);
-        }
-    };
-    let run = simulate(&sc, &mut progress)?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    let panel = Panel::from_trajectory(&run.trajectory, name, Some(sc.road.length_m()))?;
-    let summary = Summary::of(&panel, stopgo_core::metrics::WAVE_THRESHOLD_MPS);
+    let run = simulate_with_progress(&sc)?;
+    let prepared = prepare_run(&sc, &run, stopgo_core::metrics::WAVE_THRESHOLD_MPS)?;
     println!("scenario:          {} (seed {})", sc.name, sc.seed);
-    for l in summary.lines() {
+    for l in prepared.summary.lines() {
         println!("{l}");
     }
     println!("collisions:        {}", run.outcome.collisions.len());
@@ -332,11 +524,39 @@ fn cmd_run(
             run.trajectory.len()
         );
     }
-    if report {
-        let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default())?;
-        println!();
-        print!("{}", report::run_report(&sc, &a));
+    if let Some(dir) = plots {
+        let files = write_report(dir, &sc, &run, &prepared, false)?;
+        println!(
+            "report:            {} ({} files)",
+            dir.join(stopgo_report::folder::INDEX).display(),
+            files.len()
+        );
     }
+    if report {
+        println!();
+        print!("{}", report::run_report(&sc, &prepared.analysis));
+    }
+    Ok(())
+}
+
+fn cmd_report(
+    name: &str,
+    dir: &Path,
+    seed: Option<u64>,
+    duration: Option<f64>,
+    with_trajectory: bool,
+) -> Result<()> {
+    let sc = scenario_with(name, seed, duration)?;
+    let run = simulate_with_progress(&sc)?;
+    let prepared = prepare_run(&sc, &run, stopgo_core::metrics::WAVE_THRESHOLD_MPS)?;
+    let files = write_report(dir, &sc, &run, &prepared, with_trajectory)?;
+    println!(
+        "{}: {} files for {} (seed {})",
+        dir.join(stopgo_report::folder::INDEX).display(),
+        files.len(),
+        sc.name,
+        sc.seed
+    );
     Ok(())
 }
 
@@ -367,6 +587,53 @@ fn parse_intervals(s: &str) -> Result<Vec<IntervalStart>> {
     Ok(out)
 }
 
+fn check_ring(ring: Option<f64>) -> Result<()> {
+    if let Some(l) = ring {
+        if !(l.is_finite() && l > 0.0) {
+            bail!("--ring-length-m must be positive, got {l}");
+        }
+    }
+    Ok(())
+}
+
+fn fill_model(fill: FillModel) -> Option<Box<dyn FuelModel>> {
+    match fill {
+        FillModel::VtMicro => Some(Box::new(VtMicro::default())),
+        FillModel::CirclesSedan => Some(Box::new(Circles::new(CirclesClass::MidsizeSedan))),
+        FillModel::CirclesSuv => Some(Box::new(Circles::new(CirclesClass::MidsizeSuv))),
+        FillModel::CirclesPickup => Some(Box::new(Circles::new(CirclesClass::Pickup))),
+        FillModel::None => None,
+    }
+}
+
+/// Reads a trajectory file and prepares it: the ring length from the option,
+/// the file or 260 m; intervals from `--intervals`, the scenario, or detected.
+fn prepare_file(
+    traj: &Path,
+    ring: Option<f64>,
+    intervals: Option<&str>,
+    scenario: Option<&Scenario>,
+    fill: FillModel,
+    opts: &AnalyzeOptions,
+) -> Result<(Trajectory, Prepared)> {
+    check_ring(ring)?;
+    let given = intervals.map(parse_intervals).transpose()?;
+    let tr = stopgo_io::read_trajectory(traj)?;
+    let src = traj.display().to_string();
+    let ring = ring
+        .or(tr.ring_length_m)
+        .or(scenario.map(|s| s.road.length_m()))
+        .or(Some(260.0));
+    let how = match (&given, scenario) {
+        (Some(g), _) => Intervals::Given(g),
+        (None, Some(sc)) => Intervals::Scenario(sc),
+        (None, None) => Intervals::Detected,
+    };
+    let model = fill_model(fill);
+    let p = prepare(&tr, &src, ring, model.as_deref(), how, opts)?;
+    Ok((tr, p))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn cmd_analyze(
     traj: &Path,
@@ -378,26 +645,6 @@ fn cmd_analyze(
     fuel: FuelMode,
     fill: FillModel,
 ) -> Result<()> {
-    if let Some(l) = ring {
-        if !(l.is_finite() && l > 0.0) {
-            bail!("--ring-length-m must be positive, got {l}");
-        }
-    }
-    let tr = stopgo_io::read_trajectory(traj)?;
-    let src = traj.display().to_string();
-    let ring = ring.or(tr.ring_length_m).or(Some(260.0));
-    let mut panel = Panel::from_trajectory(&tr, &src, ring)?;
-    use stopgo_core::fuel::{Circles, CirclesClass, FuelModel, VtMicro};
-    let model: Option<Box<dyn FuelModel>> = match fill {
-        FillModel::VtMicro => Some(Box::new(VtMicro::default())),
-        FillModel::CirclesSedan => Some(Box::new(Circles::new(CirclesClass::MidsizeSedan))),
-        FillModel::CirclesSuv => Some(Box::new(Circles::new(CirclesClass::MidsizeSuv))),
-        FillModel::CirclesPickup => Some(Box::new(Circles::new(CirclesClass::Pickup))),
-        FillModel::None => None,
-    };
-    let filled = model
-        .map(|m| panel.fill_missing_fuel(m.as_ref()))
-        .unwrap_or(0);
     let opts = AnalyzeOptions {
         wave_threshold_mps: threshold,
         end_s,
@@ -406,12 +653,14 @@ fn cmd_analyze(
             FuelMode::PerSample => FuelAveraging::PerSample,
         },
     };
-    let summary = Summary::of(&panel, threshold);
-    let starts = match intervals {
-        Some(s) => parse_intervals(s)?,
-        None => scenario_interval_starts(&[], summary.onset_s),
-    };
-    let a = analyze(&panel, &starts, &opts).map_err(|e| anyhow!("{src}: {e}"))?;
+    let (_, prepared) = prepare_file(traj, ring, intervals, None, fill, &opts)?;
+    let Prepared {
+        panel,
+        analysis: a,
+        summary,
+        filled_fuel_samples: filled,
+    } = prepared;
+    let src = traj.display().to_string();
     match format {
         OutFormat::Markdown => {
             println!("# {src}\n");
@@ -441,6 +690,174 @@ fn cmd_analyze(
         OutFormat::Csv => print!("{}", report::interval_csv(&a)),
         OutFormat::Json => println!("{}", report::analysis_json(&a, &summary)),
     }
+    Ok(())
+}
+
+/// FollowerStopper's parameters from the options over a base set; the error names the option.
+fn follower_stopper_from(
+    base: FollowerStopperParams,
+    dx0: Option<&[f64]>,
+    d: Option<&[f64]>,
+) -> Result<FollowerStopperParams> {
+    let mut p = base;
+    let three = |name: &str, v: &[f64]| -> Result<[f64; 3]> {
+        <[f64; 3]>::try_from(v).map_err(|_| {
+            anyhow!(
+                "{name}: give three comma-separated numbers, got {}",
+                v.len()
+            )
+        })
+    };
+    if let Some(v) = dx0 {
+        p.dx0_m = three("--fs-dx0-m", v)?;
+    }
+    if let Some(v) = d {
+        p.d_mps2 = three("--fs-d-mps2", v)?;
+    }
+    p.validate().map_err(|(field, msg)| {
+        let opt = if field == "dx0_m" {
+            "--fs-dx0-m"
+        } else {
+            "--fs-d-mps2"
+        };
+        anyhow!("{opt}: {msg}")
+    })?;
+    Ok(p)
+}
+
+fn check_threshold(t: f64) -> Result<()> {
+    if !(t.is_finite() && t > 0.0) {
+        bail!("--wave-threshold-mps must be positive, got {t}");
+    }
+    Ok(())
+}
+
+fn cmd_plot(
+    traj: Option<&Path>,
+    kind: PlotKind,
+    out: &Path,
+    data: &DataArgs,
+    dx0: Option<&[f64]>,
+    d: Option<&[f64]>,
+    u_mps: Option<f64>,
+) -> Result<()> {
+    check_threshold(data.wave_threshold_mps)?;
+    if let Some(u) = u_mps {
+        if !(u.is_finite() && u > 0.0) {
+            bail!("--u-mps must be positive, got {u}");
+        }
+    }
+    let kinds: Vec<FigureKind> = match kind {
+        PlotKind::Trajectories => vec![FigureKind::Trajectories],
+        PlotKind::Velocity => vec![FigureKind::Velocity],
+        PlotKind::Std => vec![FigureKind::Std],
+        PlotKind::Regions => vec![FigureKind::Regions],
+        PlotKind::Intervals => vec![FigureKind::Intervals],
+        PlotKind::All => FigureKind::ALL.to_vec(),
+    };
+    let sc = data.scenario.as_deref().map(load_scenario).transpose()?;
+    let (base_fs, sc_u) = sc
+        .as_ref()
+        .map(figures::follower_stopper_of)
+        .unwrap_or_default();
+    let fs = follower_stopper_from(base_fs, dx0, d)?;
+    let u = u_mps.or(sc_u).unwrap_or(figures::DEFAULT_REGIONS_U_MPS);
+    let opts = AnalyzeOptions {
+        wave_threshold_mps: data.wave_threshold_mps,
+        ..AnalyzeOptions::default()
+    };
+    let prepared = match traj {
+        Some(t) => Some(
+            prepare_file(
+                t,
+                data.ring_length_m,
+                data.intervals.as_deref(),
+                sc.as_ref(),
+                FillModel::VtMicro,
+                &opts,
+            )?
+            .1,
+        ),
+        None if kinds.iter().any(FigureKind::needs_trajectory) => {
+            bail!(
+                "plot: --kind {} needs a trajectory file (only --kind regions draws without one)",
+                kinds
+                    .iter()
+                    .find(|k| k.needs_trajectory())
+                    .map(|k| k.name())
+                    .unwrap_or("all")
+            )
+        }
+        None => None,
+    };
+    let title = data
+        .title
+        .clone()
+        .or_else(|| traj.map(file_title))
+        .unwrap_or_else(|| "FollowerStopper".into());
+    let mut input = match &prepared {
+        Some(p) => FigureInput::for_run(
+            &title,
+            &p.panel,
+            &p.analysis,
+            sc.as_ref(),
+            data.wave_threshold_mps,
+        ),
+        None => FigureInput::regions_only(fs, u),
+    };
+    input.follower_stopper = fs;
+    input.regions_u_mps = u;
+    std::fs::create_dir_all(out)
+        .map_err(|e| anyhow!("{}: cannot create the folder: {e}", out.display()))?;
+    let mut p = Progress::new("{bar:40} {pos}/{len} drawing {msg}");
+    for (k, kind) in kinds.iter().enumerate() {
+        p.set(k as u64, kinds.len() as u64, kind.name());
+        let [png, svg] = figures::write_figure(*kind, &input, out)?;
+        println!("{}\n{}", png.display(), svg.display());
+    }
+    p.finish();
+    Ok(())
+}
+
+/// A title from a file name.
+fn file_title(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}
+
+fn cmd_view(traj: &Path, out: &Path, data: &DataArgs) -> Result<()> {
+    check_threshold(data.wave_threshold_mps)?;
+    let sc = data.scenario.as_deref().map(load_scenario).transpose()?;
+    let opts = AnalyzeOptions {
+        wave_threshold_mps: data.wave_threshold_mps,
+        ..AnalyzeOptions::default()
+    };
+    let (tr, prepared) = prepare_file(
+        traj,
+        data.ring_length_m,
+        data.intervals.as_deref(),
+        sc.as_ref(),
+        FillModel::None,
+        &opts,
+    )?;
+    let title = data.title.clone().unwrap_or_else(|| file_title(traj));
+    let lengths = stopgo_report::viewer::vehicle_lengths_m(&prepared.panel, &tr);
+    let html = stopgo_report::viewer::viewer_html(
+        &prepared.panel,
+        &lengths,
+        &prepared.analysis.inst_std_mps,
+        &title,
+        data.wave_threshold_mps,
+    )
+    .map_err(|e| anyhow!("{}: {e}", traj.display()))?;
+    stopgo_io::write_atomically(out, |w| std::io::Write::write_all(w, html.as_bytes()))?;
+    println!(
+        "{}: {} vehicles, {} frames",
+        out.display(),
+        prepared.panel.n_vehicles(),
+        prepared.panel.times_s.len()
+    );
     Ok(())
 }
 
@@ -538,39 +955,4 @@ fn cmd_replay(law: &str, input: &Path, out: &Path) -> Result<()> {
 
 fn csv_reader(p: &Path) -> Result<csv::Reader<std::fs::File>> {
     csv::Reader::from_path(p).map_err(|e| anyhow!("{}: cannot read: {e}", p.display()))
-}
-
-/// Metrics rows as `(label, values)` for tables.
-pub(crate) fn values(m: &IntervalMetrics) -> [f64; 4] {
-    [
-        m.velocity_std_mps,
-        m.fuel_l_per_100km,
-        m.braking_events_per_veh_km,
-        m.throughput_veh_per_h,
-    ]
-}
-
-/// Table 5's pair for an analysis: the waves interval and the best controlled one.
-pub(crate) fn waves_and_best(a: &Analysis) -> Option<(&IntervalMetrics, &IntervalMetrics)> {
-    let ws = a
-        .intervals
-        .iter()
-        .find(|m| stopgo_core::metrics::is_waves_label(&m.label))?;
-    let ca = a
-        .intervals
-        .iter()
-        .filter(|m| {
-            let l = m.label.to_ascii_lowercase();
-            l.starts_with("autonomy") || l.starts_with("control")
-        })
-        .min_by(|x, y| x.velocity_std_mps.total_cmp(&y.velocity_std_mps))?;
-    Some((ws, ca))
-}
-
-pub(crate) fn pct(from: f64, to: f64) -> f64 {
-    percent_change(from, to)
-}
-
-pub(crate) fn paper_rows(exp: &str) -> Vec<paper::PaperRow> {
-    paper::table(exp)
 }

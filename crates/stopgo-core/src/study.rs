@@ -66,6 +66,59 @@ pub fn analyze_run(sc: &Scenario, tr: &Trajectory, opts: &AnalyzeOptions) -> Res
     analyze(&panel, &starts, opts)
 }
 
+/// A trajectory made ready for metrics, tables and figures.
+#[derive(Debug, Clone)]
+pub struct Prepared {
+    /// The aligned panel (fuel filled where asked).
+    pub panel: Panel,
+    /// The analysis over the intervals.
+    pub analysis: Analysis,
+    /// The short summary.
+    pub summary: Summary,
+    /// How many fuel samples the fill model supplied.
+    pub filled_fuel_samples: usize,
+}
+
+/// Where the intervals of [`prepare`] come from.
+#[derive(Debug, Clone, Copy)]
+pub enum Intervals<'a> {
+    /// Given starts.
+    Given(&'a [IntervalStart]),
+    /// The scenario's intervals or events, with the detected onset.
+    Scenario(&'a Scenario),
+    /// "Exp. start" and the detected onset as "Waves start".
+    Detected,
+}
+
+/// Aligns a trajectory (simulated or recorded), fills missing fuel samples
+/// from `fill` (recorded values are kept), and analyses it over `intervals`.
+/// `source` names the data in errors; `ring_length_m` overrides the file's.
+pub fn prepare(
+    tr: &Trajectory,
+    source: &str,
+    ring_length_m: Option<f64>,
+    fill: Option<&dyn crate::fuel::FuelModel>,
+    intervals: Intervals,
+    opts: &AnalyzeOptions,
+) -> Result<Prepared> {
+    let mut panel = Panel::from_trajectory(tr, source, ring_length_m)?;
+    let filled = fill.map(|m| panel.fill_missing_fuel(m)).unwrap_or(0);
+    let summary = Summary::of(&panel, opts.wave_threshold_mps);
+    let starts = match intervals {
+        Intervals::Given(s) => s.to_vec(),
+        Intervals::Scenario(sc) => run_interval_starts(sc, &panel, opts),
+        Intervals::Detected => scenario_interval_starts(&[], summary.onset_s),
+    };
+    let analysis = analyze(&panel, &starts, opts)
+        .map_err(|e| crate::StopgoError::Invalid(format!("{source}: {e}")))?;
+    Ok(Prepared {
+        panel,
+        analysis,
+        summary,
+        filled_fuel_samples: filled,
+    })
+}
+
 /// The short summary `stopgo run` prints and `stopgo analyze` repeats.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {

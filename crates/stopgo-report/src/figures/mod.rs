@@ -1,0 +1,405 @@
+//! The paper's figures as PNG and SVG, drawn with plotters from a [`Panel`]
+//! and its [`Analysis`]: every figure is one module with one `draw` function
+//! generic over the drawing backend, so the PNG and the SVG are the same drawing.
+
+use crate::{font, ReportError, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use stopgo_core::controllers::FollowerStopperParams;
+use stopgo_core::metrics::Analysis;
+use stopgo_core::panel::Panel;
+use stopgo_core::paper::PaperRow;
+use stopgo_core::trajectory::Role;
+
+mod intervals;
+mod regions;
+mod std_dev;
+mod trajectories;
+mod velocity;
+
+/// Which figure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FigureKind {
+    /// Space-time diagram, position on the ring over time (figures 4a, 5a, 6a).
+    Trajectories,
+    /// Every vehicle's velocity, with interval mean and mean +- std (figures 4b, 5b, 6b).
+    Velocity,
+    /// The instantaneous velocity std with the wave threshold and the onset (figure 7).
+    Std,
+    /// FollowerStopper's regions in the gap / velocity-difference plane (figure 3).
+    Regions,
+    /// Velocity std, fuel, braking and throughput per interval, beside the paper's.
+    Intervals,
+}
+
+impl FigureKind {
+    /// All figures, in the paper's order.
+    pub const ALL: [FigureKind; 5] = [
+        FigureKind::Regions,
+        FigureKind::Trajectories,
+        FigureKind::Velocity,
+        FigureKind::Std,
+        FigureKind::Intervals,
+    ];
+
+    /// The figure's file stem.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FigureKind::Trajectories => "trajectories",
+            FigureKind::Velocity => "velocity",
+            FigureKind::Std => "std",
+            FigureKind::Regions => "regions",
+            FigureKind::Intervals => "intervals",
+        }
+    }
+
+    /// Parses a file stem.
+    pub fn parse(s: &str) -> Option<FigureKind> {
+        Self::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// A one-line caption.
+    pub fn caption(&self) -> &'static str {
+        match self {
+            FigureKind::Trajectories => "Position on the ring over time; the AV in red (paper figures 4a, 5a, 6a).",
+            FigureKind::Velocity => "Velocities, the AV in red; per interval the mean (black dashed) and mean +- one std (blue dashed) (figures 4b, 5b, 6b).",
+            FigureKind::Std => "Instantaneous velocity standard deviation, the 2.5 m/s wave threshold and the onset (figure 7).",
+            FigureKind::Regions => "FollowerStopper's regions, computed by the controller itself (figure 3).",
+            FigureKind::Intervals => "Metrics per interval, simulated beside the paper's where it has them (Tables 2-4).",
+        }
+    }
+
+    /// Size in pixels (width, height).
+    pub fn size_px(&self) -> (u32, u32) {
+        match self {
+            FigureKind::Regions => (1000, 750),
+            FigureKind::Intervals => (1200, 1200),
+            _ => (1200, 600),
+        }
+    }
+
+    /// Whether the figure needs a trajectory (all but the regions).
+    pub fn needs_trajectory(&self) -> bool {
+        !matches!(self, FigureKind::Regions)
+    }
+}
+
+/// What the figures are drawn from.
+#[derive(Debug, Clone)]
+pub struct FigureInput<'a> {
+    /// Title prefix, e.g. the scenario or file name.
+    pub title: String,
+    /// The aligned trajectory (None: only the regions figure can be drawn).
+    pub panel: Option<&'a Panel>,
+    /// Its analysis over the intervals.
+    pub analysis: Option<&'a Analysis>,
+    /// Wave threshold on the instantaneous std, m/s.
+    pub wave_threshold_mps: f64,
+    /// The paper's rows for this experiment (empty for other runs).
+    pub paper: Vec<PaperRow>,
+    /// The paper experiment's letter, for labels.
+    pub paper_experiment: Option<String>,
+    /// FollowerStopper's parameters for the regions figure.
+    pub follower_stopper: FollowerStopperParams,
+    /// The desired velocity U the regions figure shades the command for, m/s.
+    pub regions_u_mps: f64,
+}
+
+impl<'a> FigureInput<'a> {
+    /// Input for the regions figure alone.
+    pub fn regions_only(params: FollowerStopperParams, u_mps: f64) -> Self {
+        FigureInput {
+            title: "FollowerStopper".into(),
+            panel: None,
+            analysis: None,
+            wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
+            paper: vec![],
+            paper_experiment: None,
+            follower_stopper: params,
+            regions_u_mps: u_mps,
+        }
+    }
+
+    pub(crate) fn panel_and_analysis(&self, kind: FigureKind) -> Result<(&'a Panel, &'a Analysis)> {
+        match (self.panel, self.analysis) {
+            (Some(p), Some(a)) => Ok((p, a)),
+            _ => Err(ReportError::Invalid(format!(
+                "figure `{}` needs a trajectory",
+                kind.name()
+            ))),
+        }
+    }
+}
+
+/// An RGB image in memory: `width * height * 3` bytes, row by row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RgbImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixels, RGB.
+    pub pixels: Vec<u8>,
+}
+
+impl RgbImage {
+    /// Encodes as PNG.
+    pub fn to_png(&self) -> Result<Vec<u8>> {
+        let mut out = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut out)
+            .write_image(
+                &self.pixels,
+                self.width,
+                self.height,
+                image::ColorType::Rgb8,
+            )
+            .map_err(|e| ReportError::Invalid(format!("PNG encoding: {e}")))?;
+        Ok(out)
+    }
+}
+
+use image::ImageEncoder;
+
+/// Draws a figure into a bitmap.
+pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> {
+    font::ensure_registered();
+    let (w, h) = kind.size_px();
+    let mut pixels = vec![255u8; (w * h * 3) as usize];
+    {
+        let root =
+            font::TextFix(BitMapBackend::with_buffer(&mut pixels, (w, h))).into_drawing_area();
+        draw(kind, &root, input)?;
+        root.present().map_err(|e| fig_err(kind, e))?;
+    }
+    Ok(RgbImage {
+        width: w,
+        height: h,
+        pixels,
+    })
+}
+
+/// Draws a figure as an SVG document.
+pub fn render_svg(kind: FigureKind, input: &FigureInput) -> Result<String> {
+    font::ensure_registered();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, kind.size_px()).into_drawing_area();
+        draw(kind, &root, input)?;
+        root.present().map_err(|e| fig_err(kind, e))?;
+    }
+    Ok(svg)
+}
+
+/// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
+pub fn write_figure(kind: FigureKind, input: &FigureInput, dir: &Path) -> Result<[PathBuf; 2]> {
+    let png = render_bitmap(kind, input)?.to_png()?;
+    let svg = render_svg(kind, input)?;
+    let p_png = dir.join(format!("{}.png", kind.name()));
+    let p_svg = dir.join(format!("{}.svg", kind.name()));
+    stopgo_io::write_atomically(&p_png, |w| w.write_all(&png))?;
+    stopgo_io::write_atomically(&p_svg, |w| w.write_all(svg.as_bytes()))?;
+    Ok([p_png, p_svg])
+}
+
+fn draw<DB: DrawingBackend>(
+    kind: FigureKind,
+    root: &DrawingArea<DB, Shift>,
+    input: &FigureInput,
+) -> Result<()> {
+    root.fill(&WHITE).map_err(|e| fig_err(kind, e))?;
+    let r = match kind {
+        FigureKind::Trajectories => trajectories::draw(root, input),
+        FigureKind::Velocity => velocity::draw(root, input),
+        FigureKind::Std => std_dev::draw(root, input),
+        FigureKind::Regions => regions::draw(root, input),
+        FigureKind::Intervals => intervals::draw(root, input),
+    };
+    r.map_err(|e| match e {
+        Failure::Report(r) => r,
+        Failure::Draw(m) => ReportError::Figure {
+            figure: kind.name().into(),
+            message: m,
+        },
+    })
+}
+
+/// What a figure's `draw` can fail with.
+pub(crate) enum Failure {
+    Report(ReportError),
+    Draw(String),
+}
+
+impl From<ReportError> for Failure {
+    fn from(e: ReportError) -> Self {
+        Failure::Report(e)
+    }
+}
+
+impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for Failure {
+    fn from(e: DrawingAreaErrorKind<E>) -> Self {
+        Failure::Draw(e.to_string())
+    }
+}
+
+pub(crate) type DrawResult = std::result::Result<(), Failure>;
+
+fn fig_err<E: std::fmt::Display>(kind: FigureKind, e: E) -> ReportError {
+    ReportError::Figure {
+        figure: kind.name().into(),
+        message: e.to_string(),
+    }
+}
+
+/// Grey of the human-driven vehicles.
+pub(crate) const HUMAN_GREY: RGBColor = RGBColor(150, 150, 150);
+/// Red of the AV.
+pub(crate) const AV_RED: RGBColor = RGBColor(220, 0, 0);
+/// Blue of the std bands and simulated bars.
+pub(crate) const BAND_BLUE: RGBColor = RGBColor(30, 80, 220);
+
+/// Text style in the shipped font.
+pub(crate) fn text(size: f64) -> TextStyle<'static> {
+    (font::FAMILY, size).into_font().color(&BLACK)
+}
+
+/// Sample stride that keeps about `target` points per series.
+pub(crate) fn stride(n: usize, target: usize) -> usize {
+    n.div_ceil(target.max(1)).max(1)
+}
+
+/// Vehicle indices with the AVs last, so they are drawn on top.
+pub(crate) fn draw_order(p: &Panel) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..p.n_vehicles()).collect();
+    idx.sort_by_key(|&i| p.roles[i] == Role::Av);
+    idx
+}
+
+/// Time range of a panel.
+pub(crate) fn time_range(p: &Panel) -> (f64, f64) {
+    let t0 = p.times_s.first().copied().unwrap_or(0.0);
+    let t1 = p.times_s.last().copied().unwrap_or(1.0);
+    (t0, if t1 > t0 { t1 } else { t0 + 1.0 })
+}
+
+/// Largest finite value, or `default`.
+pub(crate) fn finite_max<'x>(xs: impl Iterator<Item = &'x f64>, default: f64) -> f64 {
+    let m = xs
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if m.is_finite() {
+        m
+    } else {
+        default
+    }
+}
+
+/// Splits one vehicle's (time, value) series into runs of finite points,
+/// also breaking where `wrap` says two neighbours must not be joined.
+pub(crate) fn segments(
+    t: &[f64],
+    y: &[f64],
+    step: usize,
+    wrap: impl Fn(f64, f64) -> bool,
+) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut prev = f64::NAN;
+    let mut j = 0;
+    while j < y.len() {
+        let v = y[j];
+        if !v.is_finite() || (prev.is_finite() && wrap(prev, v)) {
+            if cur.len() > 1 {
+                out.push(std::mem::take(&mut cur));
+            } else {
+                cur.clear();
+            }
+        }
+        if v.is_finite() {
+            cur.push((t[j], v));
+        }
+        prev = v;
+        j += step;
+    }
+    if cur.len() > 1 {
+        out.push(cur);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_break_at_nan_and_wraps() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let y = [250.0, 255.0, 2.0, 5.0, f64::NAN, 9.0, 10.0];
+        let s = segments(&t, &y, 1, |a, b| b < a - 130.0);
+        assert_eq!(s.len(), 3);
+        assert_eq!(s[0], vec![(0.0, 250.0), (1.0, 255.0)]);
+        assert_eq!(s[1], vec![(2.0, 2.0), (3.0, 5.0)]);
+        assert_eq!(s[2], vec![(5.0, 9.0), (6.0, 10.0)]);
+    }
+
+    #[test]
+    fn stride_keeps_at_most_the_target() {
+        assert_eq!(stride(10, 100), 1);
+        assert_eq!(stride(17010, 4000), 5);
+        assert!(17010 / stride(17010, 4000) <= 4000);
+    }
+
+    #[test]
+    fn kinds_round_trip_their_names() {
+        for k in FigureKind::ALL {
+            assert_eq!(FigureKind::parse(k.name()), Some(k));
+        }
+    }
+}
+
+/// FollowerStopper's parameters and first set point in a scenario: those of
+/// its first FollowerStopper event (or trained human, who runs the same law),
+/// else the paper's defaults.
+pub fn follower_stopper_of(sc: &stopgo_core::Scenario) -> (FollowerStopperParams, Option<f64>) {
+    use stopgo_core::controllers::ControllerSpec;
+    let params = sc.events.iter().find_map(|e| match e.controller {
+        Some(ControllerSpec::FollowerStopper(p)) => Some(p),
+        Some(ControllerSpec::TrainedHuman(p)) => Some(p.regions),
+        _ => None,
+    });
+    let u = sc.events.iter().find_map(|e| e.set_point_mps());
+    (params.unwrap_or_default(), u)
+}
+
+/// Set point the regions figure uses when none is given, m/s.
+pub const DEFAULT_REGIONS_U_MPS: f64 = 7.0;
+
+impl<'a> FigureInput<'a> {
+    /// Input for every figure of a run or recording; `scenario` (where known)
+    /// gives the paper experiment and FollowerStopper's parameters.
+    pub fn for_run(
+        title: &str,
+        panel: &'a Panel,
+        analysis: &'a Analysis,
+        scenario: Option<&stopgo_core::Scenario>,
+        wave_threshold_mps: f64,
+    ) -> Self {
+        let exp = scenario.and_then(|s| s.paper_experiment.clone());
+        let (fs, u) = scenario.map(follower_stopper_of).unwrap_or_default();
+        FigureInput {
+            title: title.to_string(),
+            panel: Some(panel),
+            analysis: Some(analysis),
+            wave_threshold_mps,
+            paper: exp
+                .as_deref()
+                .map(stopgo_core::paper::table)
+                .unwrap_or_default(),
+            paper_experiment: exp,
+            follower_stopper: fs,
+            regions_u_mps: u.unwrap_or(DEFAULT_REGIONS_U_MPS),
+        }
+    }
+}

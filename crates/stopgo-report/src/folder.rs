@@ -1,0 +1,211 @@
+//! A report folder: the interval tables (Markdown, CSV, JSON), every figure
+//! (PNG and SVG), the ring viewer, the trajectory and the scenario, with an
+//! index.html that puts the simulated tables and figures beside the paper's
+//! numbers. The index links only to files that were written.
+
+use crate::figures::{self, FigureInput, FigureKind};
+use crate::tables::{self, html_escape};
+use crate::{viewer, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use stopgo_core::metrics::Analysis;
+use stopgo_core::panel::Panel;
+use stopgo_core::study::Summary;
+use stopgo_core::{Scenario, Trajectory};
+
+/// What a report is made of.
+#[derive(Debug, Clone)]
+pub struct ReportInput<'a> {
+    /// Title, e.g. "experiment-a (seed 1)".
+    pub title: String,
+    /// The scenario that produced the run, where there is one.
+    pub scenario: Option<&'a Scenario>,
+    /// The trajectory.
+    pub trajectory: &'a Trajectory,
+    /// Its panel (fuel filled where needed).
+    pub panel: &'a Panel,
+    /// Its analysis.
+    pub analysis: &'a Analysis,
+    /// Its summary.
+    pub summary: &'a Summary,
+    /// Wave threshold in m/s.
+    pub wave_threshold_mps: f64,
+    /// Number of collisions in a simulated run.
+    pub collisions: Option<usize>,
+    /// Also write the trajectory as trajectory.parquet.
+    pub write_trajectory: bool,
+}
+
+/// Names of the files of a report, relative to its folder.
+pub const INDEX: &str = "index.html";
+/// The viewer's file name.
+pub const VIEWER: &str = "ring.html";
+
+/// Writes the report into `dir` (created if missing); `progress` hears the
+/// name of each file as it is about to be written. Returns the files written.
+pub fn write_report_folder(
+    dir: &Path,
+    r: &ReportInput,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| stopgo_io::IoError::File {
+        path: dir.display().to_string(),
+        message: format!("cannot create the folder: {e}"),
+    })?;
+    let mut written: Vec<String> = Vec::new();
+    let steps = 5
+        + FigureKind::ALL.len()
+        + usize::from(r.write_trajectory)
+        + usize::from(r.scenario.is_some());
+    let mut step = 0;
+    let put = |name: &str, bytes: &[u8], written: &mut Vec<String>| -> Result<()> {
+        stopgo_io::write_atomically(&dir.join(name), |w| w.write_all(bytes))?;
+        written.push(name.to_string());
+        Ok(())
+    };
+    let mut tick = |name: &str| {
+        step += 1;
+        progress(name, step, steps);
+    };
+    let paper_exp = r.scenario.and_then(|s| s.paper_experiment.as_deref());
+
+    tick("tables");
+    let md = match r.scenario {
+        Some(sc) => tables::run_report(sc, r.analysis),
+        None => tables::interval_table(r.analysis),
+    };
+    put("tables.md", md.as_bytes(), &mut written)?;
+    put(
+        "intervals.csv",
+        tables::interval_csv(r.analysis).as_bytes(),
+        &mut written,
+    )?;
+    put(
+        "analysis.json",
+        tables::analysis_json(r.analysis, r.summary).as_bytes(),
+        &mut written,
+    )?;
+    let input = FigureInput::for_run(
+        &r.title,
+        r.panel,
+        r.analysis,
+        r.scenario,
+        r.wave_threshold_mps,
+    );
+    for kind in FigureKind::ALL {
+        tick(kind.name());
+        figures::write_figure(kind, &input, dir)?;
+        written.push(format!("{}.png", kind.name()));
+        written.push(format!("{}.svg", kind.name()));
+    }
+    tick(VIEWER);
+    let lengths = viewer::vehicle_lengths_m(r.panel, r.trajectory);
+    let html = viewer::viewer_html(
+        r.panel,
+        &lengths,
+        &r.analysis.inst_std_mps,
+        &r.title,
+        r.wave_threshold_mps,
+    )?;
+    put(VIEWER, html.as_bytes(), &mut written)?;
+    if r.write_trajectory {
+        tick("trajectory.parquet");
+        stopgo_io::write_trajectory(r.trajectory, &dir.join("trajectory.parquet"))?;
+        written.push("trajectory.parquet".into());
+    }
+    if let Some(sc) = r.scenario {
+        tick("scenario.toml");
+        put("scenario.toml", sc.to_toml().as_bytes(), &mut written)?;
+    }
+    tick(INDEX);
+    let index = index_html(r, paper_exp, &written);
+    put(INDEX, index.as_bytes(), &mut written)?;
+    tick("done");
+    Ok(written.iter().map(|n| dir.join(n)).collect())
+}
+
+/// The index page; `files` are the files written so far (the only ones it links).
+fn index_html(r: &ReportInput, paper_exp: Option<&str>, files: &[String]) -> String {
+    let has = |n: &str| files.iter().any(|f| f == n);
+    let mut s = String::new();
+    s += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
+    s += &format!("<title>{}</title>\n", html_escape(&r.title));
+    s += "<style>body{font-family:\"DejaVu Sans\",Verdana,Arial,sans-serif;margin:24px;max-width:1300px;color:#111}\
+table.metrics{border-collapse:collapse;margin:8px 0 16px 0;font-size:14px}\
+table.metrics th,table.metrics td{border:1px solid #bbb;padding:3px 7px;text-align:right}\
+table.metrics td:first-child{text-align:left}td.paper,th.paper{background:#eee}\
+figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{font-size:14px;color:#333}\
+</style>\n</head>\n<body>\n";
+    s += &format!("<h1>{}</h1>\n", html_escape(&r.title));
+    if let Some(sc) = r.scenario {
+        s += &format!("<p>{}</p>\n", html_escape(&sc.description));
+    }
+    s += "<ul>\n";
+    for l in r.summary.lines() {
+        s += &format!("<li>{}</li>\n", html_escape(l.trim()));
+    }
+    if let Some(c) = r.collisions {
+        s += &format!("<li>collisions: {c}</li>\n");
+    }
+    s += &format!(
+        "<li>braking threshold tau: {:.3} m/s<sup>2</sup></li>\n</ul>\n",
+        r.analysis.tau_mps2
+    );
+    if has(VIEWER) {
+        s += &format!("<p><a href=\"{VIEWER}\">Ring viewer</a>: the run animated, seen from above (paper figure 2).</p>\n");
+    }
+    match paper_exp {
+        Some(e) => s += &format!("<h2>Intervals: simulated beside the paper's Experiment {}</h2>\n<p>Grey columns: the paper's Table {}.</p>\n", html_escape(e), paper_table_number(e)),
+        None => s += "<h2>Intervals</h2>\n",
+    }
+    s += &tables::interval_html(r.analysis, paper_exp);
+    if let Some(c) = tables::comparison_html(r.analysis, paper_exp) {
+        s += "<h2>Waves interval (WS) against the best controlled interval (CA), as in Table 5</h2>\n";
+        s += &c;
+    }
+    s += "<h2>Figures</h2>\n";
+    for kind in FigureKind::ALL {
+        let (png, svg) = (
+            format!("{}.png", kind.name()),
+            format!("{}.svg", kind.name()),
+        );
+        if !has(&png) {
+            continue;
+        }
+        s += &format!(
+            "<figure><img src=\"{png}\" alt=\"{}\"><figcaption>{}",
+            kind.name(),
+            html_escape(kind.caption())
+        );
+        if has(&svg) {
+            s += &format!(" <a href=\"{svg}\">SVG</a>");
+        }
+        s += "</figcaption></figure>\n";
+    }
+    s += "<h2>Files</h2>\n<ul>\n";
+    for (name, what) in [
+        ("tables.md", "interval tables (Markdown)"),
+        ("intervals.csv", "interval metrics (CSV)"),
+        ("analysis.json", "analysis (JSON)"),
+        (
+            "trajectory.parquet",
+            "trajectory in the data set's columns (Parquet)",
+        ),
+        ("scenario.toml", "the scenario, every parameter written out"),
+    ] {
+        if has(name) {
+            s += &format!("<li><a href=\"{name}\">{name}</a>: {what}</li>\n");
+        }
+    }
+    s += "</ul>\n<p>Made by stopgo. Metric definitions: docs/metrics.md.</p>\n</body>\n</html>\n";
+    s
+}
+
+fn paper_table_number(exp: &str) -> &'static str {
+    match exp.to_ascii_uppercase().as_str() {
+        "A" => "2",
+        "B" => "3",
+        "C" => "4",
+        _ => "?",
+    }
+}

@@ -1,0 +1,399 @@
+//! Tables in the paper's layouts (Tables 2-5): Markdown, CSV, JSON and HTML.
+
+use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
+use stopgo_core::paper::{self, PaperRow};
+use stopgo_core::study::Summary;
+use stopgo_core::Scenario;
+
+/// The four metrics of an interval: velocity std, fuel, braking, throughput.
+pub fn values(m: &IntervalMetrics) -> [f64; 4] {
+    [
+        m.velocity_std_mps,
+        m.fuel_l_per_100km,
+        m.braking_events_per_veh_km,
+        m.throughput_veh_per_h,
+    ]
+}
+
+/// The four metrics of a paper row (NaN where the paper gives none).
+pub fn paper_values(r: &PaperRow) -> [f64; 4] {
+    let o = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    [
+        o(r.velocity_std_mps),
+        o(r.fuel_l_per_100km),
+        o(r.braking_events_per_veh_km),
+        o(r.throughput_veh_per_h),
+    ]
+}
+
+/// Names and units of the four metrics, in the order of [`values`].
+pub const METRICS: [(&str, &str); 4] = [
+    ("Velocity st. dev.", "m/s"),
+    ("Fuel consumption", "l/100km"),
+    ("Braking", "events/vehicle/km"),
+    ("Throughput", "veh/hr"),
+];
+
+/// Table 5's pair for an analysis: the waves interval and the best controlled one.
+pub fn waves_and_best(a: &Analysis) -> Option<(&IntervalMetrics, &IntervalMetrics)> {
+    let ws = a.intervals.iter().find(|m| is_waves_label(&m.label))?;
+    let ca = a
+        .intervals
+        .iter()
+        .filter(|m| {
+            let l = m.label.to_ascii_lowercase();
+            l.starts_with("autonomy") || l.starts_with("control")
+        })
+        .min_by(|x, y| x.velocity_std_mps.total_cmp(&y.velocity_std_mps))?;
+    Some((ws, ca))
+}
+
+/// For each simulated interval, the paper row of the same label (each row used once, in order).
+pub fn paper_matches<'p>(a: &Analysis, paper: &'p [PaperRow]) -> Vec<Option<&'p PaperRow>> {
+    let mut used = vec![false; paper.len()];
+    a.intervals
+        .iter()
+        .map(|m| {
+            let k = paper
+                .iter()
+                .enumerate()
+                .position(|(k, r)| !used[k] && r.interval == m.label)?;
+            used[k] = true;
+            Some(&paper[k])
+        })
+        .collect()
+}
+
+fn pct(from: f64, to: f64) -> f64 {
+    percent_change(from, to)
+}
+
+fn paper_rows(exp: &str) -> Vec<PaperRow> {
+    paper::table(exp)
+}
+
+fn f(x: f64, digits: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.digits$}")
+    } else {
+        "-".into()
+    }
+}
+
+/// The interval table in the paper's layout (Tables 2-4).
+pub fn interval_table(a: &Analysis) -> String {
+    let mut s = String::from("| Interval | Time (s) | Velocity st. dev. (m/s) | Fuel consumption (l/100km) | Braking (events/vehicle/km) | Throughput (veh/hr) |\n|---|---|---|---|---|---|\n");
+    for m in &a.intervals {
+        s += &format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            m.label,
+            f(m.start_s, 1),
+            f(m.velocity_std_mps, 2),
+            f(m.fuel_l_per_100km, 1),
+            f(m.braking_events_per_veh_km, 2),
+            f(m.throughput_veh_per_h, 0)
+        );
+    }
+    if let Some(last) = a.intervals.last() {
+        s += &format!("| Exp. end | {} | - | - | - | - |\n", f(last.end_s, 1));
+    }
+    s
+}
+
+/// The comparison in the layout of the paper's Table 5 (WS: waves start, CA: best controlled).
+pub fn comparison_table(a: &Analysis) -> Option<String> {
+    let (ws, ca) = waves_and_best(a)?;
+    let (w, c) = (values(ws), values(ca));
+    let mut s = format!(
+        "Table 5 layout: WS = `{}`, CA = `{}`\n\n",
+        ws.label, ca.label
+    );
+    s += "| Velocity std WS | CA | % | Fuel WS | CA | % | Braking WS | CA | % | Throughput WS | CA | % |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n|";
+    for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
+        s += &format!(
+            " {} | {} | {} |",
+            f(w[k], *d),
+            f(c[k], *d),
+            f(pct(w[k], c[k]), 1)
+        );
+    }
+    s += "\n";
+    Some(s)
+}
+
+/// The interval table as CSV.
+pub fn interval_csv(a: &Analysis) -> String {
+    let mut s = String::from("label,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h\n");
+    let q = |l: &str| {
+        if l.contains(',') || l.contains('"') {
+            format!("\"{}\"", l.replace('"', "\"\""))
+        } else {
+            l.to_string()
+        }
+    };
+    for m in &a.intervals {
+        let n = |x: f64| {
+            if x.is_finite() {
+                format!("{x}")
+            } else {
+                String::new()
+            }
+        };
+        s += &format!(
+            "{},{},{},{},{},{},{},{}\n",
+            q(&m.label),
+            n(m.start_s),
+            n(m.end_s),
+            n(m.mean_velocity_mps),
+            n(m.velocity_std_mps),
+            n(m.fuel_l_per_100km),
+            n(m.braking_events_per_veh_km),
+            n(m.throughput_veh_per_h)
+        );
+    }
+    s
+}
+
+/// The analysis as JSON.
+pub fn analysis_json(a: &Analysis, summary: &Summary) -> String {
+    let num = |x: f64| {
+        if x.is_finite() {
+            serde_json::json!(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let intervals: Vec<serde_json::Value> = a
+        .intervals
+        .iter()
+        .map(|m| {
+            serde_json::json!({
+                "label": m.label,
+                "start_s": num(m.start_s),
+                "end_s": num(m.end_s),
+                "mean_velocity_mps": num(m.mean_velocity_mps),
+                "velocity_std_mps": num(m.velocity_std_mps),
+                "fuel_l_per_100km": num(m.fuel_l_per_100km),
+                "braking_events_per_veh_km": num(m.braking_events_per_veh_km),
+                "throughput_veh_per_h": num(m.throughput_veh_per_h),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "onset_s": a.onset_s,
+        "tau_mps2": num(a.tau_mps2),
+        "mean_velocity_mps": num(summary.mean_speed_mps),
+        "max_inst_std_mps": num(summary.max_inst_std_mps),
+        "vehicles": summary.vehicles,
+        "intervals": intervals,
+    })
+    .to_string()
+}
+
+/// `run --report`: the interval table, with the paper's numbers beside for the built-in experiments.
+pub fn run_report(sc: &Scenario, a: &Analysis) -> String {
+    let paper = sc
+        .paper_experiment
+        .as_deref()
+        .map(paper_rows)
+        .unwrap_or_default();
+    let mut s = String::new();
+    if paper.is_empty() {
+        s += &interval_table(a);
+    } else {
+        s += &format!(
+            "Simulated (sim) beside the paper's Experiment {} (paper)\n\n",
+            sc.paper_experiment.as_deref().unwrap_or("")
+        );
+        s += "| Interval | Time sim (s) | paper | Vel. std sim (m/s) | paper | Fuel sim (l/100km) | paper | Braking sim (/veh/km) | paper | Throughput sim (veh/h) | paper |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+        for (m, p) in a.intervals.iter().zip(paper_matches(a, &paper)) {
+            let o = |x: Option<f64>, d: usize| x.map(|v| f(v, d)).unwrap_or_else(|| "-".into());
+            s += &format!(
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                m.label,
+                f(m.start_s, 1),
+                o(p.map(|r| r.start_s), 0),
+                f(m.velocity_std_mps, 2),
+                o(p.and_then(|r| r.velocity_std_mps), 2),
+                f(m.fuel_l_per_100km, 1),
+                o(p.and_then(|r| r.fuel_l_per_100km), 1),
+                f(m.braking_events_per_veh_km, 2),
+                o(p.and_then(|r| r.braking_events_per_veh_km), 2),
+                f(m.throughput_veh_per_h, 0),
+                o(p.and_then(|r| r.throughput_veh_per_h), 0),
+            );
+        }
+    }
+    if let Some(c) = comparison_table(a) {
+        s += "\n";
+        s += &c;
+    }
+    s += &format!(
+        "\nwave onset: {}; braking threshold tau = {:.3} m/s^2\n",
+        a.onset_s
+            .map(|t| format!("{t:.2} s"))
+            .unwrap_or_else(|| "no wave".into()),
+        a.tau_mps2
+    );
+    s
+}
+
+/// Escapes text for HTML.
+pub fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The interval table as an HTML table, the paper's numbers beside the
+/// simulated ones when `paper_experiment` names one of its experiments.
+pub fn interval_html(a: &Analysis, paper_experiment: Option<&str>) -> String {
+    let paper = paper_experiment.map(paper_rows).unwrap_or_default();
+    let with_paper = !paper.is_empty();
+    let matches = paper_matches(a, &paper);
+    let mut s =
+        String::from("<table class=\"metrics\">\n<thead><tr><th>Interval</th><th>Time (s)</th>");
+    for (name, unit) in METRICS {
+        s += &format!("<th>{name} ({unit})</th>");
+        if with_paper {
+            s += "<th class=\"paper\">paper</th>";
+        }
+    }
+    s += "</tr></thead>\n<tbody>\n";
+    for (m, p) in a.intervals.iter().zip(matches) {
+        s += &format!(
+            "<tr><td>{}</td><td>{}</td>",
+            html_escape(&m.label),
+            f(m.start_s, 1)
+        );
+        let sim = values(m);
+        let pv = p.map(paper_values);
+        for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
+            s += &format!("<td>{}</td>", f(sim[k], *d));
+            if with_paper {
+                s += &format!(
+                    "<td class=\"paper\">{}</td>",
+                    pv.map(|v| f(v[k], *d)).unwrap_or_else(|| "-".into())
+                );
+            }
+        }
+        s += "</tr>\n";
+    }
+    s += "</tbody>\n</table>\n";
+    s
+}
+
+/// Table 5's layout as HTML: the waves interval against the best controlled
+/// one, simulated and (for the paper's experiments) the paper's.
+pub fn comparison_html(a: &Analysis, paper_experiment: Option<&str>) -> Option<String> {
+    let (ws, ca) = waves_and_best(a)?;
+    let mut s = String::from("<table class=\"metrics\">\n<thead><tr><th></th>");
+    for (name, unit) in METRICS {
+        s += &format!("<th>{name} WS ({unit})</th><th>CA</th><th>%</th>");
+    }
+    s += "</tr></thead>\n<tbody>\n";
+    let row = |who: &str, w: [f64; 4], c: [f64; 4]| {
+        let mut r = format!("<tr><td>{who}</td>");
+        for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
+            r += &format!(
+                "<td>{}</td><td>{}</td><td>{}</td>",
+                f(w[k], *d),
+                f(c[k], *d),
+                f(pct(w[k], c[k]), 1)
+            );
+        }
+        r + "</tr>\n"
+    };
+    s += &row(
+        &format!(
+            "simulated (WS = {}, CA = {})",
+            html_escape(&ws.label),
+            html_escape(&ca.label)
+        ),
+        values(ws),
+        values(ca),
+    );
+    if let Some((pw, pc)) = paper_experiment.and_then(paper::waves_and_best) {
+        s += &row(
+            &format!(
+                "paper (WS = {}, CA = {})",
+                html_escape(&pw.interval),
+                html_escape(&pc.interval)
+            ),
+            paper_values(&pw),
+            paper_values(&pc),
+        );
+    }
+    s += "</tbody>\n</table>\n";
+    Some(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stopgo_core::metrics::IntervalMetrics;
+
+    fn interval(label: &str, start_s: f64, std: f64) -> IntervalMetrics {
+        IntervalMetrics {
+            label: label.into(),
+            start_s,
+            end_s: start_s + 10.0,
+            mean_velocity_mps: 6.0,
+            velocity_std_mps: std,
+            fuel_l_per_100km: 10.0,
+            braking_events_per_veh_km: 5.0,
+            throughput_veh_per_h: 1500.0,
+        }
+    }
+
+    fn analysis(labels: &[(&str, f64)]) -> Analysis {
+        Analysis {
+            onset_s: None,
+            tau_mps2: 0.5,
+            tau_interval: ("x".into(), 0.0, 1.0),
+            intervals: labels
+                .iter()
+                .enumerate()
+                .map(|(k, (l, s))| interval(l, k as f64 * 10.0, *s))
+                .collect(),
+            inst_mean_mps: vec![],
+            inst_std_mps: vec![],
+        }
+    }
+
+    #[test]
+    fn paper_rows_match_by_label_once_each_in_order() {
+        let a = analysis(&[
+            ("Exp. start", 1.0),
+            ("Waves start", 2.0),
+            ("Autonomy 7.50m/s", 0.5),
+            ("Autonomy 8.00m/s", 1.0),
+            ("Autonomy 7.50m/s", 0.4),
+            ("Not in paper", 1.0),
+        ]);
+        let paper = paper::table("A");
+        let m = paper_matches(&a, &paper);
+        assert_eq!(m[0].unwrap().interval, "Exp. start");
+        let (first, second) = (m[2].unwrap(), m[4].unwrap());
+        assert_eq!(first.interval, second.interval);
+        assert!(
+            first.start_s < second.start_s,
+            "the repeated label takes the later row"
+        );
+        assert!(m[5].is_none());
+    }
+
+    #[test]
+    fn html_tables_escape_and_carry_paper_columns() {
+        let a = analysis(&[("Waves <start>", 2.0), ("Autonomy x", 0.5)]);
+        let t = interval_html(&a, None);
+        assert!(t.contains("Waves &lt;start&gt;"));
+        assert!(!t.contains("class=\"paper\""));
+        let with = interval_html(&a, Some("A"));
+        assert!(with.contains("class=\"paper\""));
+        let c = comparison_html(&a, Some("A")).unwrap();
+        assert!(c.contains("paper (WS = Waves start"), "{c}");
+        assert!(c.contains("-75.0"), "std 2.0 -> 0.5 is -75 %: {c}");
+    }
+}
