@@ -64,9 +64,9 @@ enum Command {
         /// Simulated time in s (overrides the scenario's).
         #[arg(long, allow_hyphen_values = true)]
         duration: Option<f64>,
-        /// Leave the trajectory (trajectory.parquet) out of the folder.
+        /// Also write the trajectory (trajectory.parquet, about 20 MB for a paper experiment).
         #[arg(long)]
-        no_trajectory: bool,
+        trajectory: bool,
     },
     /// Draw the paper's figures (PNG and SVG) from a trajectory file.
     Plot {
@@ -266,8 +266,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             out,
             seed,
             duration,
-            no_trajectory,
-        } => cmd_report(&scenario, &out, seed, duration, !no_trajectory),
+            trajectory,
+        } => cmd_report(&scenario, &out, seed, duration, trajectory),
         Command::Plot {
             traj,
             kind,

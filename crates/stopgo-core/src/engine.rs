@@ -609,7 +609,7 @@ impl Sim {
         let every = (self.total_steps / 200).max(1);
         while !self.finished() {
             self.step(recorder.as_deref_mut())?;
-            if self.steps % every == 0 {
+            if self.steps.is_multiple_of(every) {
                 progress(self.steps as f64 / self.total_steps as f64);
             }
         }

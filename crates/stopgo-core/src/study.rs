@@ -33,8 +33,24 @@ pub fn simulate(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<SimRun> 
 }
 
 /// The interval starts of a scenario's run: its own intervals, else derived
-/// from its labelled events and the detected wave onset.
+/// from its labelled events and the detected wave onset. Intervals that
+/// start after the data end (a run shortened with `--duration`) are left out.
 pub fn run_interval_starts(
+    sc: &Scenario,
+    panel: &Panel,
+    opts: &AnalyzeOptions,
+) -> Vec<IntervalStart> {
+    let t_end = panel.times_s.last().copied().unwrap_or(0.0);
+    let mut starts = all_run_interval_starts(sc, panel, opts);
+    let first = starts.first().cloned();
+    starts.retain(|s| s.start_s < t_end);
+    if starts.is_empty() {
+        starts.extend(first);
+    }
+    starts
+}
+
+fn all_run_interval_starts(
     sc: &Scenario,
     panel: &Panel,
     opts: &AnalyzeOptions,

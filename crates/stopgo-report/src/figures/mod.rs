@@ -352,6 +352,17 @@ mod tests {
     }
 
     #[test]
+    fn figures_that_need_a_trajectory_refuse_without_one() {
+        let input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
+        for k in FigureKind::ALL {
+            let r = render_bitmap(k, &input);
+            assert_eq!(r.is_ok(), !k.needs_trajectory(), "{}", k.name());
+        }
+        let svg = render_svg(FigureKind::Regions, &input).unwrap();
+        assert!(svg.contains("FollowerStopper regions"));
+    }
+
+    #[test]
     fn kinds_round_trip_their_names() {
         for k in FigureKind::ALL {
             assert_eq!(FigureKind::parse(k.name()), Some(k));

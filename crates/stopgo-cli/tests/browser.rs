@@ -1,0 +1,298 @@
+//! End to end: `stopgo view` writes a page that headless Chromium opens and
+//! animates. The test talks to Chromium over the DevTools protocol on a pipe
+//! (`--remote-debugging-pipe`: fd 3 in, fd 4 out, messages ended by NUL), so
+//! it needs no web server and no WebSocket client.
+//!
+//! Chromium comes from Debian's `chromium` package, which .ci/run installs.
+//! Without it the test fails, unless STOPGO_SKIP_BROWSER_TESTS=1 is set.
+#![cfg(unix)]
+
+use serde_json::{json, Value};
+use std::io::{BufRead, BufReader, Write};
+use std::os::unix::io::AsRawFd;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The driver evaluated in the page.
+const DRIVER: &str = include_str!("browser/drive_viewer.js");
+
+fn chromium() -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("STOPGO_CHROMIUM") {
+        return Some(PathBuf::from(p));
+    }
+    ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.exists())
+}
+
+/// A browser driven over the DevTools protocol.
+struct Browser {
+    child: Child,
+    to_browser: std::io::PipeWriter,
+    from_browser: BufReader<std::io::PipeReader>,
+    next_id: u64,
+    /// Events received while waiting for replies.
+    events: Vec<Value>,
+    done: Arc<AtomicBool>,
+}
+
+impl Browser {
+    fn launch(exe: &Path, profile: &Path) -> Browser {
+        let (cmd_r, cmd_w) = std::io::pipe().expect("pipe");
+        let (res_r, res_w) = std::io::pipe().expect("pipe");
+        let (in_fd, out_fd) = (cmd_r.as_raw_fd(), res_w.as_raw_fd());
+        let mut c = Command::new(exe);
+        c.args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-quic",
+            "--remote-debugging-pipe",
+            "--window-size=1280,900",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg("about:blank")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null());
+        // SAFETY: only async-signal-safe calls (fcntl, dup2) between fork and exec.
+        unsafe {
+            c.pre_exec(move || {
+                // Move both ends above 4 first, so neither dup2 clobbers the other.
+                let a = libc::fcntl(in_fd, libc::F_DUPFD, 10);
+                let b = libc::fcntl(out_fd, libc::F_DUPFD, 10);
+                if a < 0 || b < 0 || libc::dup2(a, 3) < 0 || libc::dup2(b, 4) < 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let child = c.spawn().expect("chromium starts");
+        drop((cmd_r, res_w));
+        // A watchdog: a hung browser is killed, which ends every read with EOF.
+        let done = Arc::new(AtomicBool::new(false));
+        let (pid, flag) = (child.id(), done.clone());
+        std::thread::spawn(move || {
+            let start = Instant::now();
+            while start.elapsed() < Duration::from_secs(90) {
+                if flag.load(Ordering::Relaxed) {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            // SAFETY: kill(2) on the browser's pid.
+            unsafe {
+                libc::kill(pid as i32, libc::SIGKILL);
+            }
+        });
+        Browser {
+            child,
+            to_browser: cmd_w,
+            from_browser: BufReader::new(res_r),
+            next_id: 1,
+            events: Vec::new(),
+            done,
+        }
+    }
+
+    /// Sends a command and waits for its reply; events that arrive meanwhile are kept.
+    fn call(&mut self, session: Option<&str>, method: &str, params: Value) -> Value {
+        let id = self.next_id;
+        self.next_id += 1;
+        let mut msg = json!({"id": id, "method": method, "params": params});
+        if let Some(s) = session {
+            msg["sessionId"] = json!(s);
+        }
+        let mut bytes = msg.to_string().into_bytes();
+        bytes.push(0);
+        self.to_browser
+            .write_all(&bytes)
+            .expect("write to chromium");
+        loop {
+            let mut buf = Vec::new();
+            let n = self
+                .from_browser
+                .read_until(0, &mut buf)
+                .expect("read from chromium");
+            assert!(
+                n > 0,
+                "chromium closed the pipe (crashed or timed out) during {method}"
+            );
+            buf.pop();
+            let v: Value = serde_json::from_slice(&buf).expect("DevTools JSON");
+            if v["id"] == json!(id) {
+                assert!(v.get("error").is_none(), "{method}: {v}");
+                return v["result"].clone();
+            }
+            self.events.push(v);
+        }
+    }
+
+    /// Evaluates an expression in the page (awaiting a promise) and returns its value.
+    fn eval(&mut self, session: &str, expr: &str) -> Value {
+        let r = self.call(
+            Some(session),
+            "Runtime.evaluate",
+            json!({"expression": expr, "awaitPromise": true, "returnByValue": true}),
+        );
+        assert!(r.get("exceptionDetails").is_none(), "{expr}: {r}");
+        r["result"]["value"].clone()
+    }
+
+    /// Script errors reported by the page: exceptions, console.error and error log entries.
+    fn errors(&self) -> Vec<String> {
+        self.events
+            .iter()
+            .filter_map(|e| {
+                let p = &e["params"];
+                match e["method"].as_str()? {
+                    "Runtime.exceptionThrown" => Some(p["exceptionDetails"].to_string()),
+                    "Runtime.consoleAPICalled" if p["type"] == "error" => {
+                        Some(p["args"].to_string())
+                    }
+                    "Log.entryAdded" if p["entry"]["level"] == "error" => {
+                        Some(p["entry"]["text"].to_string())
+                    }
+                    _ => None,
+                }
+            })
+            .collect()
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        self.done.store(true, Ordering::Relaxed);
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn stopgo(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_stopgo"))
+        .args(args)
+        .output()
+        .expect("runs");
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn viewer_animates_in_headless_chromium() {
+    let Some(exe) = chromium() else {
+        if std::env::var_os("STOPGO_SKIP_BROWSER_TESTS").is_some() {
+            eprintln!("skipped: no chromium and STOPGO_SKIP_BROWSER_TESTS is set");
+            return;
+        }
+        panic!("no chromium (install Debian's `chromium`, set STOPGO_CHROMIUM, or set STOPGO_SKIP_BROWSER_TESTS=1)");
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // The size the issue asks to stay smooth: 22 cars, 10 minutes at 30 Hz.
+    let traj = dir.path().join("ring.parquet");
+    let page = dir.path().join("ring.html");
+    stopgo(&[
+        "run",
+        "ring-human-22",
+        "--duration",
+        "600",
+        "--out",
+        traj.to_str().unwrap(),
+    ]);
+    stopgo(&[
+        "view",
+        traj.to_str().unwrap(),
+        "--out",
+        page.to_str().unwrap(),
+    ]);
+    let profile = dir.path().join("profile");
+    std::fs::create_dir_all(&profile).unwrap();
+    let mut b = Browser::launch(&exe, &profile);
+    let target = b.call(None, "Target.createTarget", json!({"url": "about:blank"}));
+    let target_id = target["targetId"].as_str().expect("targetId").to_string();
+    let attached = b.call(
+        None,
+        "Target.attachToTarget",
+        json!({"targetId": target_id, "flatten": true}),
+    );
+    let s = attached["sessionId"]
+        .as_str()
+        .expect("sessionId")
+        .to_string();
+    for m in ["Runtime.enable", "Log.enable", "Page.enable"] {
+        b.call(Some(&s), m, json!({}));
+    }
+    let url = format!("file://{}", page.display());
+    b.call(Some(&s), "Page.navigate", json!({"url": url}));
+    let start = Instant::now();
+    while b.eval(
+        &s,
+        "document.readyState === 'complete' && !!window.stopgoViewer",
+    ) != json!(true)
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the viewer did not load: {:?}",
+            b.errors()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let out = b.eval(&s, DRIVER);
+    eprintln!("viewer in chromium: {out}");
+    let num = |k: &str| {
+        out[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{k} missing: {out}"))
+    };
+    assert_eq!(num("vehicles"), 22.0);
+    assert_eq!(num("frames"), 18001.0, "600 s at 30 Hz");
+    // Cars moved while playing (they start at rest and pull away).
+    assert!(num("t_after_play") > 1.0, "time did not advance: {out}");
+    assert!(
+        num("moved_while_playing") >= 20.0,
+        "cars did not move: {out}"
+    );
+    assert!(
+        num("frames_drawn") > 10.0,
+        "the animation did not run: {out}"
+    );
+    assert_eq!(out["paused"], json!(true));
+    // The slider seeks: the frame, the clock and the cars follow it.
+    assert_eq!(num("frame_after_slider"), num("slider_target"));
+    assert!((num("t_after_slider") - 300.0).abs() < 0.05, "{out}");
+    assert!(
+        out["clock_after_slider"]
+            .as_str()
+            .unwrap()
+            .starts_with("t = 300.0 s"),
+        "{out}"
+    );
+    assert!(num("moved_by_slider") >= 20.0, "{out}");
+    // The speed control: 1 s of playing at 16x covers well over 1 s.
+    assert!(num("advance_at_16x_s") > 4.0, "{out}");
+    let errors = b.errors();
+    assert!(errors.is_empty(), "script errors: {errors:?}");
+    // The error capture itself works: a thrown error is seen.
+    b.eval(
+        &s,
+        "setTimeout(() => { throw new Error('stopgo probe'); }, 0); true",
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    b.eval(&s, "1");
+    let errors = b.errors();
+    assert!(
+        errors.len() == 1 && errors[0].contains("stopgo probe"),
+        "{errors:?}"
+    );
+}
