@@ -357,3 +357,75 @@ fn view_writes_one_self_contained_page() {
     );
     assert!(links(&html).is_empty(), "{:?}", links(&html));
 }
+
+/// A recorded-style file: a simulated run cut down to the data set's own
+/// columns (no role, no ring_position), so positions come from cam_distance.
+fn recorded_style(dir: &Path) -> PathBuf {
+    let sim = dir.join("sim.csv");
+    ok(&[
+        "run",
+        "ring-human-22",
+        "--duration",
+        "90",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    let keep = [
+        "exp_id",
+        "veh_id",
+        "length",
+        "timestamp",
+        "cam_distance",
+        "cam_velocity",
+        "cam_acceleration",
+        "leader_id",
+        "cam_leader_gap",
+        "follower_id",
+        "cam_follower_gap",
+    ];
+    let mut rd = csv::Reader::from_path(&sim).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let idx: Vec<usize> = keep
+        .iter()
+        .map(|k| h.iter().position(|c| c == *k).unwrap())
+        .collect();
+    let out = dir.join("recorded.csv");
+    let mut w = csv::Writer::from_path(&out).unwrap();
+    w.write_record(keep).unwrap();
+    for r in rd.records() {
+        let r = r.unwrap();
+        w.write_record(idx.iter().map(|&i| &r[i])).unwrap();
+    }
+    w.flush().unwrap();
+    out
+}
+
+#[test]
+fn recorded_files_without_stopgo_columns_plot_and_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = recorded_style(dir.path());
+    let figs = dir.path().join("figs");
+    ok(&[
+        "plot",
+        rec.to_str().unwrap(),
+        "--out",
+        figs.to_str().unwrap(),
+        "--ring-length-m",
+        "260",
+    ]);
+    for (name, w, h) in SIZES {
+        let img = png(&figs.join(format!("{name}.png")));
+        assert_eq!((img.width, img.height), (w, h));
+        assert!(img.variance() > 100.0, "{name}");
+    }
+    let page = dir.path().join("ring.html");
+    let printed = ok(&[
+        "view",
+        rec.to_str().unwrap(),
+        "--out",
+        page.to_str().unwrap(),
+        "--ring-length-m",
+        "260",
+    ]);
+    assert!(printed.contains("22 vehicles, 2701 frames"), "{printed}");
+}

@@ -671,7 +671,7 @@ impl Sim {
                     veh_id: self.ids[i],
                     length_m: self.len_m[i],
                     timestamp_s: tick_t,
-                    distance_m: self.xs_scratch[i] - self.x0_m[i],
+                    distance_m: self.xs_scratch[i],
                     velocity_mps: v,
                     acceleration_mps2: a,
                     leader_id: l.map(|l| self.ids[l]),

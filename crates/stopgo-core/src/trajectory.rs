@@ -61,7 +61,8 @@ pub struct Trajectory {
     pub length_m: Vec<f64>,
     /// Time in s.
     pub timestamp_s: Vec<f64>,
-    /// Distance travelled since the start in m (cam_distance).
+    /// Distance travelled from the ring's origin in m, unwrapped (cam_distance): vehicles start at
+    /// different values, as in the data set.
     pub distance_m: Vec<f64>,
     /// Speed in m/s.
     pub velocity_mps: Vec<f64>,
@@ -195,7 +196,7 @@ pub struct Row {
     pub length_m: f64,
     /// Time in s.
     pub timestamp_s: f64,
-    /// Distance travelled in m.
+    /// Distance from the ring's origin in m, unwrapped (cam_distance).
     pub distance_m: f64,
     /// Speed in m/s.
     pub velocity_mps: f64,

@@ -182,3 +182,26 @@ fn collision_is_reported_with_time_and_vehicles() {
     assert!(!run.outcome.collisions.is_empty());
     assert_eq!(run.outcome.collisions[0].follower_id, 1);
 }
+
+#[test]
+fn cam_distance_is_measured_from_the_ring_origin_as_in_the_data_set() {
+    let sc = Scenario::built_in("ring-human-22").unwrap();
+    let mut sc = sc;
+    sc.duration_s = 120.0;
+    let tr = simulate(&sc, &mut |_| {}).unwrap().trajectory;
+    let ring = sc.road.length_m();
+    let starts: Vec<f64> = (0..22).map(|k| tr.distance_m[k]).collect();
+    let mut distinct = starts.clone();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    assert_eq!(distinct.len(), 22, "vehicles start at different values");
+    for k in 0..tr.len() {
+        let wrapped = tr.distance_m[k].rem_euclid(ring);
+        let d = (wrapped - tr.position_m[k]).abs();
+        assert!(
+            d < 1e-6 || (ring - d) < 1e-6,
+            "row {k}: {wrapped} vs {}",
+            tr.position_m[k]
+        );
+    }
+}
