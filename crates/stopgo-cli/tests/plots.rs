@@ -370,19 +370,10 @@ fn recorded_style(dir: &Path) -> PathBuf {
         "--out",
         sim.to_str().unwrap(),
     ]);
-    let keep = [
-        "exp_id",
-        "veh_id",
-        "length",
-        "timestamp",
-        "cam_distance",
-        "cam_velocity",
-        "cam_acceleration",
-        "leader_id",
-        "cam_leader_gap",
-        "follower_id",
-        "cam_follower_gap",
-    ];
+    // The data set's own columns come first in stopgo's files; the last four are stopgo's.
+    let cols = &stopgo_core::trajectory::COLUMNS;
+    let keep = &cols[..cols.len() - 4];
+    assert_eq!(keep.last(), Some(&"obd_fuel_rate"));
     let mut rd = csv::Reader::from_path(&sim).unwrap();
     let h = rd.headers().unwrap().clone();
     let idx: Vec<usize> = keep

@@ -2,7 +2,7 @@
 //! interval, the simulated value beside the paper's where the paper has the
 //! interval (Tables 2-4).
 
-use super::{text, DrawResult, FigureInput, FigureKind, BAND_BLUE, HUMAN_GREY};
+use super::{draw_legend, text, DrawResult, FigureInput, FigureKind, BAND_BLUE, HUMAN_GREY};
 use crate::tables::{paper_matches, paper_values, values, METRICS};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -127,13 +127,7 @@ pub(super) fn draw<DB: DrawingBackend>(
                         Rectangle::new([(x, y - 6), (x + 14, y + 6)], HUMAN_GREY.filled())
                     });
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(text(14.0))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()?;
+            draw_legend(&mut chart, 14.0)?;
         }
     }
     Ok(())

@@ -3,6 +3,7 @@
 //! generic over the drawing backend, so the PNG and the SVG are the same drawing.
 
 use crate::{font, ReportError, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::io::Write;
@@ -262,6 +263,53 @@ pub(crate) const BAND_BLUE: RGBColor = RGBColor(30, 80, 220);
 /// Text style in the shipped font.
 pub(crate) fn text(size: f64) -> TextStyle<'static> {
     (font::FAMILY, size).into_font().color(&BLACK)
+}
+
+/// A chart with the data's coordinates in f64 on both axes.
+pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A chart over time (x, s) from 0 to `y_max` with the figures' common frame:
+/// title, axis labels with units, tick labels with `y_digits` decimals.
+pub(crate) fn time_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: String,
+    (t0, t1): (f64, f64),
+    y_max: f64,
+    y_desc: &str,
+    y_digits: usize,
+) -> std::result::Result<Chart<'a, DB>, Failure> {
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, text(24.0))
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1, 0.0..y_max)?;
+    chart
+        .configure_mesh()
+        .x_desc("Time (s)")
+        .y_desc(y_desc)
+        .axis_desc_style(text(18.0))
+        .label_style(text(15.0))
+        .light_line_style(WHITE.mix(0.0))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .y_label_formatter(&|y| format!("{y:.y_digits$}"))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The series labels in a framed box at the upper right.
+pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    size: f64,
+) -> DrawResult {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(text(size))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    Ok(())
 }
 
 /// Sample stride that keeps about `target` points per series.

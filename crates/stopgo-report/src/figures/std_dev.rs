@@ -1,7 +1,10 @@
 //! The instantaneous velocity standard deviation over time, the wave
 //! threshold (2.5 m/s) as a red dashed line and the detected onset (figure 7).
 
-use super::{finite_max, segments, text, time_range, DrawResult, FigureInput, FigureKind, AV_RED};
+use super::{
+    draw_legend, finite_max, segments, time_chart, time_range, DrawResult, FigureInput, FigureKind,
+    AV_RED,
+};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -13,25 +16,14 @@ pub(super) fn draw<DB: DrawingBackend>(
     let (t0, t1) = time_range(p);
     let thr = input.wave_threshold_mps;
     let y_max = (finite_max(a.inst_std_mps.iter(), thr).max(thr) * 1.15).max(0.5);
-    let mut chart = ChartBuilder::on(root)
-        .caption(
-            format!("{}: instantaneous velocity standard deviation", input.title),
-            text(24.0),
-        )
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, 0.0..y_max)?;
-    chart
-        .configure_mesh()
-        .x_desc("Time (s)")
-        .y_desc("Velocity st. dev. (m/s)")
-        .axis_desc_style(text(18.0))
-        .label_style(text(15.0))
-        .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.1}"))
-        .draw()?;
+    let mut chart = time_chart(
+        root,
+        format!("{}: instantaneous velocity standard deviation", input.title),
+        (t0, t1),
+        y_max,
+        "Velocity st. dev. (m/s)",
+        1,
+    )?;
     let mut first = true;
     for seg in segments(&p.times_s, &a.inst_std_mps, 1, |_, _| false) {
         let s = chart.draw_series(LineSeries::new(seg, BLACK.stroke_width(2)))?;
@@ -79,12 +71,6 @@ pub(super) fn draw<DB: DrawingBackend>(
                 onset_color.stroke_width(2),
             )
         });
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(text(15.0))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    draw_legend(&mut chart, 15.0)?;
     Ok(())
 }

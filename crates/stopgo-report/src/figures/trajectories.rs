@@ -2,8 +2,8 @@
 //! the AV in red and the others in grey (paper figures 4a, 5a, 6a).
 
 use super::{
-    draw_order, segments, stride, text, time_range, DrawResult, FigureInput, FigureKind, AV_RED,
-    HUMAN_GREY,
+    draw_legend, draw_order, segments, stride, time_chart, time_range, DrawResult, FigureInput,
+    FigureKind, AV_RED, HUMAN_GREY,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -18,22 +18,14 @@ pub(super) fn draw<DB: DrawingBackend>(
         .ring_length_m
         .unwrap_or_else(|| super::finite_max(p.position_m.iter().flatten(), 260.0));
     let (t0, t1) = time_range(p);
-    let mut chart = ChartBuilder::on(root)
-        .caption(format!("{}: vehicle trajectories", input.title), text(24.0))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(t0..t1, 0.0..ring)?;
-    chart
-        .configure_mesh()
-        .x_desc("Time (s)")
-        .y_desc("Position on the ring (m)")
-        .axis_desc_style(text(18.0))
-        .label_style(text(15.0))
-        .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.0}"))
-        .draw()?;
+    let mut chart = time_chart(
+        root,
+        format!("{}: vehicle trajectories", input.title),
+        (t0, t1),
+        ring,
+        "Position on the ring (m)",
+        0,
+    )?;
     let step = stride(p.times_s.len(), 3000);
     for i in draw_order(p) {
         let av = p.roles[i] == Role::Av;
@@ -65,13 +57,7 @@ pub(super) fn draw<DB: DrawingBackend>(
             .legend(|(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], HUMAN_GREY.stroke_width(2))
             });
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(text(15.0))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()?;
+        draw_legend(&mut chart, 15.0)?;
     }
     Ok(())
 }

@@ -3,8 +3,8 @@
 //! deviation (blue dashed) (paper figures 4b, 5b, 6b).
 
 use super::{
-    draw_order, finite_max, segments, stride, text, time_range, DrawResult, FigureInput,
-    FigureKind, AV_RED, BAND_BLUE, HUMAN_GREY,
+    draw_order, finite_max, segments, stride, text, time_chart, time_range, DrawResult,
+    FigureInput, FigureKind, AV_RED, BAND_BLUE, HUMAN_GREY,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -19,22 +19,14 @@ pub(super) fn draw<DB: DrawingBackend>(
     let v_top = finite_max(p.velocity_mps.iter().flatten(), 10.0).max(1.0);
     // Head room for the interval labels, in two staggered rows.
     let v_max = v_top * 1.22;
-    let mut chart = ChartBuilder::on(root)
-        .caption(format!("{}: velocities", input.title), text(24.0))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1, 0.0..v_max)?;
-    chart
-        .configure_mesh()
-        .x_desc("Time (s)")
-        .y_desc("Velocity (m/s)")
-        .axis_desc_style(text(18.0))
-        .label_style(text(15.0))
-        .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.0}"))
-        .draw()?;
+    let mut chart = time_chart(
+        root,
+        format!("{}: velocities", input.title),
+        (t0, t1),
+        v_max,
+        "Velocity (m/s)",
+        0,
+    )?;
     let step = stride(p.times_s.len(), 3000);
     for i in draw_order(p) {
         let style = if p.roles[i] == Role::Av {
