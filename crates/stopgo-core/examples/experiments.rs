@@ -9,7 +9,7 @@ fn main() {
     let name = args.get(1).map(String::as_str).unwrap_or("experiment-a");
     let seeds: u64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(5);
     let mut base = Scenario::built_in(name).unwrap();
-    // Calibration overrides for studies: ALPHA, VM, BETA, SIGMA, TAU, AMAX.
+    // Calibration overrides for studies: ALPHA, VM, BETA, D0, DSTAR, SIGMA, TAU, AMAX, HET.
     let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
     if let stopgo_core::models::HumanModelSpec::OvFtl(p) = &mut base.human.model {
         if let Some(x) = env("ALPHA") {
@@ -20,6 +20,12 @@ fn main() {
         }
         if let Some(x) = env("BETA") {
             p.beta_m2_per_s = x;
+        }
+        if let Some(x) = env("D0") {
+            p.d0_m = x;
+        }
+        if let Some(x) = env("DSTAR") {
+            p.d_star = x;
         }
     }
     if let stopgo_core::noise::NoiseSpec::OuAccel { sigma_mps2, tau_s } = &mut base.noise {
@@ -50,7 +56,16 @@ fn main() {
         };
         let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default()).unwrap();
         onsets.push(a.onset_s.unwrap_or(f64::NAN));
+        let mut seen: Vec<String> = Vec::new();
         for m in &a.intervals {
+            // Repeated labels (A's two 7.50 m/s intervals) stay apart: "label #2".
+            let n = seen.iter().filter(|l| **l == m.label).count();
+            seen.push(m.label.clone());
+            let key = if n == 0 {
+                m.label.clone()
+            } else {
+                format!("{} #{}", m.label, n + 1)
+            };
             let vals = [
                 m.start_s,
                 m.mean_velocity_mps,
@@ -59,14 +74,14 @@ fn main() {
                 m.braking_events_per_veh_km,
                 m.throughput_veh_per_h,
             ];
-            match sums.iter_mut().find(|(l, _, _)| *l == m.label) {
+            match sums.iter_mut().find(|(l, _, _)| *l == key) {
                 Some((_, s, k)) => {
                     for i in 0..6 {
                         s[i] += vals[i];
                     }
                     *k += 1;
                 }
-                None => sums.push((m.label.clone(), vals, 1)),
+                None => sums.push((key, vals, 1)),
             }
         }
     }

@@ -47,12 +47,7 @@ fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {
     (acc, onsets)
 }
 
-fn check_experiment(
-    name: &str,
-    exp: &str,
-    control_start_s: f64,
-    check_braking: bool,
-) -> Vec<IntervalMetrics> {
+fn check_experiment(name: &str, exp: &str, control_start_s: f64) -> Vec<IntervalMetrics> {
     let (t, onsets) = mean_tables(name, 10);
     let before = onsets
         .iter()
@@ -93,21 +88,19 @@ fn check_experiment(
         "{name}: waves std {} vs paper {p_std}",
         ws.velocity_std_mps
     );
-    if check_braking {
-        let p_brake = pws.braking_events_per_veh_km.unwrap();
-        let ratio = ws.braking_events_per_veh_km / p_brake;
-        assert!(
-            (0.5..=2.0).contains(&ratio),
-            "{name}: waves braking {} vs paper {p_brake}",
-            ws.braking_events_per_veh_km
-        );
-    }
+    let p_brake = pws.braking_events_per_veh_km.unwrap();
+    let ratio = ws.braking_events_per_veh_km / p_brake;
+    assert!(
+        (0.5..=2.0).contains(&ratio),
+        "{name}: waves braking {} vs paper {p_brake}",
+        ws.braking_events_per_veh_km
+    );
     t
 }
 
 #[test]
 fn experiment_a_reproduces_the_papers_pattern() {
-    let t = check_experiment("experiment-a", "A", 126.0, true);
+    let t = check_experiment("experiment-a", "A", 126.0);
     let std_of = |label: &str| {
         t.iter()
             .find(|m| m.label == label)
@@ -120,13 +113,12 @@ fn experiment_a_reproduces_the_papers_pattern() {
 
 #[test]
 fn experiment_b_reproduces_the_papers_pattern() {
-    check_experiment("experiment-b", "B", 112.0, true);
+    check_experiment("experiment-b", "B", 112.0);
 }
 
 #[test]
 fn experiment_c_reproduces_the_papers_pattern() {
-    // Braking in C's waves interval is about 2.3x the paper's (docs/calibration.md).
-    check_experiment("experiment-c", "C", 218.0, false);
+    check_experiment("experiment-c", "C", 218.0);
 }
 
 #[test]

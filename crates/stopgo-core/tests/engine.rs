@@ -40,8 +40,10 @@ fn uniform_ring_stays_at_equilibrium_for_ovftl_and_idm() {
                 worst = worst.max((v - v_eq).abs());
             }
         }
+        // The default ring is linearly unstable: it amplifies round-off (about 1e-16)
+        // over 600 s, but a real forcing would show as a drift of cm/s.
         assert!(
-            worst < 1e-9,
+            worst < 1e-6,
             "{} drifted {worst} m/s from {v_eq}",
             model.name()
         );

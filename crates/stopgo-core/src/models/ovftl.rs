@@ -35,12 +35,12 @@ impl OvFtlParams {
         d_star: 2.8150,
     };
 
-    /// stopgo's default: the Arizona fit with Vm raised to 10.5 m/s, alpha to 2.0 1/s and
-    /// beta to 25 m^2/s, so that the simulated traffic sustains the paper's speeds and wave
-    /// amplitudes (docs/calibration.md).
+    /// stopgo's default: the Arizona fit with Vm raised to 10.5 m/s, alpha to 1.0 1/s and
+    /// beta to 35 m^2/s, so that the simulated traffic sustains the paper's speeds, wave
+    /// amplitudes and braking rates in all three experiments (docs/calibration.md).
     pub const STOPGO_RING: OvFtlParams = OvFtlParams {
-        alpha_per_s: 2.0,
-        beta_m2_per_s: 25.0,
+        alpha_per_s: 1.0,
+        beta_m2_per_s: 35.0,
         vm_mps: 10.5,
         d0_m: 2.2146,
         d_star: 2.815,
