@@ -254,7 +254,7 @@ fn fig_err<E: std::fmt::Display>(kind: FigureKind, e: E) -> ReportError {
 }
 
 /// Grey of the human-driven vehicles.
-pub(crate) const HUMAN_GREY: RGBColor = RGBColor(150, 150, 150);
+pub(crate) const HUMAN_GREY: RGBColor = RGBColor(165, 165, 165);
 /// Red of the AV.
 pub(crate) const AV_RED: RGBColor = RGBColor(220, 0, 0);
 /// Blue of the std bands and simulated bars.

@@ -32,7 +32,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         let style = if av {
             AV_RED.stroke_width(2)
         } else {
-            HUMAN_GREY.mix(0.7).stroke_width(1)
+            HUMAN_GREY.stroke_width(1)
         };
         for seg in segments(&p.times_s, &p.position_m[i], step, |a, b| {
             (b - a).abs() > 0.5 * ring

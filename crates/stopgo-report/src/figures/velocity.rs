@@ -32,7 +32,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         let style = if p.roles[i] == Role::Av {
             AV_RED.stroke_width(2)
         } else {
-            HUMAN_GREY.mix(0.8).stroke_width(1)
+            HUMAN_GREY.stroke_width(1)
         };
         for seg in segments(&p.times_s, &p.velocity_mps[i], step, |_, _| false) {
             chart.draw_series(LineSeries::new(seg, style))?;
