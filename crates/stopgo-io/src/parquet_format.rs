@@ -1,11 +1,8 @@
 //! Parquet trajectories (Arrow record batches, snappy-compressed).
 
 use crate::{role_or_human, IoError, Result, REQUIRED_COLUMNS};
-use arrow_array::{
-    Array, ArrayRef, Float32Array, Float64Array, Int32Array, Int64Array, RecordBatch, StringArray,
-    UInt32Array,
-};
-use arrow_schema::{Field, Schema};
+use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array};
+use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
@@ -78,57 +75,13 @@ pub fn write(batch: &RecordBatch, w: &mut (impl Write + Send)) -> std::io::Resul
 }
 
 fn as_f64(path: &Path, name: &str, a: &dyn Array) -> Result<Vec<f64>> {
-    let any = a.as_any();
-    let out: Vec<f64> = if let Some(x) = any.downcast_ref::<Float64Array>() {
-        (0..x.len())
-            .map(|i| if x.is_null(i) { f64::NAN } else { x.value(i) })
-            .collect()
-    } else if let Some(x) = any.downcast_ref::<Float32Array>() {
-        (0..x.len())
+    // Text columns (the data set's CSVs converted as they are) hold "nan" and numbers.
+    if let Some(x) = a.as_any().downcast_ref::<StringArray>() {
+        return (0..x.len())
             .map(|i| {
                 if x.is_null(i) {
-                    f64::NAN
-                } else {
-                    x.value(i) as f64
+                    return Ok(f64::NAN);
                 }
-            })
-            .collect()
-    } else if let Some(x) = any.downcast_ref::<Int64Array>() {
-        (0..x.len())
-            .map(|i| {
-                if x.is_null(i) {
-                    f64::NAN
-                } else {
-                    x.value(i) as f64
-                }
-            })
-            .collect()
-    } else if let Some(x) = any.downcast_ref::<Int32Array>() {
-        (0..x.len())
-            .map(|i| {
-                if x.is_null(i) {
-                    f64::NAN
-                } else {
-                    x.value(i) as f64
-                }
-            })
-            .collect()
-    } else if let Some(x) = any.downcast_ref::<UInt32Array>() {
-        (0..x.len())
-            .map(|i| {
-                if x.is_null(i) {
-                    f64::NAN
-                } else {
-                    x.value(i) as f64
-                }
-            })
-            .collect()
-    } else if let Some(x) = any.downcast_ref::<StringArray>() {
-        let mut v = Vec::with_capacity(x.len());
-        for i in 0..x.len() {
-            v.push(if x.is_null(i) {
-                f64::NAN
-            } else {
                 crate::parse_num(x.value(i)).ok_or_else(|| {
                     IoError::at(
                         path,
@@ -138,11 +91,11 @@ fn as_f64(path: &Path, name: &str, a: &dyn Array) -> Result<Vec<f64>> {
                             x.value(i)
                         ),
                     )
-                })?
-            });
-        }
-        v
-    } else {
+                })
+            })
+            .collect();
+    }
+    if !a.data_type().is_numeric() {
         return Err(IoError::at(
             path,
             format!(
@@ -150,8 +103,16 @@ fn as_f64(path: &Path, name: &str, a: &dyn Array) -> Result<Vec<f64>> {
                 a.data_type()
             ),
         ));
-    };
-    Ok(out)
+    }
+    let cast = arrow_cast::cast(a, &DataType::Float64)
+        .map_err(|e| IoError::at(path, format!("column `{name}`: {e}")))?;
+    let x = cast
+        .as_any()
+        .downcast_ref::<Float64Array>()
+        .ok_or_else(|| IoError::at(path, format!("column `{name}`: cast to f64 failed")))?;
+    Ok((0..x.len())
+        .map(|i| if x.is_null(i) { f64::NAN } else { x.value(i) })
+        .collect())
 }
 
 fn as_str(a: &dyn Array) -> Vec<String> {
@@ -253,4 +214,79 @@ pub fn read(path: &Path) -> Result<Trajectory> {
         }
     }
     Ok(tr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::{Float32Array, Int32Array, Int64Array};
+
+    fn file_with(dir: &Path, cols: Vec<(&str, ArrayRef)>) -> std::path::PathBuf {
+        let fields: Vec<Field> = cols
+            .iter()
+            .map(|(n, c)| Field::new(*n, c.data_type().clone(), true))
+            .collect();
+        let batch = RecordBatch::try_new(
+            Arc::new(Schema::new(fields)),
+            cols.into_iter().map(|(_, c)| c).collect(),
+        )
+        .unwrap();
+        let p = dir.join("t.parquet");
+        let mut f = std::fs::File::create(&p).unwrap();
+        write(&batch, &mut f).unwrap();
+        p
+    }
+
+    #[test]
+    fn numbers_of_any_width_and_text_columns_read_as_f64() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = file_with(
+            dir.path(),
+            vec![
+                ("veh_id", Arc::new(Int64Array::from(vec![1, 2])) as ArrayRef),
+                ("timestamp", Arc::new(Float32Array::from(vec![0.5, 0.5]))),
+                ("length", Arc::new(Int32Array::from(vec![Some(5), None]))),
+                (
+                    "cam_velocity",
+                    Arc::new(StringArray::from(vec!["7.25", "nan"])),
+                ),
+            ],
+        );
+        let tr = read(&p).unwrap();
+        assert_eq!(tr.veh_id, vec![1, 2]);
+        assert_eq!(tr.timestamp_s, vec![0.5, 0.5]);
+        assert_eq!(tr.length_m[0], 5.0);
+        assert!(tr.length_m[1].is_nan(), "null becomes NaN");
+        assert_eq!(tr.velocity_mps[0], 7.25);
+        assert!(tr.velocity_mps[1].is_nan());
+    }
+
+    #[test]
+    fn bad_columns_name_the_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = file_with(
+            dir.path(),
+            vec![
+                ("veh_id", Arc::new(Int64Array::from(vec![1])) as ArrayRef),
+                ("timestamp", Arc::new(StringArray::from(vec!["soon"]))),
+            ],
+        );
+        let e = read(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("column `timestamp`") && e.contains("soon"),
+            "{e}"
+        );
+        let p = file_with(
+            dir.path(),
+            vec![
+                ("veh_id", Arc::new(Int64Array::from(vec![1])) as ArrayRef),
+                (
+                    "timestamp",
+                    Arc::new(arrow_array::BooleanArray::from(vec![true])),
+                ),
+            ],
+        );
+        let e = read(&p).unwrap_err().to_string();
+        assert!(e.contains("`timestamp` has type Boolean"), "{e}");
+    }
 }
