@@ -7,6 +7,9 @@
 //! Without it the test fails, unless STOPGO_SKIP_BROWSER_TESTS=1 is set.
 #![cfg(unix)]
 
+mod common;
+
+use common::ok;
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::io::AsRawFd;
@@ -177,18 +180,6 @@ impl Drop for Browser {
     }
 }
 
-fn stopgo(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_stopgo"))
-        .args(args)
-        .output()
-        .expect("runs");
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
 #[test]
 fn viewer_animates_in_headless_chromium() {
     let Some(exe) = chromium() else {
@@ -202,7 +193,7 @@ fn viewer_animates_in_headless_chromium() {
     // The size the issue asks to stay smooth: 22 cars, 10 minutes at 30 Hz.
     let traj = dir.path().join("ring.parquet");
     let page = dir.path().join("ring.html");
-    stopgo(&[
+    ok(&[
         "run",
         "ring-human-22",
         "--duration",
@@ -210,7 +201,7 @@ fn viewer_animates_in_headless_chromium() {
         "--out",
         traj.to_str().unwrap(),
     ]);
-    stopgo(&[
+    ok(&[
         "view",
         traj.to_str().unwrap(),
         "--out",

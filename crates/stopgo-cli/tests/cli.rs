@@ -1,46 +1,9 @@
 //! The CLI as a user drives it.
 
+mod common;
+
+use common::{fails_with, stopgo, text, write};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn stopgo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stopgo"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).to_string(),
-        String::from_utf8_lossy(&o.stderr).to_string(),
-    )
-}
-
-/// Runs and expects exit status 2 with one error line containing every `needle`.
-fn fails_with(args: &[&str], needles: &[&str]) {
-    let o = stopgo(args);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(
-        err.trim().lines().count(),
-        1,
-        "{args:?}: not one line: {err}"
-    );
-    assert!(
-        !err.contains("panicked") && !err.contains("backtrace"),
-        "{err}"
-    );
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: `{n}` not in `{err}`");
-    }
-}
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, body).unwrap();
-    p.display().to_string()
-}
 
 const GOOD: &str = "name = \"t\"\nduration_s = 20\n[vehicles]\ncount = 10\nlength_m = 4.5\n";
 

@@ -1,37 +1,10 @@
 //! Figures, the viewer page and report folders, as a user makes them from the CLI.
 
+mod common;
+
+use common::{fails_with, ok};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn stopgo(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stopgo"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = stopgo(args);
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8_lossy(&o.stdout).to_string()
-}
-
-/// Runs and expects exit status 2 with one error line containing every `needle`.
-fn fails_with(args: &[&str], needles: &[&str]) {
-    let o = stopgo(args);
-    let err = String::from_utf8_lossy(&o.stderr).to_string();
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    for n in needles {
-        assert!(err.contains(n), "{args:?}: `{n}` not in `{err}`");
-    }
-}
 
 /// A 200 s run of Experiment A (the AV takes over at 126 s), as CSV.
 fn experiment_a_run(dir: &Path) -> PathBuf {
