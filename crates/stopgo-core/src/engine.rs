@@ -526,12 +526,8 @@ impl Sim {
         }
     }
 
-    /// Advances one step; with a recorder, appends the output samples that fall in it.
-    pub fn step(&mut self, mut recorder: Option<&mut Trajectory>) -> Result<()> {
-        if self.finished() {
-            return Ok(());
-        }
-        self.apply_events();
+    /// Recomputes every gap and leader speed from the positions, then checks for collisions.
+    fn update_gaps(&mut self) -> Result<()> {
         self.road.compute_gaps(
             &self.x_m,
             &self.v_mps,
@@ -539,7 +535,16 @@ impl Sim {
             &mut self.gap_m,
             &mut self.v_lead_mps,
         );
-        self.check_collisions()?;
+        self.check_collisions()
+    }
+
+    /// Advances one step; with a recorder, appends the output samples that fall in it.
+    pub fn step(&mut self, mut recorder: Option<&mut Trajectory>) -> Result<()> {
+        if self.finished() {
+            return Ok(());
+        }
+        self.apply_events();
+        self.update_gaps()?;
         for g in &self.groups {
             g.accelerate(&self.gap_m, &self.v_mps, &self.v_lead_mps, &mut self.a_mps2);
         }
@@ -581,14 +586,7 @@ impl Sim {
         }
         self.steps += 1;
         if self.finished() {
-            self.road.compute_gaps(
-                &self.x_m,
-                &self.v_mps,
-                &self.len_m,
-                &mut self.gap_m,
-                &mut self.v_lead_mps,
-            );
-            self.check_collisions()?;
+            self.update_gaps()?;
             if let Some(rec) = recorder {
                 self.record(rec, true);
             }

@@ -180,29 +180,39 @@ fn av_scenario(
     sc
 }
 
+/// Runs `sc` to the end: the AV (vehicle 21, index 20) keeps a positive gap and never collides.
+fn av_gap_stays_positive(sc: &Scenario) -> Result<(), TestCaseError> {
+    let mut sim = Sim::new(sc).unwrap();
+    while !sim.finished() {
+        prop_assert!(sim.step(None).is_ok());
+        prop_assert!(
+            sim.gaps_m()[20] > 0.0,
+            "AV gap {} at {} s",
+            sim.gaps_m()[20],
+            sim.time_s()
+        );
+    }
+    prop_assert!(
+        sim.collisions().iter().all(|c| c.follower_id != 21),
+        "{:?}",
+        sim.collisions()
+    );
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(40))]
 
     #[test]
     fn follower_stopper_av_gap_stays_positive(seed in 0u64..10_000, sigma in 0.0f64..0.6, u in 4.0f64..9.0, start in 0.0f64..150.0, perturb in 0.0f64..3.0) {
         let sc = av_scenario(ControllerSpec::FollowerStopper(Default::default()), seed, sigma, u, start, perturb);
-        let mut sim = Sim::new(&sc).unwrap();
-        while !sim.finished() {
-            prop_assert!(sim.step(None).is_ok());
-            prop_assert!(sim.gaps_m()[20] > 0.0, "AV gap {} at {} s", sim.gaps_m()[20], sim.time_s());
-        }
-        prop_assert!(sim.collisions().iter().all(|c| c.follower_id != 21), "{:?}", sim.collisions());
+        av_gap_stays_positive(&sc)?;
     }
 
     #[test]
     fn pi_saturation_av_gap_stays_positive(seed in 0u64..10_000, sigma in 0.0f64..0.6, start in 0.0f64..150.0, perturb in 0.0f64..3.0) {
         let sc = av_scenario(ControllerSpec::PiSaturation(Default::default()), seed, sigma, 0.0, start, perturb);
-        let mut sim = Sim::new(&sc).unwrap();
-        while !sim.finished() {
-            prop_assert!(sim.step(None).is_ok());
-            prop_assert!(sim.gaps_m()[20] > 0.0, "AV gap {} at {} s", sim.gaps_m()[20], sim.time_s());
-        }
-        prop_assert!(sim.collisions().iter().all(|c| c.follower_id != 21), "{:?}", sim.collisions());
+        av_gap_stays_positive(&sc)?;
     }
 }
 
