@@ -272,6 +272,30 @@ fn viewer_animates_in_headless_chromium() {
     assert!(num("moved_by_slider") >= 20.0, "{out}");
     // The speed control: 1 s of playing at 16x covers well over 1 s.
     assert!(num("advance_at_16x_s") > 4.0, "{out}");
+    // A link can open the page at a moment and a speed.
+    b.call(Some(&s), "Page.navigate", json!({"url": "about:blank"}));
+    b.call(
+        Some(&s),
+        "Page.navigate",
+        json!({"url": format!("{url}#t=100&speed=16")}),
+    );
+    let start = Instant::now();
+    while b.eval(
+        &s,
+        "document.readyState === 'complete' && !!window.stopgoViewer",
+    ) != json!(true)
+    {
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the viewer did not reload"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let at = b.eval(
+        &s,
+        "[window.stopgoViewer.time(), document.getElementById('speed').value, window.stopgoViewer.playing()]",
+    );
+    assert_eq!(at, json!([100, "16", false]), "{at}");
     let errors = b.errors();
     assert!(errors.is_empty(), "script errors: {errors:?}");
     // The error capture itself works: a thrown error is seen.
