@@ -154,6 +154,9 @@ struct DataArgs {
     /// Title of the figures (default: the file name).
     #[arg(long)]
     title: Option<String>,
+    /// Mark these vehicle ids as the AV (for recorded files without a role column).
+    #[arg(long = "av", value_delimiter = ',')]
+    av_ids: Vec<u32>,
     /// Wave threshold on the instantaneous velocity std, m/s.
     #[arg(long, default_value_t = 2.5)]
     wave_threshold_mps: f64,
@@ -608,6 +611,7 @@ fn fill_model(fill: FillModel) -> Option<Box<dyn FuelModel>> {
 
 /// Reads a trajectory file and prepares it: the ring length from the option,
 /// the file or 260 m; intervals from `--intervals`, the scenario, or detected.
+#[allow(clippy::too_many_arguments)]
 fn prepare_file(
     traj: &Path,
     ring: Option<f64>,
@@ -615,11 +619,22 @@ fn prepare_file(
     scenario: Option<&Scenario>,
     fill: FillModel,
     opts: &AnalyzeOptions,
+    av_ids: &[u32],
 ) -> Result<(Trajectory, Prepared)> {
     check_ring(ring)?;
     let given = intervals.map(parse_intervals).transpose()?;
-    let tr = stopgo_io::read_trajectory(traj)?;
+    let mut tr = stopgo_io::read_trajectory(traj)?;
     let src = traj.display().to_string();
+    for id in av_ids {
+        if !tr.veh_id.contains(id) {
+            bail!("--av: {src} has no vehicle {id}");
+        }
+    }
+    for (role, id) in tr.role.iter_mut().zip(&tr.veh_id) {
+        if av_ids.contains(id) {
+            *role = stopgo_core::trajectory::Role::Av;
+        }
+    }
     let ring = ring
         .or(tr.ring_length_m)
         .or(scenario.map(|s| s.road.length_m()))
@@ -653,7 +668,7 @@ fn cmd_analyze(
             FuelMode::PerSample => FuelAveraging::PerSample,
         },
     };
-    let (_, prepared) = prepare_file(traj, ring, intervals, None, fill, &opts)?;
+    let (_, prepared) = prepare_file(traj, ring, intervals, None, fill, &opts, &[])?;
     let Prepared {
         panel,
         analysis: a,
@@ -775,6 +790,7 @@ fn cmd_plot(
                 sc.as_ref(),
                 FillModel::VtMicro,
                 &opts,
+                &data.av_ids,
             )?
             .1,
         ),
@@ -840,6 +856,7 @@ fn cmd_view(traj: &Path, out: &Path, data: &DataArgs) -> Result<()> {
         sc.as_ref(),
         FillModel::None,
         &opts,
+        &data.av_ids,
     )?;
     let title = data.title.clone().unwrap_or_else(|| file_title(traj));
     let lengths = stopgo_report::viewer::vehicle_lengths_m(&prepared.panel, &tr);

@@ -392,4 +392,29 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         "260",
     ]);
     assert!(printed.contains("22 vehicles, 2701 frames"), "{printed}");
+    // The file has no role column: no red until a vehicle is named the AV.
+    assert_eq!(png(&figs.join("trajectories.png")).red_pixels(), 0);
+    let marked = dir.path().join("marked");
+    ok(&[
+        "plot",
+        rec.to_str().unwrap(),
+        "--kind",
+        "trajectories",
+        "--out",
+        marked.to_str().unwrap(),
+        "--av",
+        "21",
+    ]);
+    assert!(png(&marked.join("trajectories.png")).red_pixels() > 500);
+    fails_with(
+        &[
+            "view",
+            rec.to_str().unwrap(),
+            "--out",
+            page.to_str().unwrap(),
+            "--av",
+            "99",
+        ],
+        &["--av", "no vehicle 99"],
+    );
 }
