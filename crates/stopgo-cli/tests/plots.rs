@@ -96,9 +96,20 @@ fn plot_all_writes_every_figure_as_png_and_svg() {
             svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
             "{name}"
         );
-        assert!(svg.contains("<text"), "{name}: no text in the SVG");
+        // Text is drawn as the shipped font's outlines: the SVG needs no font.
+        assert!(
+            !svg.contains("<text"),
+            "{name}: text left to the viewer's fonts"
+        );
+        assert!(
+            svg.contains("<path aria-label=\""),
+            "{name}: no text in the SVG"
+        );
         assert!(svg.contains(&format!("width=\"{w}\"")), "{name}");
     }
+    let svg = std::fs::read_to_string(out.join("velocity.svg")).unwrap();
+    assert!(svg.contains("aria-label=\"Time (s)\""));
+    assert!(svg.contains("aria-label=\"Velocity (m/s)\"") && svg.contains("rotate(-90)"));
     for name in ["trajectories", "velocity"] {
         let reds = png(&out.join(format!("{name}.png"))).red_pixels();
         assert!(

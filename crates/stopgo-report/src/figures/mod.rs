@@ -169,8 +169,11 @@ pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> 
     let (w, h) = kind.size_px();
     let mut pixels = vec![255u8; (w * h * 3) as usize];
     {
-        let root =
-            font::TextFix(BitMapBackend::with_buffer(&mut pixels, (w, h))).into_drawing_area();
+        let root = font::TextFix {
+            inner: BitMapBackend::with_buffer(&mut pixels, (w, h)),
+            mode: font::TextMode::Raster,
+        }
+        .into_drawing_area();
         draw(kind, &root, input)?;
         root.present().map_err(|e| fig_err(kind, e))?;
     }
@@ -181,15 +184,27 @@ pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> 
     })
 }
 
-/// Draws a figure as an SVG document.
+/// Draws a figure as an SVG document; its text is the shipped font's outlines, so it needs no font.
 pub fn render_svg(kind: FigureKind, input: &FigureInput) -> Result<String> {
     font::ensure_registered();
     let mut svg = String::new();
+    let text = std::cell::RefCell::new(Vec::new());
     {
-        let root = SVGBackend::with_string(&mut svg, kind.size_px()).into_drawing_area();
+        let root = font::TextFix {
+            inner: SVGBackend::with_string(&mut svg, kind.size_px()),
+            mode: font::TextMode::Paths(&text),
+        }
+        .into_drawing_area();
         draw(kind, &root, input)?;
         root.present().map_err(|e| fig_err(kind, e))?;
     }
+    // Text outlines go last, on top of the drawing.
+    let end = svg
+        .rfind("</svg>")
+        .ok_or_else(|| fig_err(kind, "SVG without an end tag"))?;
+    let mut paths = text.into_inner().join("\n");
+    paths.push('\n');
+    svg.insert_str(end, &paths);
     Ok(svg)
 }
 
