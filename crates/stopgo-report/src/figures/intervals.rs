@@ -78,8 +78,8 @@ pub(super) fn draw<DB: DrawingBackend>(
                 )))?;
                 chart.draw_series(std::iter::once(Text::new(
                     fmt(v),
-                    (sx0, v + 0.02 * top),
-                    text(12.0),
+                    (sx0, v + 0.01 * top),
+                    above(),
                 )))?;
             }
             if with_paper && pap[j].is_finite() {
@@ -89,8 +89,8 @@ pub(super) fn draw<DB: DrawingBackend>(
                 )))?;
                 chart.draw_series(std::iter::once(Text::new(
                     fmt(pap[j]),
-                    (x, pap[j] + 0.02 * top),
-                    text(12.0),
+                    (x, pap[j] + 0.01 * top),
+                    above(),
                 )))?;
             }
             let (px, py) = chart.backend_coord(&(x, 0.0));
@@ -131,6 +131,12 @@ pub(super) fn draw<DB: DrawingBackend>(
         }
     }
     Ok(())
+}
+
+/// Value labels: bottom-left on their anchor, so they sit on top of the bar.
+fn above() -> TextStyle<'static> {
+    use plotters::style::text_anchor::{HPos, Pos, VPos};
+    text(12.0).pos(Pos::new(HPos::Left, VPos::Bottom))
 }
 
 fn fmt(v: f64) -> String {
