@@ -151,6 +151,21 @@ impl Browser {
         r["result"]["value"].clone()
     }
 
+    /// Navigates to the viewer at `url` and waits until its script has set up.
+    fn open_viewer(&mut self, session: &str, url: &str) {
+        self.call(Some(session), "Page.navigate", json!({ "url": url }));
+        let start = Instant::now();
+        let ready = "document.readyState === 'complete' && !!window.stopgoViewer";
+        while self.eval(session, ready) != json!(true) {
+            assert!(
+                start.elapsed() < Duration::from_secs(30),
+                "the viewer did not load: {:?}",
+                self.errors()
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
     /// Script errors reported by the page: exceptions, console.error and error log entries.
     fn errors(&self) -> Vec<String> {
         self.events
@@ -225,20 +240,7 @@ fn viewer_animates_in_headless_chromium() {
         b.call(Some(&s), m, json!({}));
     }
     let url = format!("file://{}", page.display());
-    b.call(Some(&s), "Page.navigate", json!({"url": url}));
-    let start = Instant::now();
-    while b.eval(
-        &s,
-        "document.readyState === 'complete' && !!window.stopgoViewer",
-    ) != json!(true)
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the viewer did not load: {:?}",
-            b.errors()
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    b.open_viewer(&s, &url);
     let out = b.eval(&s, DRIVER);
     eprintln!("viewer in chromium: {out}");
     let num = |k: &str| {
@@ -274,23 +276,7 @@ fn viewer_animates_in_headless_chromium() {
     assert!(num("advance_at_16x_s") > 4.0, "{out}");
     // A link can open the page at a moment and a speed.
     b.call(Some(&s), "Page.navigate", json!({"url": "about:blank"}));
-    b.call(
-        Some(&s),
-        "Page.navigate",
-        json!({"url": format!("{url}#t=100&speed=16")}),
-    );
-    let start = Instant::now();
-    while b.eval(
-        &s,
-        "document.readyState === 'complete' && !!window.stopgoViewer",
-    ) != json!(true)
-    {
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the viewer did not reload"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    b.open_viewer(&s, &format!("{url}#t=100&speed=16"));
     let at = b.eval(
         &s,
         "[window.stopgoViewer.time(), document.getElementById('speed').value, window.stopgoViewer.playing()]",
