@@ -68,6 +68,26 @@ enum Command {
         #[arg(long)]
         trajectory: bool,
     },
+    /// Run a scenario over many seeds in parallel; print the interval table as mean ± sd.
+    Study {
+        /// Built-in scenario name (e.g. experiment-a) or a TOML file.
+        scenario: String,
+        /// Number of seeds.
+        #[arg(long, default_value_t = 10)]
+        seeds: u64,
+        /// The first seed; the study runs first-seed .. first-seed + seeds - 1.
+        #[arg(long, default_value_t = 1)]
+        first_seed: u64,
+        /// Simulated time in s (overrides the scenario's).
+        #[arg(long, allow_hyphen_values = true)]
+        duration: Option<f64>,
+        /// Worker threads (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = OutFormat::Markdown)]
+        format: OutFormat,
+    },
     /// Draw the paper's figures (PNG and SVG) from a trajectory file.
     Plot {
         /// Trajectory file (.csv or .parquet); not needed for --kind regions.
@@ -271,6 +291,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             duration,
             trajectory,
         } => cmd_report(&scenario, &out, seed, duration, trajectory),
+        Command::Study {
+            scenario,
+            seeds,
+            first_seed,
+            duration,
+            threads,
+            format,
+        } => cmd_study(&scenario, seeds, first_seed, duration, threads, format),
         Command::Plot {
             traj,
             kind,
@@ -560,6 +588,109 @@ fn cmd_report(
         sc.name,
         sc.seed
     );
+    Ok(())
+}
+
+fn cmd_study(
+    name: &str,
+    seeds: u64,
+    first_seed: u64,
+    duration: Option<f64>,
+    threads: Option<usize>,
+    format: OutFormat,
+) -> Result<()> {
+    use rayon::prelude::*;
+    if seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let last = first_seed
+        .checked_add(seeds - 1)
+        .ok_or_else(|| anyhow!("--first-seed {first_seed} + --seeds {seeds} overflows"))?;
+    if threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let sc = scenario_with(name, None, duration)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| anyhow!("--threads: {e}"))?;
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new(seeds);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} seeds, eta {eta}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    });
+    let opts = AnalyzeOptions::default();
+    let results: Vec<_> = pool.install(|| {
+        (first_seed..=last)
+            .into_par_iter()
+            .map(|seed| {
+                let r = stopgo_core::study::run_seed(&sc, seed, &opts);
+                if let Some(b) = &bar {
+                    b.inc(1);
+                }
+                r
+            })
+            .collect()
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let results = results
+        .into_iter()
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let analyses: Vec<_> = results.iter().map(|r| &r.analysis).collect();
+    let rows = stopgo_core::study::mean_intervals(&analyses);
+    let seed_list: Vec<u64> = results.iter().map(|r| r.seed).collect();
+    let onsets: Vec<Option<f64>> = results.iter().map(|r| r.analysis.onset_s).collect();
+    let collisions: usize = results.iter().map(|r| r.collisions).sum();
+    match format {
+        OutFormat::Markdown => {
+            println!("# {}: {seeds} seeds ({first_seed}-{last})\n", sc.name);
+            let first_event = sc
+                .events
+                .iter()
+                .map(|e| e.t_s)
+                .fold(f64::INFINITY, f64::min);
+            let before = onsets
+                .iter()
+                .filter(|o| o.is_some_and(|t| t < first_event))
+                .count();
+            let found: Vec<f64> = onsets.iter().flatten().copied().collect();
+            let onset = stopgo_core::study::MeanSd::of(&found);
+            if first_event.is_finite() {
+                println!(
+                    "- waves before the first event ({first_event} s): {before} of {seeds} seeds"
+                );
+            }
+            if found.is_empty() {
+                println!("- wave onset: no wave in any seed");
+            } else {
+                println!(
+                    "- wave onset: {:.1} s mean, {:.1} s sd, in {} of {seeds} seeds",
+                    onset.mean,
+                    if onset.sd.is_finite() { onset.sd } else { 0.0 },
+                    found.len()
+                );
+            }
+            println!("- collisions: {collisions}\n");
+            print!(
+                "{}",
+                report::study_table(&rows, sc.paper_experiment.as_deref())
+            );
+            if let Some(c) = report::comparison_table(&report::study_analysis(&rows)) {
+                println!("\nOf the means:\n");
+                print!("{c}");
+            }
+        }
+        OutFormat::Csv => print!("{}", report::study_csv(&rows)),
+        OutFormat::Json => println!(
+            "{}",
+            report::study_json(&rows, &seed_list, &onsets, collisions)
+        ),
+    }
     Ok(())
 }
 

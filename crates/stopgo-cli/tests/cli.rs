@@ -463,3 +463,104 @@ fn report_prints_the_papers_numbers_beside() {
         "{out}"
     );
 }
+
+#[test]
+fn study_runs_seeds_in_parallel_with_the_same_result_as_one_thread() {
+    let args = |threads: &str| {
+        vec![
+            "study",
+            "experiment-a",
+            "--seeds",
+            "4",
+            "--first-seed",
+            "3",
+            "--duration",
+            "200",
+            "--format",
+            "json",
+            "--threads",
+        ]
+        .into_iter()
+        .chain(std::iter::once(threads))
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    let run = |threads: &str| {
+        let a = args(threads);
+        let refs: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = stopgo(&refs);
+        let (out, err) = text(&o);
+        assert!(o.status.success(), "{err}");
+        out
+    };
+    let one = run("1");
+    assert_eq!(one, run("3"), "threads must not change the result");
+    let v: serde_json::Value = serde_json::from_str(&one).unwrap();
+    assert_eq!(v["seeds"], serde_json::json!([3, 4, 5, 6]));
+    let first = &v["intervals"][0];
+    assert_eq!(first["label"], "Exp. start");
+    assert_eq!(first["seeds"], 4);
+    // The study's mean is the mean of the single runs: seed 3 alone, by `run`.
+    let d = tempfile::tempdir().unwrap();
+    let mut per_seed = Vec::new();
+    for seed in ["3", "4", "5", "6"] {
+        let p = d.path().join(format!("s{seed}.csv"));
+        let o = stopgo(&[
+            "run",
+            "experiment-a",
+            "--seed",
+            seed,
+            "--duration",
+            "200",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert!(o.status.success());
+        let o = stopgo(&[
+            "analyze",
+            p.to_str().unwrap(),
+            "--format",
+            "json",
+            "--intervals",
+            "Exp. start=0,Autonomy 6.50m/s=126",
+        ]);
+        let a: serde_json::Value = serde_json::from_str(&text(&o).0).unwrap();
+        per_seed.push(
+            a["intervals"].as_array().unwrap().last().unwrap()["velocity_std_mps"]
+                .as_f64()
+                .unwrap(),
+        );
+    }
+    let mean = per_seed.iter().sum::<f64>() / 4.0;
+    let study = v["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["label"] == "Autonomy 6.50m/s")
+        .unwrap()["velocity_std_mps"]["mean"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        (study - mean).abs() < 1e-9,
+        "{study} vs {mean} ({per_seed:?})"
+    );
+}
+
+#[test]
+fn study_prints_the_papers_numbers_and_refuses_bad_options() {
+    let o = stopgo(&["study", "experiment-c", "--seeds", "2", "--duration", "260"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    for k in [
+        "# experiment-c: 2 seeds (1-2)",
+        "| paper |",
+        "| 3.85 |",
+        "collisions: 0",
+        "Table 5 layout",
+    ] {
+        assert!(out.contains(k), "`{k}` missing in {out}");
+    }
+    fails_with(&["study", "experiment-a", "--seeds", "0"], &["--seeds"]);
+    fails_with(&["study", "experiment-a", "--threads", "0"], &["--threads"]);
+    fails_with(&["study", "nope"], &["nope"]);
+}

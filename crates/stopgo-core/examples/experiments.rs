@@ -1,7 +1,10 @@
-//! Runs the paper's experiments over seeds and prints the mean interval tables.
-//! `cargo run --release -p stopgo-core --example experiments -- experiment-a 10`
+//! Calibration scans: runs a built-in experiment over seeds 1..=N with model and
+//! noise parameters overridden from the environment, and prints the mean
+//! interval table in one compact block (docs/calibration.md). For studies of
+//! scenario files, `stopgo study` does the same in parallel.
+//! `ALPHA=1.0 BETA=35 cargo run --release -p stopgo-core --example experiments -- experiment-c 10`
 use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::study::{analyze_run, simulate};
+use stopgo_core::study::{mean_intervals, run_seed};
 use stopgo_core::Scenario;
 
 fn main() {
@@ -42,65 +45,40 @@ fn main() {
     if let Some(x) = env("HET") {
         base.human.heterogeneity = x;
     }
-    let mut sums: Vec<(String, [f64; 6], usize)> = Vec::new();
-    let mut onsets = Vec::new();
+    let mut runs = Vec::new();
     for seed in 1..=seeds {
-        let mut sc = base.clone();
-        sc.seed = seed;
-        let run = match simulate(&sc, &mut |_| {}) {
-            Ok(r) => r,
-            Err(e) => {
-                println!("seed {seed}: {e}");
-                continue;
-            }
-        };
-        let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default()).unwrap();
-        onsets.push(a.onset_s.unwrap_or(f64::NAN));
-        let mut seen: Vec<String> = Vec::new();
-        for m in &a.intervals {
-            // Repeated labels (A's two 7.50 m/s intervals) stay apart: "label #2".
-            let n = seen.iter().filter(|l| **l == m.label).count();
-            seen.push(m.label.clone());
-            let key = if n == 0 {
-                m.label.clone()
-            } else {
-                format!("{} #{}", m.label, n + 1)
-            };
-            let vals = [
-                m.start_s,
-                m.mean_velocity_mps,
-                m.velocity_std_mps,
-                m.fuel_l_per_100km,
-                m.braking_events_per_veh_km,
-                m.throughput_veh_per_h,
-            ];
-            match sums.iter_mut().find(|(l, _, _)| *l == key) {
-                Some((_, s, k)) => {
-                    for i in 0..6 {
-                        s[i] += vals[i];
-                    }
-                    *k += 1;
-                }
-                None => sums.push((key, vals, 1)),
-            }
+        match run_seed(&base, seed, &AnalyzeOptions::default()) {
+            Ok(r) => runs.push(r),
+            Err(e) => println!("seed {seed}: {e}"),
         }
     }
-    println!("{name}: onsets {:?}", onsets);
+    let onsets: Vec<f64> = runs
+        .iter()
+        .map(|r| r.analysis.onset_s.unwrap_or(f64::NAN))
+        .collect();
+    println!("{name}: onsets {onsets:?}");
     println!(
         "{:<20} {:>7} {:>6} {:>6} {:>6} {:>7} {:>6}  (n)",
         "interval", "start", "mean", "std", "fuel", "brake", "q"
     );
-    for (l, s, k) in sums {
-        let k2 = k as f64;
+    let analyses: Vec<_> = runs.iter().map(|r| &r.analysis).collect();
+    for r in mean_intervals(&analyses) {
+        // Repeated labels (A's two 7.50 m/s intervals) stay apart: "label #2".
+        let label = if r.occurrence == 1 {
+            r.label.clone()
+        } else {
+            format!("{} #{}", r.label, r.occurrence)
+        };
         println!(
-            "{:<20} {:>7.1} {:>6.2} {:>6.2} {:>6.1} {:>7.2} {:>6.0}  ({k})",
-            l,
-            s[0] / k2,
-            s[1] / k2,
-            s[2] / k2,
-            s[3] / k2,
-            s[4] / k2,
-            s[5] / k2
+            "{:<20} {:>7.1} {:>6.2} {:>6.2} {:>6.1} {:>7.2} {:>6.0}  ({})",
+            label,
+            r.start_s.mean,
+            r.mean_velocity_mps.mean,
+            r.velocity_std_mps.mean,
+            r.fuel_l_per_100km.mean,
+            r.braking_events_per_veh_km.mean,
+            r.throughput_veh_per_h.mean,
+            r.seeds
         );
     }
 }

@@ -196,3 +196,225 @@ impl Summary {
         ]
     }
 }
+
+/// One seed of a seed study: its analysis and how many collisions it had.
+#[derive(Debug, Clone)]
+pub struct SeedResult {
+    /// The seed.
+    pub seed: u64,
+    /// The run's analysis over the scenario's intervals.
+    pub analysis: Analysis,
+    /// Number of collisions in the run.
+    pub collisions: usize,
+}
+
+/// Runs `sc` with `seed` and analyses it: a pure function of (scenario, seed, options),
+/// so seeds can run in any order, in parallel or on other machines.
+pub fn run_seed(sc: &Scenario, seed: u64, opts: &AnalyzeOptions) -> Result<SeedResult> {
+    let mut sc = sc.clone();
+    sc.seed = seed;
+    let run = simulate(&sc, &mut |_| {})?;
+    let analysis = analyze_run(&sc, &run.trajectory, opts)?;
+    Ok(SeedResult {
+        seed,
+        analysis,
+        collisions: run.outcome.collisions.len(),
+    })
+}
+
+/// Mean and spread of one metric over seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeanSd {
+    /// Mean over the seeds with a finite value.
+    pub mean: f64,
+    /// Sample standard deviation over those seeds (NaN with fewer than two).
+    pub sd: f64,
+}
+
+impl MeanSd {
+    /// Mean and sample standard deviation of the finite values.
+    pub fn of(xs: &[f64]) -> MeanSd {
+        let v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+        let n = v.len() as f64;
+        if v.is_empty() {
+            return MeanSd {
+                mean: f64::NAN,
+                sd: f64::NAN,
+            };
+        }
+        let mean = v.iter().sum::<f64>() / n;
+        let sd = if v.len() >= 2 {
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+        } else {
+            f64::NAN
+        };
+        MeanSd { mean, sd }
+    }
+}
+
+/// One interval of a seed study: the metrics' means and spreads over the seeds that have it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyInterval {
+    /// Label, as in the runs.
+    pub label: String,
+    /// Which occurrence of the label this is (1 for the first; Experiment A has two
+    /// "Autonomy 7.50m/s" intervals).
+    pub occurrence: usize,
+    /// Number of seeds that have this interval.
+    pub seeds: usize,
+    /// Start in s.
+    pub start_s: MeanSd,
+    /// Mean velocity, m/s.
+    pub mean_velocity_mps: MeanSd,
+    /// Velocity standard deviation, m/s.
+    pub velocity_std_mps: MeanSd,
+    /// Fuel, l/100 km.
+    pub fuel_l_per_100km: MeanSd,
+    /// Braking events per vehicle per km.
+    pub braking_events_per_veh_km: MeanSd,
+    /// Throughput, veh/h.
+    pub throughput_veh_per_h: MeanSd,
+}
+
+impl StudyInterval {
+    /// The means as an interval row (start and end are the mean start and NaN).
+    pub fn means(&self) -> crate::metrics::IntervalMetrics {
+        crate::metrics::IntervalMetrics {
+            label: self.label.clone(),
+            start_s: self.start_s.mean,
+            end_s: f64::NAN,
+            mean_velocity_mps: self.mean_velocity_mps.mean,
+            velocity_std_mps: self.velocity_std_mps.mean,
+            fuel_l_per_100km: self.fuel_l_per_100km.mean,
+            braking_events_per_veh_km: self.braking_events_per_veh_km.mean,
+            throughput_veh_per_h: self.throughput_veh_per_h.mean,
+        }
+    }
+}
+
+/// The intervals of many runs averaged, matched by label and occurrence, in the
+/// order they first appear (a seed without a waves interval still counts in the others).
+pub fn mean_intervals(analyses: &[&Analysis]) -> Vec<StudyInterval> {
+    type Key = (String, usize);
+    let mut keys: Vec<Key> = Vec::new();
+    let mut rows: Vec<Vec<&crate::metrics::IntervalMetrics>> = Vec::new();
+    for a in analyses {
+        let mut seen: Vec<&str> = Vec::new();
+        let mut at = 0;
+        for m in &a.intervals {
+            let occ = 1 + seen.iter().filter(|l| **l == m.label).count();
+            seen.push(&m.label);
+            let key = (m.label.clone(), occ);
+            match keys.iter().position(|k| *k == key) {
+                Some(k) => {
+                    rows[k].push(m);
+                    at = k + 1;
+                }
+                None => {
+                    // A label this seed has and earlier ones lacked goes after the
+                    // previous matched row, keeping the time order.
+                    keys.insert(at, key);
+                    rows.insert(at, vec![m]);
+                    at += 1;
+                }
+            }
+        }
+    }
+    keys.into_iter()
+        .zip(rows)
+        .map(|((label, occurrence), ms)| {
+            let f = |g: fn(&crate::metrics::IntervalMetrics) -> f64| {
+                MeanSd::of(&ms.iter().map(|m| g(m)).collect::<Vec<_>>())
+            };
+            StudyInterval {
+                label,
+                occurrence,
+                seeds: ms.len(),
+                start_s: f(|m| m.start_s),
+                mean_velocity_mps: f(|m| m.mean_velocity_mps),
+                velocity_std_mps: f(|m| m.velocity_std_mps),
+                fuel_l_per_100km: f(|m| m.fuel_l_per_100km),
+                braking_events_per_veh_km: f(|m| m.braking_events_per_veh_km),
+                throughput_veh_per_h: f(|m| m.throughput_veh_per_h),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::metrics::IntervalMetrics;
+
+    fn row(label: &str, start_s: f64, std: f64) -> IntervalMetrics {
+        IntervalMetrics {
+            label: label.into(),
+            start_s,
+            end_s: start_s + 1.0,
+            mean_velocity_mps: 6.0,
+            velocity_std_mps: std,
+            fuel_l_per_100km: f64::NAN,
+            braking_events_per_veh_km: 1.0,
+            throughput_veh_per_h: 1000.0,
+        }
+    }
+
+    fn analysis(rows: Vec<IntervalMetrics>) -> Analysis {
+        Analysis {
+            onset_s: None,
+            tau_mps2: 1.0,
+            tau_interval: (String::new(), 0.0, 1.0),
+            intervals: rows,
+            inst_mean_mps: vec![],
+            inst_std_mps: vec![],
+        }
+    }
+
+    #[test]
+    fn intervals_are_matched_by_label_and_occurrence_in_time_order() {
+        let a = analysis(vec![
+            row("Exp. start", 0.0, 1.0),
+            row("Waves start", 50.0, 3.0),
+            row("U 7.5", 100.0, 0.5),
+            row("U 8", 200.0, 2.0),
+            row("U 7.5", 300.0, 1.5),
+        ]);
+        // A seed whose waves came after control: no waves interval.
+        let b = analysis(vec![
+            row("Exp. start", 0.0, 2.0),
+            row("U 7.5", 100.0, 0.7),
+            row("U 8", 200.0, 2.2),
+            row("U 7.5", 300.0, 1.7),
+        ]);
+        let m = mean_intervals(&[&b, &a]);
+        let labels: Vec<(&str, usize, usize)> = m
+            .iter()
+            .map(|s| (s.label.as_str(), s.occurrence, s.seeds))
+            .collect();
+        assert_eq!(
+            labels,
+            vec![
+                ("Exp. start", 1, 2),
+                ("Waves start", 1, 1),
+                ("U 7.5", 1, 2),
+                ("U 8", 1, 2),
+                ("U 7.5", 2, 2)
+            ]
+        );
+        assert!((m[2].velocity_std_mps.mean - 0.6).abs() < 1e-12);
+        assert!((m[4].velocity_std_mps.mean - 1.6).abs() < 1e-12);
+        assert!((m[0].velocity_std_mps.sd - 0.5f64.sqrt()).abs() < 1e-12);
+        assert!(m[1].velocity_std_mps.sd.is_nan(), "one seed: no spread");
+        assert!(m[0].fuel_l_per_100km.mean.is_nan(), "no finite value");
+    }
+
+    #[test]
+    fn a_seed_is_a_pure_function_of_scenario_and_seed() {
+        let mut sc = Scenario::built_in("ring-human-22").unwrap();
+        sc.duration_s = 60.0;
+        let o = AnalyzeOptions::default();
+        let (a, b) = (run_seed(&sc, 7, &o).unwrap(), run_seed(&sc, 7, &o).unwrap());
+        assert_eq!(a.analysis, b.analysis);
+        assert_ne!(a.analysis, run_seed(&sc, 8, &o).unwrap().analysis);
+    }
+}

@@ -5,46 +5,21 @@ use stopgo_core::controllers::{ControllerSpec, PiSaturationParams, SafetyDistanc
 use stopgo_core::metrics::{is_waves_label, AnalyzeOptions, IntervalMetrics};
 use stopgo_core::noise::NoiseSpec;
 use stopgo_core::scenario::EventSpec;
-use stopgo_core::study::{analyze_run, simulate};
+use stopgo_core::study::{mean_intervals, run_seed, simulate};
 use stopgo_core::{paper, Scenario, Sim};
 
-/// Interval metrics of `name` averaged over seeds 1..=n, by position in the table.
+/// Interval metrics of `name` averaged over seeds 1..=n (by label and occurrence), and the onsets.
 fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {
     let base = Scenario::built_in(name).unwrap();
-    let mut acc: Vec<IntervalMetrics> = Vec::new();
-    let mut onsets = Vec::new();
-    let mut count = 0.0;
-    for seed in 1..=n {
-        let mut sc = base.clone();
-        sc.seed = seed;
-        let run = simulate(&sc, &mut |_| {}).unwrap();
-        let a = analyze_run(&sc, &run.trajectory, &AnalyzeOptions::default()).unwrap();
-        onsets.push(a.onset_s);
-        // Only seeds whose waves started before control have the paper's interval layout.
-        if !a.intervals.iter().any(|m| is_waves_label(&m.label)) {
-            continue;
-        }
-        count += 1.0;
-        if acc.is_empty() {
-            acc = a.intervals.clone();
-        } else {
-            for (s, m) in acc.iter_mut().zip(&a.intervals) {
-                s.velocity_std_mps += m.velocity_std_mps;
-                s.fuel_l_per_100km += m.fuel_l_per_100km;
-                s.braking_events_per_veh_km += m.braking_events_per_veh_km;
-                s.throughput_veh_per_h += m.throughput_veh_per_h;
-                s.mean_velocity_mps += m.mean_velocity_mps;
-            }
-        }
-    }
-    for s in acc.iter_mut() {
-        s.velocity_std_mps /= count;
-        s.fuel_l_per_100km /= count;
-        s.braking_events_per_veh_km /= count;
-        s.throughput_veh_per_h /= count;
-        s.mean_velocity_mps /= count;
-    }
-    (acc, onsets)
+    let runs: Vec<_> = (1..=n)
+        .map(|seed| run_seed(&base, seed, &AnalyzeOptions::default()).unwrap())
+        .collect();
+    let analyses: Vec<_> = runs.iter().map(|r| &r.analysis).collect();
+    let means = mean_intervals(&analyses)
+        .iter()
+        .map(|s| s.means())
+        .collect();
+    (means, runs.iter().map(|r| r.analysis.onset_s).collect())
 }
 
 fn check_experiment(name: &str, exp: &str, control_start_s: f64) -> Vec<IntervalMetrics> {

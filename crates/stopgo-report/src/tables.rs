@@ -2,7 +2,7 @@
 
 use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
 use stopgo_core::paper::{self, PaperRow};
-use stopgo_core::study::Summary;
+use stopgo_core::study::{MeanSd, StudyInterval, Summary};
 use stopgo_core::Scenario;
 
 /// The four metrics of an interval: velocity std, fuel, braking, throughput.
@@ -327,6 +327,148 @@ pub fn comparison_html(a: &Analysis, paper_experiment: Option<&str>) -> Option<S
     }
     s += "</tbody>\n</table>\n";
     Some(s)
+}
+
+/// A seed study's table: mean +- sd over seeds per interval, the paper's value
+/// beside each where `paper_experiment` names one of its experiments.
+pub fn study_table(rows: &[StudyInterval], paper_experiment: Option<&str>) -> String {
+    let paper = paper_experiment.map(paper_rows).unwrap_or_default();
+    let means = study_analysis(rows);
+    let matches = paper_matches(&means, &paper);
+    let with_paper = !paper.is_empty();
+    let mut s = String::from("| Interval | seeds | Time (s) |");
+    let mut rule = String::from("|---|---|---|");
+    for (name, unit) in METRICS {
+        s += &format!(" {name} ({unit}) |");
+        rule += "---|";
+        if with_paper {
+            s += " paper |";
+            rule += "---|";
+        }
+    }
+    s += "\n";
+    s += &rule;
+    s += "\n";
+    for (r, p) in rows.iter().zip(matches) {
+        s += &format!("| {} | {} | {} |", r.label, r.seeds, f(r.start_s.mean, 1));
+        let pv = p.map(paper_values);
+        let stats = [
+            r.velocity_std_mps,
+            r.fuel_l_per_100km,
+            r.braking_events_per_veh_km,
+            r.throughput_veh_per_h,
+        ];
+        for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
+            let m = stats[k];
+            let sd = if m.sd.is_finite() {
+                format!(" ± {}", f(m.sd, *d))
+            } else {
+                String::new()
+            };
+            s += &format!(" {}{sd} |", f(m.mean, *d));
+            if with_paper {
+                s += &format!(
+                    " {} |",
+                    pv.map(|v| f(v[k], *d)).unwrap_or_else(|| "-".into())
+                );
+            }
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// The study's means as an analysis, for the Table 5 comparison.
+pub fn study_analysis(rows: &[StudyInterval]) -> Analysis {
+    Analysis {
+        onset_s: None,
+        tau_mps2: f64::NAN,
+        tau_interval: (String::new(), f64::NAN, f64::NAN),
+        intervals: rows.iter().map(StudyInterval::means).collect(),
+        inst_mean_mps: vec![],
+        inst_std_mps: vec![],
+    }
+}
+
+/// A seed study as CSV: one row per interval, mean and sd of each metric.
+pub fn study_csv(rows: &[StudyInterval]) -> String {
+    let mut s = String::from("label,occurrence,seeds,start_s");
+    for m in [
+        "mean_velocity_mps",
+        "velocity_std_mps",
+        "fuel_l_per_100km",
+        "braking_events_per_veh_km",
+        "throughput_veh_per_h",
+    ] {
+        s += &format!(",{m},{m}_sd");
+    }
+    s += "\n";
+    let n = |x: f64| {
+        if x.is_finite() {
+            format!("{x}")
+        } else {
+            String::new()
+        }
+    };
+    for r in rows {
+        let label = if r.label.contains(',') || r.label.contains('"') {
+            format!("\"{}\"", r.label.replace('"', "\"\""))
+        } else {
+            r.label.clone()
+        };
+        s += &format!("{label},{},{},{}", r.occurrence, r.seeds, n(r.start_s.mean));
+        for m in [
+            r.mean_velocity_mps,
+            r.velocity_std_mps,
+            r.fuel_l_per_100km,
+            r.braking_events_per_veh_km,
+            r.throughput_veh_per_h,
+        ] {
+            s += &format!(",{},{}", n(m.mean), n(m.sd));
+        }
+        s += "\n";
+    }
+    s
+}
+
+/// A seed study as JSON.
+pub fn study_json(
+    rows: &[StudyInterval],
+    seeds: &[u64],
+    onsets_s: &[Option<f64>],
+    collisions: usize,
+) -> String {
+    let num = |x: f64| {
+        if x.is_finite() {
+            serde_json::json!(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    let ms = |m: MeanSd| serde_json::json!({"mean": num(m.mean), "sd": num(m.sd)});
+    let intervals: Vec<serde_json::Value> = rows
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "label": r.label,
+                "occurrence": r.occurrence,
+                "seeds": r.seeds,
+                "start_s": ms(r.start_s),
+                "mean_velocity_mps": ms(r.mean_velocity_mps),
+                "velocity_std_mps": ms(r.velocity_std_mps),
+                "fuel_l_per_100km": ms(r.fuel_l_per_100km),
+                "braking_events_per_veh_km": ms(r.braking_events_per_veh_km),
+                "throughput_veh_per_h": ms(r.throughput_veh_per_h),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "seeds": seeds,
+        "onsets_s": onsets_s,
+        "collisions": collisions,
+        "intervals": intervals,
+    })
+    .to_string()
 }
 
 #[cfg(test)]
