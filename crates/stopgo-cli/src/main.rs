@@ -430,6 +430,16 @@ fn scenario_with(name: &str, seed: Option<u64>, duration: Option<f64>) -> Result
     Ok(sc)
 }
 
+/// A progress bar of `total` steps drawn with `template`.
+fn bar(total: u64, template: &str) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(total);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}
+
 /// A progress bar on a terminal, shown only for work that takes over a second.
 struct Progress {
     start: Instant,
@@ -451,12 +461,7 @@ impl Progress {
     /// Reports `done` of `total`, with a message.
     fn set(&mut self, done: u64, total: u64, msg: &str) {
         if self.terminal && self.bar.is_none() && self.start.elapsed().as_secs_f64() > 1.0 {
-            let b = indicatif::ProgressBar::new(total);
-            b.set_style(
-                indicatif::ProgressStyle::with_template(self.template)
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-            );
-            self.bar = Some(b);
+            self.bar = Some(bar(total, self.template));
         }
         if let Some(b) = &self.bar {
             b.set_length(total);
@@ -481,11 +486,8 @@ fn simulate_with_progress(sc: &Scenario) -> Result<SimRun> {
 }
 
 /// Prepares a simulated run of `sc` for tables and figures.
-fn prepare_run(sc: &Scenario, run: &SimRun, threshold: f64) -> Result<Prepared> {
-    let opts = AnalyzeOptions {
-        wave_threshold_mps: threshold,
-        ..AnalyzeOptions::default()
-    };
+fn prepare_run(sc: &Scenario, run: &SimRun) -> Result<Prepared> {
+    let opts = AnalyzeOptions::default();
     Ok(prepare(
         &run.trajectory,
         &sc.name,
@@ -535,7 +537,7 @@ fn cmd_run(
         stopgo_io::format_of(o)?;
     }
     let run = simulate_with_progress(&sc)?;
-    let prepared = prepare_run(&sc, &run, stopgo_core::metrics::WAVE_THRESHOLD_MPS)?;
+    let prepared = prepare_run(&sc, &run)?;
     println!("scenario:          {} (seed {})", sc.name, sc.seed);
     for l in prepared.summary.lines() {
         println!("{l}");
@@ -579,7 +581,7 @@ fn cmd_report(
 ) -> Result<()> {
     let sc = scenario_with(name, seed, duration)?;
     let run = simulate_with_progress(&sc)?;
-    let prepared = prepare_run(&sc, &run, stopgo_core::metrics::WAVE_THRESHOLD_MPS)?;
+    let prepared = prepare_run(&sc, &run)?;
     let files = write_report(dir, &sc, &run, &prepared, with_trajectory)?;
     println!(
         "{}: {} files for {} (seed {})",
@@ -614,14 +616,9 @@ fn cmd_study(
         .num_threads(threads.unwrap_or(0))
         .build()
         .map_err(|e| anyhow!("--threads: {e}"))?;
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new(seeds);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} seeds, eta {eta}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        b
-    });
+    let bar = std::io::stderr()
+        .is_terminal()
+        .then(|| bar(seeds, "{bar:40} {pos}/{len} seeds, eta {eta}"));
     let opts = AnalyzeOptions::default();
     let results: Vec<_> = pool.install(|| {
         (first_seed..=last)
@@ -926,13 +923,10 @@ fn cmd_plot(
             .1,
         ),
         None if kinds.iter().any(FigureKind::needs_trajectory) => {
+            let name = kind.to_possible_value().map(|v| v.get_name().to_string());
             bail!(
                 "plot: --kind {} needs a trajectory file (only --kind regions draws without one)",
-                kinds
-                    .iter()
-                    .find(|k| k.needs_trajectory())
-                    .map(|k| k.name())
-                    .unwrap_or("all")
+                name.unwrap_or_default()
             )
         }
         None => None,

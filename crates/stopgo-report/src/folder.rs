@@ -53,7 +53,8 @@ pub fn write_report_folder(
         message: format!("cannot create the folder: {e}"),
     })?;
     let mut written: Vec<String> = Vec::new();
-    let steps = 5
+    // tables, each figure, the viewer, the index and "done", plus the optional files.
+    let steps = 4
         + FigureKind::ALL.len()
         + usize::from(r.write_trajectory)
         + usize::from(r.scenario.is_some());
@@ -94,9 +95,9 @@ pub fn write_report_folder(
     );
     for kind in FigureKind::ALL {
         tick(kind.name());
-        figures::write_figure(kind, &input, dir)?;
-        written.push(format!("{}.png", kind.name()));
-        written.push(format!("{}.svg", kind.name()));
+        for path in figures::write_figure(kind, &input, dir)? {
+            written.extend(path.file_name().map(|n| n.to_string_lossy().into_owned()));
+        }
     }
     tick(VIEWER);
     let lengths = viewer::vehicle_lengths_m(r.panel, r.trajectory);

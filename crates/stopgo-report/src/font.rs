@@ -236,16 +236,7 @@ fn svg_text_path<S: BackendTextStyle>(
         FontTransform::None => 0,
     };
     let c = style.color();
-    let mut text_attr = String::new();
-    for ch in text.chars() {
-        match ch {
-            '&' => text_attr.push_str("&amp;"),
-            '<' => text_attr.push_str("&lt;"),
-            '>' => text_attr.push_str("&gt;"),
-            '"' => text_attr.push_str("&quot;"),
-            _ => text_attr.push(ch),
-        }
-    }
+    let text_attr = crate::tables::html_escape(text);
     Ok(format!(
         "<path aria-label=\"{text_attr}\" transform=\"translate({} {}) rotate({rotate})\" fill=\"#{:02X}{:02X}{:02X}\" fill-opacity=\"{}\" d=\"{d}\"/>",
         pos.0, pos.1, c.rgb.0, c.rgb.1, c.rgb.2, c.alpha

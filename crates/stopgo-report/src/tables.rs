@@ -64,12 +64,31 @@ pub fn paper_matches<'p>(a: &Analysis, paper: &'p [PaperRow]) -> Vec<Option<&'p 
         .collect()
 }
 
-fn pct(from: f64, to: f64) -> f64 {
-    percent_change(from, to)
+/// A CSV field, quoted where it holds a comma or a quote.
+fn csv_field(l: &str) -> String {
+    if l.contains(',') || l.contains('"') {
+        format!("\"{}\"", l.replace('"', "\"\""))
+    } else {
+        l.to_string()
+    }
 }
 
-fn paper_rows(exp: &str) -> Vec<PaperRow> {
-    paper::table(exp)
+/// A number for CSV: empty when not finite.
+fn csv_num(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
+    }
+}
+
+/// A number for JSON: null when not finite.
+fn json_num(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        serde_json::json!(x)
+    } else {
+        serde_json::Value::Null
+    }
 }
 
 fn f(x: f64, digits: usize) -> String {
@@ -114,7 +133,7 @@ pub fn comparison_table(a: &Analysis) -> Option<String> {
             " {} | {} | {} |",
             f(w[k], *d),
             f(c[k], *d),
-            f(pct(w[k], c[k]), 1)
+            f(percent_change(w[k], c[k]), 1)
         );
     }
     s += "\n";
@@ -124,21 +143,8 @@ pub fn comparison_table(a: &Analysis) -> Option<String> {
 /// The interval table as CSV.
 pub fn interval_csv(a: &Analysis) -> String {
     let mut s = String::from("label,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h\n");
-    let q = |l: &str| {
-        if l.contains(',') || l.contains('"') {
-            format!("\"{}\"", l.replace('"', "\"\""))
-        } else {
-            l.to_string()
-        }
-    };
+    let (q, n) = (csv_field, csv_num);
     for m in &a.intervals {
-        let n = |x: f64| {
-            if x.is_finite() {
-                format!("{x}")
-            } else {
-                String::new()
-            }
-        };
         s += &format!(
             "{},{},{},{},{},{},{},{}\n",
             q(&m.label),
@@ -156,13 +162,7 @@ pub fn interval_csv(a: &Analysis) -> String {
 
 /// The analysis as JSON.
 pub fn analysis_json(a: &Analysis, summary: &Summary) -> String {
-    let num = |x: f64| {
-        if x.is_finite() {
-            serde_json::json!(x)
-        } else {
-            serde_json::Value::Null
-        }
-    };
+    let num = json_num;
     let intervals: Vec<serde_json::Value> = a
         .intervals
         .iter()
@@ -195,7 +195,7 @@ pub fn run_report(sc: &Scenario, a: &Analysis) -> String {
     let paper = sc
         .paper_experiment
         .as_deref()
-        .map(paper_rows)
+        .map(paper::table)
         .unwrap_or_default();
     let mut s = String::new();
     if paper.is_empty() {
@@ -249,7 +249,7 @@ pub fn html_escape(s: &str) -> String {
 /// The interval table as an HTML table, the paper's numbers beside the
 /// simulated ones when `paper_experiment` names one of its experiments.
 pub fn interval_html(a: &Analysis, paper_experiment: Option<&str>) -> String {
-    let paper = paper_experiment.map(paper_rows).unwrap_or_default();
+    let paper = paper_experiment.map(paper::table).unwrap_or_default();
     let with_paper = !paper.is_empty();
     let matches = paper_matches(a, &paper);
     let mut s =
@@ -300,7 +300,7 @@ pub fn comparison_html(a: &Analysis, paper_experiment: Option<&str>) -> Option<S
                 "<td>{}</td><td>{}</td><td>{}</td>",
                 f(w[k], *d),
                 f(c[k], *d),
-                f(pct(w[k], c[k]), 1)
+                f(percent_change(w[k], c[k]), 1)
             );
         }
         r + "</tr>\n"
@@ -332,7 +332,7 @@ pub fn comparison_html(a: &Analysis, paper_experiment: Option<&str>) -> Option<S
 /// A seed study's table: mean +- sd over seeds per interval, the paper's value
 /// beside each where `paper_experiment` names one of its experiments.
 pub fn study_table(rows: &[StudyInterval], paper_experiment: Option<&str>) -> String {
-    let paper = paper_experiment.map(paper_rows).unwrap_or_default();
+    let paper = paper_experiment.map(paper::table).unwrap_or_default();
     let means = study_analysis(rows);
     let matches = paper_matches(&means, &paper);
     let with_paper = !paper.is_empty();
@@ -403,19 +403,9 @@ pub fn study_csv(rows: &[StudyInterval]) -> String {
         s += &format!(",{m},{m}_sd");
     }
     s += "\n";
-    let n = |x: f64| {
-        if x.is_finite() {
-            format!("{x}")
-        } else {
-            String::new()
-        }
-    };
+    let n = csv_num;
     for r in rows {
-        let label = if r.label.contains(',') || r.label.contains('"') {
-            format!("\"{}\"", r.label.replace('"', "\"\""))
-        } else {
-            r.label.clone()
-        };
+        let label = csv_field(&r.label);
         s += &format!("{label},{},{},{}", r.occurrence, r.seeds, n(r.start_s.mean));
         for m in [
             r.mean_velocity_mps,
@@ -438,13 +428,7 @@ pub fn study_json(
     onsets_s: &[Option<f64>],
     collisions: usize,
 ) -> String {
-    let num = |x: f64| {
-        if x.is_finite() {
-            serde_json::json!(x)
-        } else {
-            serde_json::Value::Null
-        }
-    };
+    let num = json_num;
     let ms = |m: MeanSd| serde_json::json!({"mean": num(m.mean), "sd": num(m.sd)});
     let intervals: Vec<serde_json::Value> = rows
         .iter()

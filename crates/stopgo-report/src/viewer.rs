@@ -14,22 +14,21 @@ use stopgo_core::trajectory::{Role, Trajectory};
 
 const TEMPLATE: &str = include_str!("../assets/viewer.html");
 
-/// Length drawn for a vehicle without a recorded length, m.
-pub const DEFAULT_LENGTH_M: f64 = 4.5;
+/// Length drawn for a vehicle without a recorded length, m (the scenarios' default).
+pub use stopgo_core::scenario::DEFAULT_LENGTH_M;
 
 /// Each vehicle's length in the panel's order: its first finite length in the
 /// trajectory, else [`DEFAULT_LENGTH_M`].
 pub fn vehicle_lengths_m(p: &Panel, tr: &Trajectory) -> Vec<f64> {
+    let mut first: std::collections::HashMap<u32, f64> = std::collections::HashMap::new();
+    for (id, l) in tr.veh_id.iter().zip(&tr.length_m) {
+        if l.is_finite() && *l > 0.0 {
+            first.entry(*id).or_insert(*l);
+        }
+    }
     p.ids
         .iter()
-        .map(|id| {
-            tr.veh_id
-                .iter()
-                .zip(&tr.length_m)
-                .find(|(v, l)| *v == id && l.is_finite() && **l > 0.0)
-                .map(|(_, l)| *l)
-                .unwrap_or(DEFAULT_LENGTH_M)
-        })
+        .map(|id| first.get(id).copied().unwrap_or(DEFAULT_LENGTH_M))
         .collect()
 }
 

@@ -2,10 +2,13 @@
 //! interval, the simulated value beside the paper's where the paper has the
 //! interval (Tables 2-4).
 
-use super::{draw_legend, text, DrawResult, FigureInput, FigureKind, BAND_BLUE, HUMAN_GREY};
+use super::{
+    anchored, draw_legend, text, DrawResult, FigureInput, FigureKind, BAND_BLUE, HUMAN_GREY,
+};
 use crate::tables::{paper_matches, paper_values, values, METRICS};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 
 pub(super) fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -70,35 +73,27 @@ pub(super) fn draw<DB: DrawingBackend>(
             } else {
                 (x - half, x + half)
             };
-            let v = sim[j];
-            if v.is_finite() {
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    [(sx0, 0.0), (sx1, v)],
-                    BAND_BLUE.filled(),
-                )))?;
-                chart.draw_series(std::iter::once(Text::new(
-                    fmt(v),
-                    (sx0, v + 0.01 * top),
-                    above(),
-                )))?;
-            }
-            if with_paper && pap[j].is_finite() {
-                chart.draw_series(std::iter::once(Rectangle::new(
-                    [(x, 0.0), (x + half, pap[j])],
-                    HUMAN_GREY.filled(),
-                )))?;
-                chart.draw_series(std::iter::once(Text::new(
-                    fmt(pap[j]),
-                    (x, pap[j] + 0.01 * top),
-                    above(),
-                )))?;
+            let mut bar = |x0: f64, x1: f64, v: f64, color: RGBColor| -> DrawResult {
+                if v.is_finite() {
+                    chart.draw_series(std::iter::once(Rectangle::new(
+                        [(x0, 0.0), (x1, v)],
+                        color.filled(),
+                    )))?;
+                    chart.draw_series(std::iter::once(Text::new(
+                        fmt(v),
+                        (x0, v + 0.01 * top),
+                        anchored(12.0, HPos::Left, VPos::Bottom),
+                    )))?;
+                }
+                Ok(())
+            };
+            bar(sx0, sx1, sim[j], BAND_BLUE)?;
+            if with_paper {
+                bar(x, x + half, pap[j], HUMAN_GREY)?;
             }
             let (px, py) = chart.backend_coord(&(x, 0.0));
             let label = format!("{} ({:.0} s)", m.label, m.start_s);
-            let style = text(13.0).pos(plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Top,
-            ));
+            let style = anchored(13.0, HPos::Center, VPos::Top);
             area.draw(&Text::new(
                 label,
                 (
@@ -131,12 +126,6 @@ pub(super) fn draw<DB: DrawingBackend>(
         }
     }
     Ok(())
-}
-
-/// Value labels: bottom-left on their anchor, so they sit on top of the bar.
-fn above() -> TextStyle<'static> {
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
-    text(12.0).pos(Pos::new(HPos::Left, VPos::Bottom))
 }
 
 fn fmt(v: f64) -> String {

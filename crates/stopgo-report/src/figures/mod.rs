@@ -327,6 +327,15 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
     Ok(())
 }
 
+/// Text style in the shipped font, placed on its anchor by `h` and `v`.
+pub(crate) fn anchored(
+    size: f64,
+    h: plotters::style::text_anchor::HPos,
+    v: plotters::style::text_anchor::VPos,
+) -> TextStyle<'static> {
+    text(size).pos(plotters::style::text_anchor::Pos::new(h, v))
+}
+
 /// Sample stride that keeps about `target` points per series.
 pub(crate) fn stride(n: usize, target: usize) -> usize {
     n.div_ceil(target.max(1)).max(1)

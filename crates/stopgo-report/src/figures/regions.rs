@@ -4,9 +4,10 @@
 //! lead velocity is U + dv) and the boundaries are
 //! [`FollowerStopperParams::boundaries`] (equation 1).
 
-use super::{text, DrawResult, FigureInput};
+use super::{anchored, text, DrawResult, FigureInput};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 use stopgo_core::controllers::FollowerStopperParams;
 
 /// Velocity-difference range drawn, m/s.
@@ -32,12 +33,6 @@ pub(crate) fn go_color(frac: f64) -> RGBColor {
     let u = (f - f0) / (f1 - f0);
     let mix = |a: f64, b: f64| (a + (b - a) * u).round() as u8;
     RGBColor(mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
-}
-
-/// Text centred on its anchor.
-fn centered(size: f64) -> TextStyle<'static> {
-    use plotters::style::text_anchor::{HPos, Pos, VPos};
-    text(size).pos(Pos::new(HPos::Center, VPos::Center))
 }
 
 /// Gap range drawn for `params`, m.
@@ -124,7 +119,7 @@ pub(super) fn draw<DB: DrawingBackend>(
     chart.draw_series(std::iter::once(Text::new(
         "stop: v_cmd = 0",
         (xa, 0.45 * fs.boundaries(xa)[0]),
-        centered(16.0),
+        anchored(16.0, HPos::Center, VPos::Center),
     )))?;
     let key = [
         &format!(
