@@ -29,7 +29,7 @@ fn main() {
     sc.step_s = dt;
     let mut sim = Sim::new(&sc).unwrap();
     let t = Instant::now();
-    sim.run(None, &mut |_| {}).unwrap();
+    sim.run(&mut [], &mut |_| {}).unwrap();
     let s = t.elapsed().as_secs_f64();
     let updates = n as f64 * (dur / dt).round();
     println!("{n} vehicles, {ring} m, {dur} s at dt {dt}: {updates:.3e} vehicle updates in {s:.3} s = {:.2} M/s, {:.1} ns per vehicle-step", updates / s / 1e6, s / updates * 1e9);

@@ -1,27 +1,41 @@
 //! The simulation engine: a fixed-step, ballistic, synchronous update of all
 //! vehicles, humans and AVs in the same step.
 //!
-//! State is kept as a struct of arrays in driving order. The step allocates
-//! nothing; humans are updated group by group (one dynamic call per model
-//! group), AVs one by one (there are few). The engine can be driven step by
-//! step from outside ([`Sim::step`], the accessors, [`Sim::set_external_command`])
-//! or run to the end ([`Sim::run`]). A run is a pure function of the scenario
-//! (its seed included).
+//! [`Sim::step`] reads top-down as named stages, each a function over the part
+//! of the state it needs (see docs/engine.md):
+//!
+//! 1. `timeline`: scheduled events switch controllers and set points;
+//! 2. `sense`: gaps and leader speeds from the positions;
+//! 3. `collisions`: a gap at or below zero stops the run or is resolved;
+//! 4. `humans`: each driver group writes its members' accelerations;
+//! 5. `noise`: driver noise and the human acceleration bounds;
+//! 6. `av`: each AV's sensor, lap observer and set point, law, low-level
+//!    controller and plant;
+//! 7. `observe`: the output ticks that fall in this step go to the observers;
+//! 8. `integrate`: the ballistic update (and velocity-kick noise).
+//!
+//! State is grouped in parts with one job each: [`VehicleState`] (struct of
+//! arrays in driving order), `HumanDrivers`, `DriverNoise`, `AvStack`,
+//! `Timeline`, `CollisionLog` and `Output` (its scratch buffers apart from
+//! the state). The step allocates nothing. A run is a pure function of the
+//! scenario (its seed included); it keeps no output itself: observers
+//! ([`crate::observer`]) get one borrowed frame per output tick.
 
 use crate::controllers::{trained_human::speedometer_reading_mps, Actuation, AvInput, Controller};
 use crate::error::{Result, StopgoError};
 use crate::fuel::FuelModel;
 use crate::lowlevel::{Plant, TwoModePid};
-use crate::models::DriverGroup;
+use crate::models::{DriverGroup, DriverInputs};
 use crate::noise::NoiseStepper;
+use crate::observer::{Frame, Observer, RunInfo};
 use crate::road::Road;
 use crate::scenario::{CollisionPolicy, EventSpec, Fleet, Scenario, StartKind, USource};
 use crate::sensing::GapSensor;
-use crate::trajectory::{Role, Row, Trajectory};
-use rand::{Rng, SeedableRng};
+use crate::trajectory::Role;
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use std::collections::VecDeque;
+use std::time::Instant;
 
 /// A collision seen by the engine.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,7 +50,7 @@ pub struct CollisionRecord {
     pub gap_m: f64,
 }
 
-/// What a finished run reports besides its trajectory.
+/// What a finished run reports besides what its observers kept.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunOutcome {
     /// Steps taken.
@@ -45,76 +59,258 @@ pub struct RunOutcome {
     pub collisions: Vec<CollisionRecord>,
 }
 
-/// Speed history kept for controllers that average over it (seconds).
-const HISTORY_S: f64 = 120.0;
 /// Time constant of the ideal actuation, s.
 const IDEAL_LAG_S: f64 = 0.5;
 
-struct AvSlot {
-    vehicle: usize,
+/// The named stages of a step, in order.
+pub const STAGES: [&str; 8] = [
+    "timeline",
+    "sense",
+    "collisions",
+    "humans",
+    "noise",
+    "av",
+    "observe",
+    "integrate",
+];
+
+/// Wall time spent in each stage (`STAGES` order), when enabled.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StageTimings {
+    /// Nanoseconds per stage, summed over the steps.
+    pub ns: [u64; 8],
+    /// Steps timed.
+    pub steps: u64,
+}
+
+impl StageTimings {
+    /// (stage name, total seconds) pairs in stage order.
+    pub fn seconds(&self) -> Vec<(&'static str, f64)> {
+        STAGES
+            .iter()
+            .zip(self.ns)
+            .map(|(n, ns)| (*n, ns as f64 * 1e-9))
+            .collect()
+    }
+    /// Total seconds over all stages.
+    pub fn total_s(&self) -> f64 {
+        self.ns.iter().sum::<u64>() as f64 * 1e-9
+    }
+}
+
+/// Per-stage stopwatch: a no-op when timings are off.
+struct Stopwatch {
+    enabled: bool,
+    last: Option<Instant>,
+}
+
+impl Stopwatch {
+    fn start(enabled: bool) -> Self {
+        Stopwatch {
+            enabled,
+            last: enabled.then(Instant::now),
+        }
+    }
+    #[inline]
+    fn lap(&mut self, timings: &mut StageTimings, stage: usize) {
+        if self.enabled {
+            let now = Instant::now();
+            if let Some(l) = self.last {
+                timings.ns[stage] += (now - l).as_nanos() as u64;
+            }
+            self.last = Some(now);
+        }
+    }
+}
+
+/// The clock: step size and steps taken.
+#[derive(Debug, Clone, Copy)]
+struct Clock {
+    dt_s: f64,
+    steps: u64,
+    total_steps: u64,
+}
+
+impl Clock {
+    fn t_s(&self) -> f64 {
+        self.steps as f64 * self.dt_s
+    }
+    fn finished(&self) -> bool {
+        self.steps >= self.total_steps
+    }
+    fn duration_s(&self) -> f64 {
+        self.total_steps as f64 * self.dt_s
+    }
+}
+
+/// The vehicles' state, struct of arrays in driving order.
+#[derive(Debug, Clone)]
+pub struct VehicleState {
+    /// Ids.
+    pub ids: Vec<u32>,
+    /// Lengths in m.
+    pub length_m: Vec<f64>,
+    /// Roles.
+    pub roles: Vec<Role>,
+    /// Start positions in m (for distances travelled).
+    pub x0_m: Vec<f64>,
+    /// Front-bumper positions, unwrapped, m.
+    pub x_m: Vec<f64>,
+    /// Speeds in m/s.
+    pub v_mps: Vec<f64>,
+    /// Accelerations of the current step in m/s^2.
+    pub a_mps2: Vec<f64>,
+    /// Gaps to the leaders in m, as of the last sensing.
+    pub gap_m: Vec<f64>,
+    /// Leader speeds in m/s, as of the last sensing.
+    pub v_lead_mps: Vec<f64>,
+}
+
+impl VehicleState {
+    fn len(&self) -> usize {
+        self.ids.len()
+    }
+    /// Recomputes every gap and leader speed from the positions.
+    fn sense(&mut self, road: &Road) {
+        road.compute_gaps(
+            &self.x_m,
+            &self.v_mps,
+            &self.length_m,
+            &mut self.gap_m,
+            &mut self.v_lead_mps,
+        );
+    }
+}
+
+/// The human drivers: model groups and acceleration bounds.
+struct HumanDrivers {
+    groups: Vec<Box<dyn DriverGroup>>,
+    accel_min: f64,
+    accel_max: f64,
+}
+
+/// Driver noise: per-vehicle state and random streams.
+struct DriverNoise {
+    stepper: NoiseStepper,
+    state: Vec<f64>,
+    rngs: Vec<ChaCha8Rng>,
+    /// The acceleration noise term of this step (the trained-human law adds it).
+    term: Vec<f64>,
+}
+
+/// An AV's law: the active controller and its tick.
+struct Law {
     controller: Option<Box<dyn Controller>>,
-    controller_name: &'static str,
-    sensor: GapSensor,
-    pid: TwoModePid,
-    plant: Plant,
-    pedal: f64,
+    name: &'static str,
     control_dt_s: f64,
     next_control_tick: u64,
     v_cmd_mps: f64,
-    u_mps: Option<f64>,
-    u_source: USource,
+    /// Own speeds at past control ticks (for laws that average).
     history: VecDeque<f64>,
     history_cap: usize,
+}
+
+/// Set point U and the lap observer that can supply it (Experiment B).
+struct SetPoint {
+    u_mps: Option<f64>,
+    source: USource,
     lap_start_t_s: f64,
     lap_start_distance_m: f64,
     lap_speed_integral: f64,
     last_lap_mean_mps: Option<f64>,
 }
 
-/// A running simulation.
-pub struct Sim {
-    name: String,
-    road: Road,
-    n: usize,
-    dt_s: f64,
-    steps: u64,
-    total_steps: u64,
-    ids: Vec<u32>,
-    len_m: Vec<f64>,
-    x0_m: Vec<f64>,
-    x_m: Vec<f64>,
-    v_mps: Vec<f64>,
-    a_mps2: Vec<f64>,
-    gap_m: Vec<f64>,
-    v_lead_mps: Vec<f64>,
-    noise_term: Vec<f64>,
-    groups: Vec<Box<dyn DriverGroup>>,
-    noise: NoiseStepper,
-    noise_state: Vec<f64>,
-    rngs: Vec<ChaCha8Rng>,
-    accel_min: f64,
-    accel_max: f64,
-    avs: Vec<AvSlot>,
-    av_of: Vec<usize>,
-    events: Vec<EventSpec>,
-    next_event: usize,
+/// The low-level loop: two-mode PID and the vehicle plant.
+struct LowLevel {
+    pid: TwoModePid,
+    plant: Plant,
+    pedal: f64,
+}
+
+/// One AV: sensor, set point, law, low-level controller and plant.
+struct AvSlot {
+    vehicle: usize,
+    sensor: GapSensor,
+    set_point: SetPoint,
+    law: Law,
+    low: LowLevel,
+}
+
+/// The AV stack of every vehicle some event automates.
+struct AvStack {
+    slots: Vec<AvSlot>,
+    /// slot index per vehicle, usize::MAX for humans-only vehicles.
+    slot_of: Vec<usize>,
     ideal_actuation: bool,
     aeb_ttc_s: f64,
     plant_limits: (f64, f64),
-    policy: CollisionPolicy,
-    collisions: Vec<CollisionRecord>,
-    output_hz: f64,
-    next_output_tick: u64,
-    fuel: Option<Vec<Box<dyn FuelModel>>>,
-    xs_scratch: Vec<f64>,
-    vs_scratch: Vec<f64>,
-    gs_scratch: Vec<f64>,
-    vl_scratch: Vec<f64>,
-    controller_index: Vec<u16>,
-    roles: Vec<Role>,
 }
 
-fn stream(seed: u64, id: u64) -> ChaCha8Rng {
+/// An event resolved to the vehicles it addresses.
+struct TimedEvent {
+    spec: EventSpec,
+    targets: Vec<usize>,
+}
+
+/// The timeline of events.
+struct Timeline {
+    events: Vec<TimedEvent>,
+    next: usize,
+}
+
+/// Collisions: the policy and what was seen.
+struct CollisionLog {
+    policy: CollisionPolicy,
+    records: Vec<CollisionRecord>,
+}
+
+/// Output ticks and the scratch buffers frames are built in.
+struct Output {
+    hz: f64,
+    next_tick: u64,
+    fuel: Option<Vec<Box<dyn FuelModel>>>,
+    controller_names: Vec<&'static str>,
+    /// Index into `controller_names` per vehicle.
+    controller: Vec<u16>,
+    x: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    gap: Vec<f64>,
+    v_lead: Vec<f64>,
+    fuel_rate: Vec<f64>,
+}
+
+impl Output {
+    fn intern(&mut self, name: &'static str) -> u16 {
+        match self.controller_names.iter().position(|n| *n == name) {
+            Some(k) => k as u16,
+            None => {
+                self.controller_names.push(name);
+                (self.controller_names.len() - 1) as u16
+            }
+        }
+    }
+}
+
+/// A running simulation.
+pub struct Sim {
+    name: String,
+    seed: u64,
+    road: Road,
+    clock: Clock,
+    state: VehicleState,
+    humans: HumanDrivers,
+    noise: DriverNoise,
+    avs: AvStack,
+    timeline: Timeline,
+    collisions: CollisionLog,
+    output: Output,
+    timings: StageTimings,
+    timings_enabled: bool,
+}
+
+/// The random stream `id` of a run with `seed`.
+pub fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(id);
     r
@@ -142,18 +338,14 @@ impl Sim {
         let dt = sc.step_s;
         let seed = sc.seed;
 
-        // Human drivers: one group (one model) today; heterogeneity per driver.
-        let mut het_rng = stream(seed, 1 << 40);
-        let spread = sc.human.heterogeneity;
-        let mut factor = move || {
-            if spread == 0.0 {
-                1.0
-            } else {
-                let z: f64 = het_rng.sample(StandardNormal);
-                1.0 + spread * z.clamp(-2.0, 2.0)
-            }
+        let groups = sc.human.build_groups(n, seed, dt)?;
+        let equilibrium = |i: usize, g: f64| {
+            groups
+                .iter()
+                .find(|gr| gr.members().binary_search(&i).is_ok())
+                .map(|gr| gr.equilibrium_speed_of(i, g))
+                .unwrap_or(0.0)
         };
-        let group = sc.human.model.build_group(n, (0..n).collect(), &mut factor);
 
         // Initial positions and speeds.
         let (mut x, v): (Vec<f64>, Vec<f64>) = match sc.vehicles.start {
@@ -168,7 +360,7 @@ impl Sim {
                 for i in 1..n {
                     x[i] = x[i - 1] + g + lengths[i];
                 }
-                let v = (0..n).map(|i| group.equilibrium_speed_of(i, g)).collect();
+                let v = (0..n).map(|i| equilibrium(i, g)).collect();
                 (x, v)
             }
             StartKind::Explicit => (
@@ -179,37 +371,44 @@ impl Sim {
         x[0] += sc.vehicles.perturbation_m;
 
         // AV slots for every vehicle some event automates.
-        let mut av_of = vec![usize::MAX; n];
-        let mut avs = Vec::new();
+        let mut slot_of = vec![usize::MAX; n];
+        let mut slots = Vec::new();
+        let control_dt = 1.0 / sc.av.lowlevel.rate_hz;
+        // Own-speed history for laws that average over it (PI with saturation's window).
+        let cap = (sc.speed_history_s() / control_dt).ceil() as usize;
         for id in sc.av_ids() {
             let i = (id - 1) as usize;
-            av_of[i] = avs.len();
-            let control_dt = 1.0 / sc.av.lowlevel.rate_hz;
-            let cap = (HISTORY_S / control_dt) as usize;
-            avs.push(AvSlot {
+            slot_of[i] = slots.len();
+            slots.push(AvSlot {
                 vehicle: i,
-                controller: None,
-                controller_name: "human",
                 sensor: GapSensor::new(sc.av.sensing, stream(seed, (1 << 32) + i as u64)),
-                pid: TwoModePid::new(sc.av.lowlevel),
-                plant: Plant::new(sc.av.plant),
-                pedal: 0.0,
-                control_dt_s: control_dt,
-                next_control_tick: 0,
-                v_cmd_mps: 0.0,
-                u_mps: None,
-                u_source: USource::Fixed,
-                history: VecDeque::with_capacity(cap + 1),
-                history_cap: cap,
-                lap_start_t_s: 0.0,
-                lap_start_distance_m: 0.0,
-                lap_speed_integral: 0.0,
-                last_lap_mean_mps: None,
+                set_point: SetPoint {
+                    u_mps: None,
+                    source: USource::Fixed,
+                    lap_start_t_s: 0.0,
+                    lap_start_distance_m: 0.0,
+                    lap_speed_integral: 0.0,
+                    last_lap_mean_mps: None,
+                },
+                law: Law {
+                    controller: None,
+                    name: "human",
+                    control_dt_s: control_dt,
+                    next_control_tick: 0,
+                    v_cmd_mps: 0.0,
+                    history: VecDeque::new(),
+                    history_cap: cap,
+                },
+                low: LowLevel {
+                    pid: TwoModePid::new(sc.av.lowlevel),
+                    plant: Plant::new(sc.av.plant),
+                    pedal: 0.0,
+                },
             });
         }
         let roles = (0..n)
             .map(|i| {
-                if av_of[i] != usize::MAX {
+                if slot_of[i] != usize::MAX {
                     Role::Av
                 } else {
                     Role::Human
@@ -220,55 +419,79 @@ impl Sim {
             &ids,
             sc.vehicles.fleet == Some(Fleet::Paper) && sc.vehicles.lengths_m.is_none(),
         );
-        let total_steps = (sc.duration_s / dt).round().max(1.0) as u64;
+        let events = sc
+            .events
+            .iter()
+            .map(|e| TimedEvent {
+                spec: e.clone(),
+                targets: sc
+                    .event_vehicles(e)
+                    .into_iter()
+                    .map(|id| (id - 1) as usize)
+                    .collect(),
+            })
+            .collect();
+        let total_steps = sc.total_steps();
         let mut sim = Sim {
             name: sc.name.clone(),
+            seed,
             road: sc.road,
-            n,
-            dt_s: dt,
-            steps: 0,
-            total_steps,
-            ids,
-            len_m: lengths,
-            x0_m: x.clone(),
-            x_m: x,
-            v_mps: v,
-            a_mps2: vec![0.0; n],
-            gap_m: vec![0.0; n],
-            v_lead_mps: vec![0.0; n],
-            noise_term: vec![0.0; n],
-            groups: vec![group],
-            noise: NoiseStepper::new(sc.noise, dt),
-            noise_state: vec![0.0; n],
-            rngs: (0..n).map(|i| stream(seed, i as u64)).collect(),
-            accel_min: sc.human.min_accel_mps2.unwrap_or(f64::NEG_INFINITY),
-            accel_max: sc.human.max_accel_mps2.unwrap_or(f64::INFINITY),
-            avs,
-            av_of,
-            events: sc.events.clone(),
-            next_event: 0,
-            ideal_actuation: sc.av.ideal_actuation,
-            aeb_ttc_s: sc.av.aeb_ttc_s,
-            plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
-            policy: sc.on_collision,
-            collisions: Vec::new(),
-            output_hz: sc.output_hz,
-            next_output_tick: 0,
-            fuel,
-            xs_scratch: vec![0.0; n],
-            vs_scratch: vec![0.0; n],
-            gs_scratch: vec![0.0; n],
-            vl_scratch: vec![0.0; n],
-            controller_index: vec![0; n],
-            roles,
+            clock: Clock {
+                dt_s: dt,
+                steps: 0,
+                total_steps,
+            },
+            state: VehicleState {
+                ids,
+                length_m: lengths,
+                roles,
+                x0_m: x.clone(),
+                x_m: x,
+                v_mps: v,
+                a_mps2: vec![0.0; n],
+                gap_m: vec![0.0; n],
+                v_lead_mps: vec![0.0; n],
+            },
+            humans: HumanDrivers {
+                groups,
+                accel_min: sc.human.min_accel_mps2.unwrap_or(f64::NEG_INFINITY),
+                accel_max: sc.human.max_accel_mps2.unwrap_or(f64::INFINITY),
+            },
+            noise: DriverNoise {
+                stepper: NoiseStepper::new(sc.noise, dt),
+                state: vec![0.0; n],
+                rngs: (0..n).map(|i| stream(seed, i as u64)).collect(),
+                term: vec![0.0; n],
+            },
+            avs: AvStack {
+                slots,
+                slot_of,
+                ideal_actuation: sc.av.ideal_actuation,
+                aeb_ttc_s: sc.av.aeb_ttc_s,
+                plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
+            },
+            timeline: Timeline { events, next: 0 },
+            collisions: CollisionLog {
+                policy: sc.on_collision,
+                records: Vec::new(),
+            },
+            output: Output {
+                hz: sc.output_hz,
+                next_tick: 0,
+                fuel,
+                controller_names: vec!["human"],
+                controller: vec![0; n],
+                x: vec![0.0; n],
+                v: vec![0.0; n],
+                a: vec![0.0; n],
+                gap: vec![0.0; n],
+                v_lead: vec![0.0; n],
+                fuel_rate: vec![f64::NAN; n],
+            },
+            timings: StageTimings::default(),
+            timings_enabled: false,
         };
-        sim.road.compute_gaps(
-            &sim.x_m,
-            &sim.v_mps,
-            &sim.len_m,
-            &mut sim.gap_m,
-            &mut sim.v_lead_mps,
-        );
+        sim.state.sense(&sim.road);
         Ok(sim)
     }
 
@@ -278,65 +501,122 @@ impl Sim {
     }
     /// Current time in s.
     pub fn time_s(&self) -> f64 {
-        self.steps as f64 * self.dt_s
+        self.clock.t_s()
     }
     /// Duration of the scenario in s.
     pub fn duration_s(&self) -> f64 {
-        self.total_steps as f64 * self.dt_s
+        self.clock.duration_s()
+    }
+    /// Step size in s.
+    pub fn step_s(&self) -> f64 {
+        self.clock.dt_s
+    }
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.clock.steps
     }
     /// True once the scenario's duration is reached.
     pub fn finished(&self) -> bool {
-        self.steps >= self.total_steps
+        self.clock.finished()
     }
     /// The road.
     pub fn road(&self) -> Road {
         self.road
     }
+    /// Number of vehicles.
+    pub fn len(&self) -> usize {
+        self.state.len()
+    }
+    /// True when the road holds no vehicle (never, for a valid scenario).
+    pub fn is_empty(&self) -> bool {
+        self.state.len() == 0
+    }
+    /// The vehicles' state.
+    pub fn state(&self) -> &VehicleState {
+        &self.state
+    }
     /// Vehicle ids in driving order.
     pub fn vehicle_ids(&self) -> &[u32] {
-        &self.ids
+        &self.state.ids
     }
     /// Vehicle lengths in m.
     pub fn lengths_m(&self) -> &[f64] {
-        &self.len_m
+        &self.state.length_m
     }
     /// Front-bumper positions (unwrapped) in m.
     pub fn positions_m(&self) -> &[f64] {
-        &self.x_m
+        &self.state.x_m
     }
     /// Speeds in m/s.
     pub fn speeds_mps(&self) -> &[f64] {
-        &self.v_mps
+        &self.state.v_mps
     }
     /// Accelerations applied in the last step, m/s^2.
     pub fn accels_mps2(&self) -> &[f64] {
-        &self.a_mps2
+        &self.state.a_mps2
     }
     /// Gaps to the leaders in m (as of the last step's start).
     pub fn gaps_m(&self) -> &[f64] {
-        &self.gap_m
+        &self.state.gap_m
+    }
+    /// Roles in driving order.
+    pub fn roles(&self) -> &[Role] {
+        &self.state.roles
     }
     /// Collisions recorded so far.
     pub fn collisions(&self) -> &[CollisionRecord] {
-        &self.collisions
+        &self.collisions.records
+    }
+    /// Turns the per-stage wall-time counters on or off.
+    pub fn enable_timings(&mut self, on: bool) {
+        self.timings_enabled = on;
+    }
+    /// The per-stage wall-time counters.
+    pub fn timings(&self) -> &StageTimings {
+        &self.timings
     }
     /// Name of the controller driving vehicle `id` ("human" when manual).
     pub fn controller_of(&self, id: u32) -> &'static str {
-        self.index_of(id)
-            .and_then(|i| self.avs.get(self.av_of[i]))
-            .map(|s| s.controller_name)
-            .unwrap_or("human")
+        self.slot(id).map(|s| s.law.name).unwrap_or("human")
     }
     /// The commanded velocity of AV `id` at its last control tick.
     pub fn commanded_velocity(&self, id: u32) -> Option<f64> {
-        self.index_of(id)
-            .and_then(|i| self.avs.get(self.av_of[i]))
-            .map(|s| s.v_cmd_mps)
+        self.slot(id).map(|s| s.law.v_cmd_mps)
+    }
+    /// The set point U of AV `id`, if it has one.
+    pub fn set_point(&self, id: u32) -> Option<f64> {
+        self.slot(id).and_then(|s| s.set_point.u_mps)
     }
 
     fn index_of(&self, id: u32) -> Option<usize> {
         let i = id.checked_sub(1)? as usize;
-        (i < self.n).then_some(i)
+        (i < self.state.len()).then_some(i)
+    }
+
+    fn slot(&self, id: u32) -> Option<&AvSlot> {
+        self.index_of(id)
+            .and_then(|i| self.avs.slots.get(self.avs.slot_of[i]))
+    }
+
+    /// What observers learn before the first frame.
+    pub fn run_info(&self) -> RunInfo<'_> {
+        RunInfo {
+            name: &self.name,
+            seed: self.seed,
+            road: self.road,
+            ids: &self.state.ids,
+            lengths_m: &self.state.length_m,
+            roles: &self.state.roles,
+            output_hz: self.output.hz,
+            duration_s: self.duration_s(),
+            frames: self.frames(),
+            has_fuel: self.output.fuel.is_some(),
+        }
+    }
+
+    /// Number of output frames of the whole run.
+    pub fn frames(&self) -> u64 {
+        (self.duration_s() * self.output.hz + 1e-9).floor() as u64 + 1
     }
 
     /// Sets the command of an AV under the `external` controller (m/s).
@@ -344,7 +624,7 @@ impl Sim {
         let i = self
             .index_of(id)
             .ok_or_else(|| StopgoError::Invalid(format!("no vehicle {id}")))?;
-        let k = self.av_of[i];
+        let k = self.avs.slot_of[i];
         if k == usize::MAX {
             return Err(StopgoError::Invalid(format!(
                 "vehicle {id} is not an AV in this scenario"
@@ -355,7 +635,7 @@ impl Sim {
                 "command must be >= 0 m/s, got {v_cmd_mps}"
             )));
         }
-        match self.avs[k].controller.as_mut() {
+        match self.avs.slots[k].law.controller.as_mut() {
             Some(c) if c.name() == "external" => {
                 c.set_external_command(v_cmd_mps);
                 Ok(())
@@ -366,323 +646,410 @@ impl Sim {
         }
     }
 
-    fn apply_events(&mut self) {
-        let t = self.time_s();
-        while self.next_event < self.events.len() && self.events[self.next_event].t_s <= t + 1e-9 {
-            let e = self.events[self.next_event].clone();
-            self.next_event += 1;
-            let i = (e.vehicle - 1) as usize;
-            let k = self.av_of[i];
-            if k == usize::MAX {
-                continue;
-            }
-            let slot = &mut self.avs[k];
-            if let Some(u) = e.set_point_mps() {
-                slot.u_mps = Some(u);
-                slot.u_source = USource::Fixed;
-            }
-            if let Some(src) = e.u_source {
-                slot.u_source = src;
-            }
-            if e.human {
-                slot.controller = None;
-                slot.controller_name = "human";
-            }
-            if let Some(spec) = &e.controller {
-                let mut c = spec.build(slot.control_dt_s);
-                let (g, dv) = slot
-                    .sensor
-                    .estimate(self.gap_m[i], self.v_lead_mps[i] - self.v_mps[i]);
-                let input = AvInput {
-                    t_s: t,
-                    dt_s: slot.control_dt_s,
-                    v_av_mps: self.v_mps[i],
-                    gap_m: g,
-                    dv_mps: dv,
-                    v_lead_mps: self.v_mps[i] + dv,
-                    u_mps: slot.u_mps,
-                };
-                slot.history.make_contiguous();
-                c.activate(&input, slot.history.as_slices().0);
-                slot.plant.accel_mps2 = self.a_mps2[i];
-                slot.pid
-                    .preset(slot.plant.spec.steady_pedal(self.v_mps[i]), self.v_mps[i]);
-                slot.pedal = slot.pid.pedal;
-                slot.v_cmd_mps = self.v_mps[i];
-                slot.controller_name = c.name();
-                slot.controller = Some(c);
-            }
-        }
-    }
-
-    fn check_collisions(&mut self) -> Result<()> {
-        for i in 0..self.n {
-            if self.gap_m[i] <= 0.0 {
-                let l = self.road.leader_of(i, self.n).unwrap_or(i);
-                let rec = CollisionRecord {
-                    t_s: self.time_s(),
-                    follower_id: self.ids[i],
-                    leader_id: self.ids[l],
-                    gap_m: self.gap_m[i],
-                };
-                match self.policy {
-                    CollisionPolicy::Stop => {
-                        return Err(StopgoError::Collision {
-                            t_s: rec.t_s,
-                            follower_id: rec.follower_id,
-                            leader_id: rec.leader_id,
-                            gap_m: rec.gap_m,
-                        })
-                    }
-                    CollisionPolicy::Continue => {
-                        self.collisions.push(rec);
-                        let wrap = if l < i { self.road.length_m() } else { 0.0 };
-                        self.x_m[i] = self.x_m[l] + wrap - self.len_m[l] - 0.01;
-                        self.v_mps[i] = self.v_mps[i].min(self.v_mps[l]);
-                        self.gap_m[i] = 0.01;
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn av_control(&mut self, mean_speed: f64) {
-        let t = self.time_s();
-        let dt = self.dt_s;
-        let ring = self.road.length_m();
-        for slot in &mut self.avs {
-            let i = slot.vehicle;
-            let (v, gap, vl) = (self.v_mps[i], self.gap_m[i], self.v_lead_mps[i]);
-            slot.sensor.observe(t, gap);
-            // Lap observer (Experiment B's external observer).
-            slot.lap_speed_integral += mean_speed * dt;
-            let travelled = self.x_m[i] - self.x0_m[i];
-            if travelled - slot.lap_start_distance_m >= ring {
-                let dur = t - slot.lap_start_t_s;
-                if dur > 0.0 {
-                    slot.last_lap_mean_mps = Some(slot.lap_speed_integral / dur);
-                }
-                slot.lap_start_t_s = t;
-                slot.lap_start_distance_m += ring;
-                slot.lap_speed_integral = 0.0;
-            }
-            let tick_due = t + 1e-9 >= slot.next_control_tick as f64 * slot.control_dt_s;
-            if tick_due {
-                while slot.next_control_tick as f64 * slot.control_dt_s <= t + 1e-9 {
-                    slot.next_control_tick += 1;
-                }
-                slot.history.push_back(v);
-                if slot.history.len() > slot.history_cap {
-                    slot.history.pop_front();
-                }
-                let u = match slot.u_source {
-                    USource::Fixed => slot.u_mps,
-                    USource::Observer => slot.last_lap_mean_mps.or(slot.u_mps).or(Some(mean_speed)),
-                };
-                let (g, dv) = slot.sensor.estimate(gap, vl - v);
-                let input = AvInput {
-                    t_s: t,
-                    dt_s: slot.control_dt_s,
-                    v_av_mps: v,
-                    gap_m: g,
-                    dv_mps: dv,
-                    v_lead_mps: v + dv,
-                    u_mps: u,
-                };
-                if let Some(c) = slot.controller.as_mut() {
-                    slot.v_cmd_mps = c.command(&input).max(0.0);
-                    if c.actuation() == Actuation::Vehicle && !self.ideal_actuation {
-                        slot.pedal = slot.pid.update(v, slot.v_cmd_mps, slot.control_dt_s);
-                        // Emergency braking under the law: time to collision too short.
-                        let closing = -dv;
-                        if self.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * self.aeb_ttc_s {
-                            slot.pedal = -100.0;
-                        }
-                    }
-                }
-            }
-            if let Some(c) = slot.controller.as_ref() {
-                self.a_mps2[i] = match c.actuation() {
-                    Actuation::Vehicle if self.ideal_actuation => ((slot.v_cmd_mps - v)
-                        / IDEAL_LAG_S)
-                        .clamp(-self.plant_limits.0, self.plant_limits.1),
-                    Actuation::Vehicle => slot.plant.step(slot.pedal, v, dt),
-                    Actuation::Human {
-                        gain_per_s,
-                        max_accel_mps2,
-                        max_decel_mps2,
-                        speedometer_resolution_mph,
-                    } => {
-                        let v_read = speedometer_reading_mps(v, speedometer_resolution_mph);
-                        (gain_per_s * (slot.v_cmd_mps - v_read))
-                            .clamp(-max_decel_mps2, max_accel_mps2)
-                            + self.noise_term[i]
-                    }
-                };
-            } else {
-                slot.plant.accel_mps2 = self.a_mps2[i];
-            }
-        }
-    }
-
-    /// Recomputes every gap and leader speed from the positions, then checks for collisions.
-    fn update_gaps(&mut self) -> Result<()> {
-        self.road.compute_gaps(
-            &self.x_m,
-            &self.v_mps,
-            &self.len_m,
-            &mut self.gap_m,
-            &mut self.v_lead_mps,
-        );
-        self.check_collisions()
-    }
-
-    /// Advances one step; with a recorder, appends the output samples that fall in it.
-    pub fn step(&mut self, mut recorder: Option<&mut Trajectory>) -> Result<()> {
+    /// Advances one step; the output ticks that fall in it go to `observers`.
+    ///
+    /// Driving a run step by step, call each observer's `start` with
+    /// [`Sim::run_info`] first; [`Sim::run`] does all of that.
+    pub fn step(&mut self, observers: &mut [&mut dyn Observer]) -> Result<()> {
         if self.finished() {
             return Ok(());
         }
-        self.apply_events();
-        self.update_gaps()?;
-        for g in &self.groups {
-            g.accelerate(&self.gap_m, &self.v_mps, &self.v_lead_mps, &mut self.a_mps2);
+        let mut sw = Stopwatch::start(self.timings_enabled);
+        let t = self.time_s();
+        stage_timeline(
+            &mut self.timeline,
+            &mut self.avs,
+            &mut self.output,
+            &self.state,
+            t,
+        );
+        sw.lap(&mut self.timings, 0);
+        self.state.sense(&self.road);
+        sw.lap(&mut self.timings, 1);
+        stage_collisions(&mut self.collisions, &mut self.state, &self.road, t)?;
+        sw.lap(&mut self.timings, 2);
+        stage_humans(&mut self.humans, &mut self.state, t, self.clock.dt_s);
+        sw.lap(&mut self.timings, 3);
+        stage_noise(&mut self.noise, &self.humans, &mut self.state);
+        sw.lap(&mut self.timings, 4);
+        if !self.avs.slots.is_empty() {
+            stage_av(
+                &mut self.avs,
+                &mut self.state,
+                &self.noise.term,
+                &self.road,
+                t,
+                self.clock.dt_s,
+            );
         }
-        let accel_noise = self.noise.is_accel_noise();
-        for i in 0..self.n {
-            let w = if accel_noise {
-                self.noise
-                    .accel_term(&mut self.noise_state[i], &mut self.rngs[i])
-            } else {
-                0.0
-            };
-            self.noise_term[i] = w;
-            self.a_mps2[i] = (self.a_mps2[i] + w).clamp(self.accel_min, self.accel_max);
+        sw.lap(&mut self.timings, 5);
+        if !observers.is_empty() {
+            self.observe(observers, false)?;
         }
-        if !self.avs.is_empty() {
-            let mean = self.v_mps.iter().sum::<f64>() / self.n as f64;
-            self.av_control(mean);
-        }
-        if let Some(rec) = recorder.as_deref_mut() {
-            self.record(rec, false);
-        }
-        for i in 0..self.n {
-            let (x, v) = advance(self.x_m[i], self.v_mps[i], self.a_mps2[i], self.dt_s);
-            self.x_m[i] = x;
-            self.v_mps[i] = v;
-        }
-        if self.noise.is_velocity_kick() {
-            for i in 0..self.n {
-                let automated = self.av_of[i] != usize::MAX
-                    && self.avs[self.av_of[i]]
-                        .controller
-                        .as_ref()
-                        .is_some_and(|c| c.actuation() == Actuation::Vehicle);
-                let kick = self.noise.velocity_kick(&mut self.rngs[i]);
-                if !automated {
-                    self.v_mps[i] = (self.v_mps[i] + kick).max(0.0);
-                }
-            }
-        }
-        self.steps += 1;
+        sw.lap(&mut self.timings, 6);
+        stage_integrate(&mut self.state, &mut self.noise, &self.avs, self.clock.dt_s);
+        self.clock.steps += 1;
+        sw.lap(&mut self.timings, 7);
         if self.finished() {
-            self.update_gaps()?;
-            if let Some(rec) = recorder {
-                self.record(rec, true);
+            let t_end = self.time_s();
+            self.state.sense(&self.road);
+            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
+            if !observers.is_empty() {
+                self.observe(observers, true)?;
             }
+        }
+        if self.timings_enabled {
+            self.timings.steps += 1;
         }
         Ok(())
     }
 
-    /// Runs to the end; `progress` gets the fraction done now and then.
+    /// Runs to the end with `observers` watching; `progress` gets the fraction done now and then.
     pub fn run(
         &mut self,
-        mut recorder: Option<&mut Trajectory>,
+        observers: &mut [&mut dyn Observer],
         progress: &mut dyn FnMut(f64),
     ) -> Result<RunOutcome> {
-        if let Some(r) = recorder.as_deref_mut() {
-            let samples = (self.duration_s() * self.output_hz) as usize + 1;
-            r.reserve(samples * self.n);
-        }
-        let every = (self.total_steps / 200).max(1);
-        while !self.finished() {
-            self.step(recorder.as_deref_mut())?;
-            if self.steps.is_multiple_of(every) {
-                progress(self.steps as f64 / self.total_steps as f64);
+        {
+            let info = self.run_info();
+            for o in observers.iter_mut() {
+                o.start(&info)?;
             }
         }
-        Ok(RunOutcome {
-            steps: self.steps,
-            collisions: self.collisions.clone(),
-        })
+        let every = (self.clock.total_steps / 200).max(1);
+        while !self.finished() {
+            self.step(observers)?;
+            if self.clock.steps.is_multiple_of(every) {
+                progress(self.clock.steps as f64 / self.clock.total_steps as f64);
+            }
+        }
+        let outcome = self.outcome();
+        for o in observers.iter_mut() {
+            o.finish(&outcome)?;
+        }
+        Ok(outcome)
     }
 
-    /// Appends samples at the output ticks in [t, t + dt) (or exactly t at the end).
-    fn record(&mut self, rec: &mut Trajectory, final_state: bool) {
-        let t = self.time_s();
-        for k in 0..self.avs.len() {
-            let i = self.avs[k].vehicle;
-            self.controller_index[i] = rec.intern_controller(self.avs[k].controller_name);
+    /// Steps taken and collisions so far.
+    pub fn outcome(&self) -> RunOutcome {
+        RunOutcome {
+            steps: self.clock.steps,
+            collisions: self.collisions.records.clone(),
         }
+    }
+
+    /// The observe stage: hands out a frame for each output tick in [t, t + dt)
+    /// (or exactly t at the end), built in the output's scratch buffers.
+    fn observe(&mut self, observers: &mut [&mut dyn Observer], final_state: bool) -> Result<()> {
+        let t = self.time_s();
+        let dt = self.clock.dt_s;
+        let end = self.duration_s();
+        let out = &mut self.output;
+        let st = &self.state;
         loop {
-            let tick_t = self.next_output_tick as f64 / self.output_hz;
+            let tick_t = out.next_tick as f64 / out.hz;
             let in_step = if final_state {
                 tick_t <= t + 1e-9
             } else {
-                tick_t < t + self.dt_s - 1e-9
+                tick_t < t + dt - 1e-9
             };
-            if !in_step || tick_t > self.duration_s() + 1e-9 {
-                break;
+            if !in_step || tick_t > end + 1e-9 {
+                return Ok(());
             }
             let tau = if final_state {
                 0.0
             } else {
                 (tick_t - t).max(0.0)
             };
-            for i in 0..self.n {
-                let (x, v) = advance(self.x_m[i], self.v_mps[i], self.a_mps2[i], tau);
-                self.xs_scratch[i] = x;
-                self.vs_scratch[i] = v;
-            }
-            self.road.compute_gaps(
-                &self.xs_scratch,
-                &self.vs_scratch,
-                &self.len_m,
-                &mut self.gs_scratch,
-                &mut self.vl_scratch,
-            );
-            for i in 0..self.n {
-                let v = self.vs_scratch[i];
-                let a = if v <= 0.0 && self.a_mps2[i] < 0.0 {
+            for i in 0..st.len() {
+                let (x, v) = advance(st.x_m[i], st.v_mps[i], st.a_mps2[i], tau);
+                out.x[i] = x;
+                out.v[i] = v;
+                out.a[i] = if v <= 0.0 && st.a_mps2[i] < 0.0 {
                     0.0
                 } else {
-                    self.a_mps2[i]
+                    st.a_mps2[i]
                 };
-                let l = self.road.leader_of(i, self.n);
-                let f = self.road.follower_of(i, self.n);
-                let fuel = self
-                    .fuel
-                    .as_ref()
-                    .map(|m| m[i].rate_l_per_h(v, a))
-                    .unwrap_or(f64::NAN);
-                rec.push(&Row {
-                    veh_id: self.ids[i],
-                    length_m: self.len_m[i],
-                    timestamp_s: tick_t,
-                    distance_m: self.xs_scratch[i],
-                    velocity_mps: v,
-                    acceleration_mps2: a,
-                    leader_id: l.map(|l| self.ids[l]),
-                    leader_gap_m: self.gs_scratch[i],
-                    follower_id: f.map(|f| self.ids[f]),
-                    follower_gap_m: f.map(|f| self.gs_scratch[f]).unwrap_or(f64::NAN),
-                    fuel_rate_l_per_h: fuel,
-                    role: self.roles[i],
-                    controller: self.controller_index[i],
-                    position_m: self.road.wrap(self.xs_scratch[i]),
-                });
             }
-            self.next_output_tick += 1;
+            self.road
+                .compute_gaps(&out.x, &out.v, &st.length_m, &mut out.gap, &mut out.v_lead);
+            if let Some(models) = &out.fuel {
+                for (i, m) in models.iter().enumerate() {
+                    out.fuel_rate[i] = m.rate_l_per_h(out.v[i], out.a[i]);
+                }
+            }
+            let frame = Frame {
+                t_s: tick_t,
+                index: out.next_tick,
+                road: self.road,
+                ids: &st.ids,
+                lengths_m: &st.length_m,
+                roles: &st.roles,
+                distance_m: &out.x,
+                speed_mps: &out.v,
+                accel_mps2: &out.a,
+                gap_m: &out.gap,
+                fuel_l_per_h: &out.fuel_rate,
+                controller: &out.controller,
+                controller_names: &out.controller_names,
+            };
+            for o in observers.iter_mut() {
+                o.observe(&frame)?;
+            }
+            out.next_tick += 1;
+        }
+    }
+}
+
+/// Stage `timeline`: applies the events due at `t`.
+fn stage_timeline(
+    tl: &mut Timeline,
+    avs: &mut AvStack,
+    out: &mut Output,
+    st: &VehicleState,
+    t: f64,
+) {
+    while tl.next < tl.events.len() && tl.events[tl.next].spec.t_s <= t + 1e-9 {
+        let ev = &tl.events[tl.next];
+        tl.next += 1;
+        for &i in &ev.targets {
+            let k = avs.slot_of[i];
+            if k == usize::MAX {
+                continue;
+            }
+            let slot = &mut avs.slots[k];
+            apply_event(slot, &ev.spec, st, t);
+            out.controller[i] = out.intern(slot.law.name);
+        }
+    }
+}
+
+/// One event on one AV.
+fn apply_event(slot: &mut AvSlot, e: &EventSpec, st: &VehicleState, t: f64) {
+    let i = slot.vehicle;
+    if let Some(u) = e.set_point_mps() {
+        slot.set_point.u_mps = Some(u);
+        slot.set_point.source = USource::Fixed;
+    }
+    if let Some(src) = e.u_source {
+        slot.set_point.source = src;
+    }
+    if e.human {
+        slot.law.controller = None;
+        slot.law.name = "human";
+    }
+    if let Some(spec) = &e.controller {
+        let law = &mut slot.law;
+        let mut c = spec.build(law.control_dt_s);
+        let (g, dv) = slot
+            .sensor
+            .estimate(st.gap_m[i], st.v_lead_mps[i] - st.v_mps[i]);
+        let input = AvInput {
+            t_s: t,
+            dt_s: law.control_dt_s,
+            v_av_mps: st.v_mps[i],
+            gap_m: g,
+            dv_mps: dv,
+            v_lead_mps: st.v_mps[i] + dv,
+            u_mps: slot.set_point.u_mps,
+        };
+        law.history.make_contiguous();
+        c.activate(&input, law.history.as_slices().0);
+        let low = &mut slot.low;
+        low.plant.accel_mps2 = st.a_mps2[i];
+        low.pid
+            .preset(low.plant.spec.steady_pedal(st.v_mps[i]), st.v_mps[i]);
+        low.pedal = low.pid.pedal;
+        law.v_cmd_mps = st.v_mps[i];
+        law.name = c.name();
+        law.controller = Some(c);
+    }
+}
+
+/// Stage `collisions`: a gap at or below zero ends the run or is resolved.
+fn stage_collisions(
+    log: &mut CollisionLog,
+    st: &mut VehicleState,
+    road: &Road,
+    t: f64,
+) -> Result<()> {
+    let n = st.len();
+    for i in 0..n {
+        if st.gap_m[i] > 0.0 {
+            continue;
+        }
+        let l = road.leader_of(i, n).unwrap_or(i);
+        let rec = CollisionRecord {
+            t_s: t,
+            follower_id: st.ids[i],
+            leader_id: st.ids[l],
+            gap_m: st.gap_m[i],
+        };
+        match log.policy {
+            CollisionPolicy::Stop => {
+                return Err(StopgoError::Collision {
+                    t_s: rec.t_s,
+                    follower_id: rec.follower_id,
+                    leader_id: rec.leader_id,
+                    gap_m: rec.gap_m,
+                })
+            }
+            CollisionPolicy::Continue => {
+                log.records.push(rec);
+                let wrap = if l < i { road.length_m() } else { 0.0 };
+                st.x_m[i] = st.x_m[l] + wrap - st.length_m[l] - 0.01;
+                st.v_mps[i] = st.v_mps[i].min(st.v_mps[l]);
+                st.gap_m[i] = 0.01;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Stage `humans`: every driver group writes its members' accelerations.
+fn stage_humans(h: &mut HumanDrivers, st: &mut VehicleState, t: f64, dt: f64) {
+    let inputs = DriverInputs {
+        t_s: t,
+        dt_s: dt,
+        gap_m: &st.gap_m,
+        v_mps: &st.v_mps,
+        v_lead_mps: &st.v_lead_mps,
+    };
+    for g in &mut h.groups {
+        g.accelerate(&inputs, &mut st.a_mps2);
+    }
+}
+
+/// Stage `noise`: acceleration noise, then the human acceleration bounds.
+fn stage_noise(noise: &mut DriverNoise, h: &HumanDrivers, st: &mut VehicleState) {
+    let (lo, hi) = (h.accel_min, h.accel_max);
+    if noise.stepper.is_accel_noise() {
+        let s = &noise.stepper;
+        for (((a, w), x), rng) in st
+            .a_mps2
+            .iter_mut()
+            .zip(&mut noise.term)
+            .zip(&mut noise.state)
+            .zip(&mut noise.rngs)
+        {
+            *w = s.accel_term(x, rng);
+            *a = (*a + *w).clamp(lo, hi);
+        }
+    } else {
+        for a in st.a_mps2.iter_mut() {
+            *a = a.clamp(lo, hi);
+        }
+    }
+}
+
+/// Stage `av`: sensor, lap observer and set point, law, low-level controller and plant.
+fn stage_av(
+    avs: &mut AvStack,
+    st: &mut VehicleState,
+    noise_term: &[f64],
+    road: &Road,
+    t: f64,
+    dt: f64,
+) {
+    let mean_speed = st.v_mps.iter().sum::<f64>() / st.len() as f64;
+    let ring = road.length_m();
+    for slot in &mut avs.slots {
+        let i = slot.vehicle;
+        let (v, gap, vl) = (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i]);
+        slot.sensor.observe(t, gap);
+        // Lap observer (Experiment B's external observer).
+        let sp = &mut slot.set_point;
+        sp.lap_speed_integral += mean_speed * dt;
+        let travelled = st.x_m[i] - st.x0_m[i];
+        if travelled - sp.lap_start_distance_m >= ring {
+            let dur = t - sp.lap_start_t_s;
+            if dur > 0.0 {
+                sp.last_lap_mean_mps = Some(sp.lap_speed_integral / dur);
+            }
+            sp.lap_start_t_s = t;
+            sp.lap_start_distance_m += ring;
+            sp.lap_speed_integral = 0.0;
+        }
+        let law = &mut slot.law;
+        let low = &mut slot.low;
+        let tick_due = t + 1e-9 >= law.next_control_tick as f64 * law.control_dt_s;
+        if tick_due {
+            while law.next_control_tick as f64 * law.control_dt_s <= t + 1e-9 {
+                law.next_control_tick += 1;
+            }
+            if law.history_cap > 0 {
+                law.history.push_back(v);
+                if law.history.len() > law.history_cap {
+                    law.history.pop_front();
+                }
+            }
+            let u = match sp.source {
+                USource::Fixed => sp.u_mps,
+                USource::Observer => sp.last_lap_mean_mps.or(sp.u_mps).or(Some(mean_speed)),
+            };
+            let (g, dv) = slot.sensor.estimate(gap, vl - v);
+            let input = AvInput {
+                t_s: t,
+                dt_s: law.control_dt_s,
+                v_av_mps: v,
+                gap_m: g,
+                dv_mps: dv,
+                v_lead_mps: v + dv,
+                u_mps: u,
+            };
+            if let Some(c) = law.controller.as_mut() {
+                law.v_cmd_mps = c.command(&input).max(0.0);
+                if c.actuation() == Actuation::Vehicle && !avs.ideal_actuation {
+                    low.pedal = low.pid.update(v, law.v_cmd_mps, law.control_dt_s);
+                    // Emergency braking under the law: time to collision too short.
+                    let closing = -dv;
+                    if avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s {
+                        low.pedal = -100.0;
+                    }
+                }
+            }
+        }
+        if let Some(c) = law.controller.as_ref() {
+            st.a_mps2[i] = match c.actuation() {
+                Actuation::Vehicle if avs.ideal_actuation => ((law.v_cmd_mps - v) / IDEAL_LAG_S)
+                    .clamp(-avs.plant_limits.0, avs.plant_limits.1),
+                Actuation::Vehicle => low.plant.step(low.pedal, v, dt),
+                Actuation::Human {
+                    gain_per_s,
+                    max_accel_mps2,
+                    max_decel_mps2,
+                    speedometer_resolution_mph,
+                } => {
+                    let v_read = speedometer_reading_mps(v, speedometer_resolution_mph);
+                    (gain_per_s * (law.v_cmd_mps - v_read)).clamp(-max_decel_mps2, max_accel_mps2)
+                        + noise_term[i]
+                }
+            };
+        } else {
+            low.plant.accel_mps2 = st.a_mps2[i];
+        }
+    }
+}
+
+/// Stage `integrate`: the ballistic update, then velocity-kick noise.
+fn stage_integrate(st: &mut VehicleState, noise: &mut DriverNoise, avs: &AvStack, dt: f64) {
+    for ((x, v), a) in st.x_m.iter_mut().zip(&mut st.v_mps).zip(&st.a_mps2) {
+        let (xn, vn) = advance(*x, *v, *a, dt);
+        *x = xn;
+        *v = vn;
+    }
+    if noise.stepper.is_velocity_kick() {
+        for i in 0..st.len() {
+            let automated = avs.slot_of[i] != usize::MAX
+                && avs.slots[avs.slot_of[i]]
+                    .law
+                    .controller
+                    .as_ref()
+                    .is_some_and(|c| c.actuation() == Actuation::Vehicle);
+            let kick = noise.stepper.velocity_kick(&mut noise.rngs[i]);
+            if !automated {
+                st.v_mps[i] = (st.v_mps[i] + kick).max(0.0);
+            }
         }
     }
 }

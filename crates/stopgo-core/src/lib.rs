@@ -11,6 +11,7 @@ pub mod lowlevel;
 pub mod metrics;
 pub mod models;
 pub mod noise;
+pub mod observer;
 pub mod panel;
 pub mod paper;
 pub mod road;
@@ -22,5 +23,6 @@ pub mod trajectory;
 
 pub use engine::{RunOutcome, Sim};
 pub use error::{Result, StopgoError};
+pub use observer::{Frame, Observer};
 pub use scenario::Scenario;
 pub use trajectory::Trajectory;

@@ -17,6 +17,13 @@ use serde::{Deserialize, Serialize};
 /// Vehicle length when none is given, m.
 pub const DEFAULT_LENGTH_M: f64 = 4.5;
 
+/// Most steps a run may take (a step so small the run would never end is refused).
+pub const MAX_STEPS: f64 = 1e9;
+/// Most vehicle-steps a run may take: about a day of one core at 1 ns each.
+pub const MAX_VEHICLE_STEPS: f64 = 1e14;
+/// Most output frames a run may hand out.
+pub const MAX_FRAMES: f64 = 1e9;
+
 /// What the engine does when two vehicles collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -101,6 +108,67 @@ pub struct HumanSpec {
     pub max_accel_mps2: Option<f64>,
 }
 
+impl HumanSpec {
+    /// The driver groups of `n` vehicles: one group of the model over all of them, each
+    /// driver's parameters perturbed by the heterogeneity (seeded from `seed`).
+    /// AVs drive as humans while no controller is active, so they are members too.
+    pub fn build_groups(
+        &self,
+        n: usize,
+        seed: u64,
+        _dt_s: f64,
+    ) -> Result<Vec<Box<dyn crate::models::DriverGroup>>> {
+        use rand::Rng;
+        let mut het_rng = crate::engine::stream(seed, 1 << 40);
+        let spread = self.heterogeneity;
+        let mut factor = move || {
+            if spread == 0.0 {
+                1.0
+            } else {
+                let z: f64 = het_rng.sample(rand_distr::StandardNormal);
+                1.0 + spread * z.clamp(-2.0, 2.0)
+            }
+        };
+        Ok(vec![self.model.build_group((0..n).collect(), &mut factor)])
+    }
+}
+
+/// How the AVs of a group are spread over the road.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Placement {
+    /// As evenly spaced in driving order as the count allows.
+    #[default]
+    Even,
+    /// Drawn at random without repetition (seeded from the scenario's seed).
+    Random,
+}
+
+/// A named set of vehicles that events can address together (many AVs without listing each).
+///
+/// Exactly one of `every`, `share` or `ids` selects the members.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleGroupSpec {
+    /// Name used by events (`group = "avs"`).
+    pub name: String,
+    /// Every k-th vehicle: ids `first`, `first + k`, ... .
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every: Option<u32>,
+    /// The first id with `every` (default: `every` itself, so the last of each k).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first: Option<u32>,
+    /// A share of all vehicles in (0, 1], rounded to the nearest count (at least one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub share: Option<f64>,
+    /// How a `share` is spread.
+    #[serde(default)]
+    pub placement: Placement,
+    /// An explicit list of ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ids: Option<Vec<u32>>,
+}
+
 /// The automated vehicles' hardware: sensing, low-level control, plant.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -148,8 +216,12 @@ pub enum USource {
 pub struct EventSpec {
     /// When, in s.
     pub t_s: f64,
-    /// Which vehicle (its id: fleet number, or 1..n).
-    pub vehicle: u32,
+    /// Which vehicle (its id: fleet number, or 1..n); or give `group`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vehicle: Option<u32>,
+    /// Which group of vehicles (a `[[groups]]` name); or give `vehicle`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group: Option<String>,
     /// Switch the vehicle to this controller.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<ControllerSpec>,
@@ -231,6 +303,9 @@ pub struct Scenario {
     /// Fuel model that fills `obd_fuel_rate`.
     #[serde(default)]
     pub fuel: FuelSpec,
+    /// Named vehicle groups that events can address (`group = NAME`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<VehicleGroupSpec>,
     /// Labelled intervals for reports (default: derived from the events).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub intervals: Vec<IntervalSpec>,
@@ -347,11 +422,72 @@ impl Scenario {
             .events
             .iter()
             .filter(|e| e.controller.is_some())
-            .map(|e| e.vehicle)
+            .flat_map(|e| self.event_vehicles(e))
             .collect();
         ids.sort_unstable();
         ids.dedup();
         ids
+    }
+
+    /// The members of group `name` (ids, increasing); empty for an unknown name.
+    pub fn group_members(&self, name: &str) -> Vec<u32> {
+        let n = self.vehicles.count as u32;
+        let Some(g) = self.groups.iter().find(|g| g.name == name) else {
+            return Vec::new();
+        };
+        let mut ids: Vec<u32> = if let Some(k) = g.every {
+            let first = g.first.unwrap_or(k).max(1);
+            (first..=n).step_by(k.max(1) as usize).collect()
+        } else if let Some(share) = g.share {
+            let m = ((share * n as f64).round() as u32).clamp(1, n);
+            match g.placement {
+                // The j-th of m sits at the end of the j-th of m equal runs of vehicles.
+                Placement::Even => (1..=m)
+                    .map(|j| ((j as u64 * n as u64) / m as u64) as u32)
+                    .collect(),
+                Placement::Random => {
+                    let mut rng = crate::engine::stream(self.seed, 1 << 41);
+                    rand::seq::index::sample(&mut rng, n as usize, m as usize)
+                        .into_iter()
+                        .map(|i| i as u32 + 1)
+                        .collect()
+                }
+            }
+        } else {
+            g.ids.clone().unwrap_or_default()
+        };
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
+
+    /// The ids an event addresses: its vehicle, or its group's members.
+    pub fn event_vehicles(&self, e: &EventSpec) -> Vec<u32> {
+        match (&e.vehicle, &e.group) {
+            (Some(v), _) => vec![*v],
+            (None, Some(g)) => self.group_members(g),
+            (None, None) => Vec::new(),
+        }
+    }
+
+    /// The longest own-speed history any of the scenario's laws reads on activation, s.
+    pub fn speed_history_s(&self) -> f64 {
+        self.events
+            .iter()
+            .filter_map(|e| e.controller.as_ref())
+            .map(|c| c.history_s())
+            .fold(0.0, f64::max)
+    }
+
+    /// Number of steps of the whole run.
+    pub fn total_steps(&self) -> u64 {
+        (self.duration_s / self.step_s).round().max(1.0) as u64
+    }
+
+    /// Number of output frames of the whole run (both ends included).
+    pub fn total_frames(&self) -> u64 {
+        let steps = self.total_steps() as f64 * self.step_s;
+        (steps * self.output_hz + 1e-9).floor() as u64 + 1
     }
 
     /// Labelled interval starts: the scenario's own, else one per labelled event.
@@ -391,6 +527,37 @@ impl Scenario {
             return Err(err(
                 "step_s",
                 format!("{} s is too coarse (at most 1 s)", self.step_s),
+            ));
+        }
+        // Requests that could never finish are refused before anything runs.
+        let steps = self.duration_s / self.step_s;
+        if steps > MAX_STEPS {
+            return Err(err(
+                "duration_s",
+                format!(
+                    "{} s at step_s = {} s is {steps:.3e} steps (at most {MAX_STEPS:.0e}): shorten the run or lengthen the step",
+                    self.duration_s, self.step_s
+                ),
+            ));
+        }
+        let vehicle_steps = steps * self.vehicles.count as f64;
+        if vehicle_steps > MAX_VEHICLE_STEPS {
+            return Err(err(
+                "step_s",
+                format!(
+                    "{vehicle_steps:.3e} vehicle-steps ({} vehicles, {steps:.3e} steps) would take days (at most {MAX_VEHICLE_STEPS:.0e})",
+                    self.vehicles.count
+                ),
+            ));
+        }
+        let frames = self.duration_s * self.output_hz;
+        if frames > MAX_FRAMES {
+            return Err(err(
+                "output_hz",
+                format!(
+                    "{} Hz over {} s is {frames:.3e} output frames (at most {MAX_FRAMES:.0e}): lower output_hz",
+                    self.output_hz, self.duration_s
+                ),
             ));
         }
         let ring = self.road.length_m();
@@ -571,6 +738,60 @@ impl Scenario {
             .validate()
             .map_err(|(f, m)| err(&format!("fuel.{f}"), m))?;
         let ids = self.vehicle_ids();
+        for (k, g) in self.groups.iter().enumerate() {
+            let f = |name: &str| format!("groups[{k}].{name}");
+            if g.name.trim().is_empty() {
+                return Err(err(&f("name"), "must not be empty".into()));
+            }
+            if self.groups[..k].iter().any(|o| o.name == g.name) {
+                return Err(err(&f("name"), format!("`{}` is defined twice", g.name)));
+            }
+            let chosen = [g.every.is_some(), g.share.is_some(), g.ids.is_some()]
+                .iter()
+                .filter(|c| **c)
+                .count();
+            if chosen != 1 {
+                return Err(err(
+                    &f("every"),
+                    "give exactly one of every, share or ids".into(),
+                ));
+            }
+            if let Some(k) = g.every {
+                if k == 0 || k as usize > v.count {
+                    return Err(err(
+                        &f("every"),
+                        format!("must be in 1..={}, got {k}", v.count),
+                    ));
+                }
+            }
+            if let Some(first) = g.first {
+                if g.every.is_none() {
+                    return Err(err(&f("first"), "only goes with every".into()));
+                }
+                if first == 0 || first as usize > v.count {
+                    return Err(err(
+                        &f("first"),
+                        format!("no vehicle {first} (ids are 1..{})", v.count),
+                    ));
+                }
+            }
+            if let Some(sh) = g.share {
+                if !(sh.is_finite() && sh > 0.0 && sh <= 1.0) {
+                    return Err(err(&f("share"), format!("must be in (0, 1], got {sh}")));
+                }
+            }
+            if let Some(list) = &g.ids {
+                if list.is_empty() {
+                    return Err(err(&f("ids"), "must not be empty".into()));
+                }
+                if let Some(bad) = list.iter().find(|id| !(1..=v.count as u32).contains(id)) {
+                    return Err(err(
+                        &f("ids"),
+                        format!("no vehicle {bad} (ids are 1..{})", v.count),
+                    ));
+                }
+            }
+        }
         let mut last_t = f64::NEG_INFINITY;
         for (k, e) in self.events.iter().enumerate() {
             let f = |name: &str| format!("events[{k}].{name}");
@@ -587,11 +808,34 @@ impl Scenario {
                 ));
             }
             last_t = e.t_s;
-            if !ids.contains(&e.vehicle) {
-                return Err(err(
-                    &f("vehicle"),
-                    format!("no vehicle {} (ids are 1..{})", e.vehicle, v.count),
-                ));
+            match (&e.vehicle, &e.group) {
+                (Some(_), Some(_)) => {
+                    return Err(err(&f("group"), "give vehicle or group, not both".into()))
+                }
+                (None, None) => {
+                    return Err(err(
+                        &f("vehicle"),
+                        "missing: give vehicle (an id) or group (a [[groups]] name)".into(),
+                    ))
+                }
+                (Some(id), None) => {
+                    if !(1..=ids.len() as u32).contains(id) {
+                        return Err(err(
+                            &f("vehicle"),
+                            format!("no vehicle {id} (ids are 1..{})", v.count),
+                        ));
+                    }
+                }
+                (None, Some(g)) => {
+                    if !self.groups.iter().any(|x| &x.name == g) {
+                        let known: Vec<&str> =
+                            self.groups.iter().map(|x| x.name.as_str()).collect();
+                        return Err(err(
+                            &f("group"),
+                            format!("no group `{g}` (groups: {})", known.join(", ")),
+                        ));
+                    }
+                }
             }
             if let Some(c) = &e.controller {
                 c.validate().map_err(|(p, m)| {

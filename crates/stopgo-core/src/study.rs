@@ -6,6 +6,7 @@ use crate::metrics::{
     analyze, instantaneous_stats, scenario_interval_starts, wave_onset, Analysis, AnalyzeOptions,
     IntervalStart,
 };
+use crate::observer::TrajectoryRecorder;
 use crate::panel::Panel;
 use crate::{RunOutcome, Scenario, Sim, Trajectory};
 
@@ -21,13 +22,10 @@ pub struct SimRun {
 /// Runs a scenario to the end, recording the trajectory.
 pub fn simulate(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<SimRun> {
     let mut sim = Sim::new(sc)?;
-    let mut tr = Trajectory::new(
-        &format!("{}-seed{}", sc.name, sc.seed),
-        Some(sc.road.length_m()),
-    );
-    let outcome = sim.run(Some(&mut tr), progress)?;
+    let mut rec = TrajectoryRecorder::new();
+    let outcome = sim.run(&mut [&mut rec], progress)?;
     Ok(SimRun {
-        trajectory: tr,
+        trajectory: rec.into_trajectory(),
         outcome,
     })
 }

@@ -103,7 +103,7 @@ fn no_av_collision_in_200_seeds_of_each_experiment() {
             let mut sc = Scenario::built_in(name).unwrap();
             sc.seed = seed;
             let mut sim = Sim::new(&sc).unwrap();
-            let r = sim.run(None, &mut |_| {});
+            let r = sim.run(&mut [], &mut |_| {});
             assert!(r.is_ok(), "{name} seed {seed}: {:?}", r.err());
         }
     }
@@ -142,7 +142,8 @@ fn av_scenario(
     sc.vehicles.perturbation_m = perturb;
     sc.events = vec![EventSpec {
         t_s: start,
-        vehicle: 21,
+        vehicle: Some(21),
+        group: None,
         controller: Some(controller),
         human: false,
         u_mps: Some(u),
@@ -159,7 +160,7 @@ fn av_scenario(
 fn av_gap_stays_positive(sc: &Scenario) -> Result<(), TestCaseError> {
     let mut sim = Sim::new(sc).unwrap();
     while !sim.finished() {
-        prop_assert!(sim.step(None).is_ok());
+        prop_assert!(sim.step(&mut []).is_ok());
         prop_assert!(
             sim.gaps_m()[20] > 0.0,
             "AV gap {} at {} s",
@@ -197,7 +198,8 @@ fn external_controller_is_driven_step_by_step() {
     sc.duration_s = 60.0;
     sc.events = vec![EventSpec {
         t_s: 10.0,
-        vehicle: 21,
+        vehicle: Some(21),
+        group: None,
         controller: Some(ControllerSpec::External),
         human: false,
         u_mps: None,
@@ -207,13 +209,13 @@ fn external_controller_is_driven_step_by_step() {
     }];
     let mut sim = Sim::new(&sc).unwrap();
     while sim.time_s() < 10.0 {
-        sim.step(None).unwrap();
+        sim.step(&mut []).unwrap();
     }
-    sim.step(None).unwrap();
+    sim.step(&mut []).unwrap();
     assert_eq!(sim.controller_of(21), "external");
     while !sim.finished() {
         sim.set_external_command(21, 3.0).unwrap();
-        sim.step(None).unwrap();
+        sim.step(&mut []).unwrap();
     }
     assert!(
         (sim.speeds_mps()[20] - 3.0).abs() < 0.3,

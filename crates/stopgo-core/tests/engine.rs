@@ -35,7 +35,7 @@ fn uniform_ring_stays_at_equilibrium_for_ovftl_and_idm() {
         let mut sim = Sim::new(&sc).unwrap();
         let mut worst: f64 = 0.0;
         while !sim.finished() {
-            sim.step(None).unwrap();
+            sim.step(&mut []).unwrap();
             for v in sim.speeds_mps() {
                 worst = worst.max((v - v_eq).abs());
             }
@@ -60,11 +60,11 @@ fn perturbation_growth(model: HumanModelSpec, n: usize, ring: f64) -> (f64, f64)
         v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
     };
     for _ in 0..200 {
-        sim.step(None).unwrap();
+        sim.step(&mut []).unwrap();
     }
     let early = spread(&sim);
     while sim.time_s() < 150.0 {
-        sim.step(None).unwrap();
+        sim.step(&mut []).unwrap();
     }
     let gap = (ring - n as f64 * 4.5) / n as f64;
     let f = |g: f64, v: f64, vl: f64| model.accel(g, v, vl);
@@ -141,7 +141,7 @@ fn no_collision_in_100_seeds_of_600_s() {
             let mut sc = Scenario::built_in(name).unwrap();
             sc.seed = seed;
             let mut sim = Sim::new(&sc).unwrap();
-            let out = sim.run(None, &mut |_| {});
+            let out = sim.run(&mut [], &mut |_| {});
             assert!(out.is_ok(), "{name} seed {seed}: {:?}", out.err());
             assert!(sim.gaps_m().iter().all(|g| *g > 0.0));
         }

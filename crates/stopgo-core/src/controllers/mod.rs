@@ -112,6 +112,14 @@ impl ControllerSpec {
         }
     }
 
+    /// How much of the AV's own speed history the law reads when it takes over, s.
+    pub fn history_s(&self) -> f64 {
+        match self {
+            ControllerSpec::PiSaturation(p) => p.window_s,
+            _ => 0.0,
+        }
+    }
+
     /// A fresh instance ticking every `control_dt_s`.
     pub fn build(&self, control_dt_s: f64) -> Box<dyn Controller> {
         match self {

@@ -36,16 +36,34 @@ pub trait CarFollowing: Send + Sync + 'static {
     fn perturbed(p: &Self::Params, factor: &mut dyn FnMut() -> f64) -> Self::Params;
 }
 
+/// What the engine hands every driver group at each step: the time, the step
+/// size and the sensed state of all vehicles (indexed by vehicle).
+#[derive(Debug, Clone, Copy)]
+pub struct DriverInputs<'a> {
+    /// Time at the step's start, s.
+    pub t_s: f64,
+    /// Step size, s (a delayed model counts its reaction time in steps of this).
+    pub dt_s: f64,
+    /// Bumper-to-bumper gap to the leader, m.
+    pub gap_m: &'a [f64],
+    /// Own speed, m/s.
+    pub v_mps: &'a [f64],
+    /// Leader's speed, m/s.
+    pub v_lead_mps: &'a [f64],
+}
+
 /// A group of vehicles driven by the same model, each with its own parameters.
+///
+/// A group may keep per-driver state (a reaction-time buffer, say) and its own
+/// random stream, seeded from the scenario's seed when it is built: the engine
+/// calls [`DriverGroup::accelerate`] once per step, in time order.
 pub trait DriverGroup: Send + Sync {
     /// Model name.
     fn model_name(&self) -> &'static str;
-    /// Indices (in driving order) of the vehicles in this group.
+    /// Indices (in driving order, increasing) of the vehicles in this group.
     fn members(&self) -> &[usize];
     /// Writes the acceleration of every member into `accel_mps2[member]`.
-    fn accelerate(&self, gap_m: &[f64], v_mps: &[f64], v_lead_mps: &[f64], accel_mps2: &mut [f64]);
-    /// Acceleration of vehicle `vehicle` (must be a member) for the given inputs.
-    fn accel_of(&self, vehicle: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64;
+    fn accelerate(&mut self, inputs: &DriverInputs, accel_mps2: &mut [f64]);
     /// Equilibrium speed of vehicle `vehicle` (must be a member) at `gap_m`.
     fn equilibrium_speed_of(&self, vehicle: usize, gap_m: f64) -> f64;
 }
@@ -55,23 +73,19 @@ pub trait DriverGroup: Send + Sync {
 pub struct ModelGroup<M: CarFollowing> {
     members: Vec<usize>,
     params: Vec<M::Params>,
-    /// slot[vehicle] = position in `members`, or usize::MAX.
-    slot: Vec<usize>,
 }
 
 impl<M: CarFollowing> ModelGroup<M> {
-    /// A group of `members` (vehicle indices) with one parameter set each.
-    pub fn new(n_vehicles: usize, members: Vec<usize>, params: Vec<M::Params>) -> Self {
+    /// A group of `members` (vehicle indices, increasing) with one parameter set each.
+    pub fn new(members: Vec<usize>, params: Vec<M::Params>) -> Self {
         assert_eq!(members.len(), params.len());
-        let mut slot = vec![usize::MAX; n_vehicles];
-        for (k, &m) in members.iter().enumerate() {
-            slot[m] = k;
-        }
-        Self {
-            members,
-            params,
-            slot,
-        }
+        debug_assert!(members.windows(2).all(|w| w[0] < w[1]));
+        Self { members, params }
+    }
+
+    /// Acceleration of the `k`-th member for the given inputs.
+    pub fn accel_of_member(&self, k: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
+        M::accel(&self.params[k], gap_m, v_mps, v_lead_mps)
     }
 }
 
@@ -83,16 +97,16 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
         &self.members
     }
     #[inline]
-    fn accelerate(&self, gap_m: &[f64], v_mps: &[f64], v_lead_mps: &[f64], accel_mps2: &mut [f64]) {
+    fn accelerate(&mut self, inp: &DriverInputs, accel_mps2: &mut [f64]) {
         for (&i, p) in self.members.iter().zip(&self.params) {
-            accel_mps2[i] = M::accel(p, gap_m[i], v_mps[i], v_lead_mps[i]);
+            accel_mps2[i] = M::accel(p, inp.gap_m[i], inp.v_mps[i], inp.v_lead_mps[i]);
         }
     }
-    fn accel_of(&self, vehicle: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
-        M::accel(&self.params[self.slot[vehicle]], gap_m, v_mps, v_lead_mps)
-    }
     fn equilibrium_speed_of(&self, vehicle: usize, gap_m: f64) -> f64 {
-        M::equilibrium_speed(&self.params[self.slot[vehicle]], gap_m)
+        match self.members.binary_search(&vehicle) {
+            Ok(k) => M::equilibrium_speed(&self.params[k], gap_m),
+            Err(_) => f64::NAN,
+        }
     }
 }
 
@@ -154,26 +168,24 @@ impl HumanModelSpec {
         }
     }
 
-    /// A group for `members`, each driver perturbed by `factor` (heterogeneity).
+    /// A group for `members` (increasing), each driver perturbed by `factor` (heterogeneity).
     pub fn build_group(
         &self,
-        n_vehicles: usize,
         members: Vec<usize>,
         factor: &mut dyn FnMut() -> f64,
     ) -> Box<dyn DriverGroup> {
         fn build<M: CarFollowing>(
             p: &M::Params,
-            n: usize,
             members: Vec<usize>,
             factor: &mut dyn FnMut() -> f64,
         ) -> Box<dyn DriverGroup> {
             let params = members.iter().map(|_| M::perturbed(p, factor)).collect();
-            Box::new(ModelGroup::<M>::new(n, members, params))
+            Box::new(ModelGroup::<M>::new(members, params))
         }
         match self {
-            HumanModelSpec::OvFtl(p) => build::<OvFtl>(p, n_vehicles, members, factor),
-            HumanModelSpec::Idm(p) => build::<Idm>(p, n_vehicles, members, factor),
-            HumanModelSpec::Ovm(p) => build::<Ovm>(p, n_vehicles, members, factor),
+            HumanModelSpec::OvFtl(p) => build::<OvFtl>(p, members, factor),
+            HumanModelSpec::Idm(p) => build::<Idm>(p, members, factor),
+            HumanModelSpec::Ovm(p) => build::<Ovm>(p, members, factor),
         }
     }
 }
