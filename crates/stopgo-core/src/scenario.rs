@@ -358,6 +358,10 @@ pub const BUILT_INS: &[BuiltIn] = &[
         name: "experiment-c",
         toml: include_str!("../scenarios/experiment-c.toml"),
     },
+    BuiltIn {
+        name: "ring-large",
+        toml: include_str!("../scenarios/ring-large.toml"),
+    },
 ];
 
 impl Scenario {
