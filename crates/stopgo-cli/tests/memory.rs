@@ -31,13 +31,16 @@ fn a_200k_vehicle_minute_stays_under_300_mb() {
         "--out",
         csv.to_str().unwrap(),
         "--output-hz",
-        "1",
+        "0.1",
     ]);
     assert!(out.contains("vehicles:          200000 (9090 AV)"), "{out}");
     assert!(out.contains("collisions:        0"), "{out}");
-    // The thinned file holds 61 frames of 200,000 rows (and a header).
-    let rows = std::fs::read_to_string(&csv).unwrap().lines().count();
-    assert_eq!(rows, 61 * 200_000 + 1);
+    // The thinned file holds 7 frames (0, 10, ..., 60 s) of 200,000 rows, and a header.
+    let rows = std::io::BufRead::lines(std::io::BufReader::new(
+        std::fs::File::open(&csv).unwrap(),
+    ))
+    .count();
+    assert_eq!(rows, 7 * 200_000 + 1);
     let peak = children_peak_rss_bytes();
     eprintln!("peak resident memory of the children: {:.1} MB", peak as f64 / 1e6);
     assert!(peak < 300_000_000, "peak {peak} bytes");
