@@ -12,6 +12,7 @@ pub mod metrics;
 pub mod models;
 pub mod noise;
 pub mod observer;
+pub mod online;
 pub mod panel;
 pub mod paper;
 pub mod road;
