@@ -6,7 +6,8 @@ use crate::metrics::{
     analyze, instantaneous_stats, scenario_interval_starts, wave_onset, Analysis, AnalyzeOptions,
     IntervalStart,
 };
-use crate::observer::TrajectoryRecorder;
+use crate::observer::{Observer, TrajectoryRecorder};
+use crate::online::OnlineMetrics;
 use crate::panel::Panel;
 use crate::{RunOutcome, Scenario, Sim, Trajectory};
 
@@ -28,6 +29,29 @@ pub fn simulate(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<SimRun> 
         trajectory: rec.into_trajectory(),
         outcome,
     })
+}
+
+/// Runs a scenario to the end and analyses it as it goes, keeping no trajectory:
+/// the analysis and summary [`analyze_run`] and [`Summary::of`] give for the
+/// run's trajectory (see [`crate::online`]), without the instantaneous series.
+/// `extra_observers` watch the same run.
+pub fn simulate_metrics(
+    sc: &Scenario,
+    opts: &AnalyzeOptions,
+    extra_observers: &mut [&mut dyn Observer],
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Analysis, Summary, RunOutcome)> {
+    let mut sim = Sim::new(sc)?;
+    let mut online = OnlineMetrics::new(sc, opts);
+    let outcome = {
+        let mut observers: Vec<&mut dyn Observer> = Vec::with_capacity(1 + extra_observers.len());
+        observers.push(&mut online);
+        for o in extra_observers.iter_mut() {
+            observers.push(&mut **o);
+        }
+        sim.run(&mut observers, progress)?
+    };
+    Ok((online.analysis()?, online.summary(), outcome))
 }
 
 /// The interval starts of a scenario's run: its own intervals, else derived
@@ -200,7 +224,8 @@ impl Summary {
 pub struct SeedResult {
     /// The seed.
     pub seed: u64,
-    /// The run's analysis over the scenario's intervals.
+    /// The run's analysis over the scenario's intervals (computed online, without
+    /// the instantaneous series).
     pub analysis: Analysis,
     /// Number of collisions in the run.
     pub collisions: usize,
@@ -211,12 +236,11 @@ pub struct SeedResult {
 pub fn run_seed(sc: &Scenario, seed: u64, opts: &AnalyzeOptions) -> Result<SeedResult> {
     let mut sc = sc.clone();
     sc.seed = seed;
-    let run = simulate(&sc, &mut |_| {})?;
-    let analysis = analyze_run(&sc, &run.trajectory, opts)?;
+    let (analysis, _, outcome) = simulate_metrics(&sc, opts, &mut [], &mut |_| {})?;
     Ok(SeedResult {
         seed,
         analysis,
-        collisions: run.outcome.collisions.len(),
+        collisions: outcome.collisions.len(),
     })
 }
 
