@@ -1,0 +1,463 @@
+//! Online metrics against the batch path: one simulation, recorded and
+//! analysed online at once, must give the same analysis and summary.
+
+use proptest::prelude::*;
+use stopgo_core::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging};
+use stopgo_core::observer::{Frame, Observer, RunInfo, TrajectoryRecorder};
+use stopgo_core::online::{OnlineMetrics, PeakTracker};
+use stopgo_core::scenario::IntervalSpec;
+use stopgo_core::study::{analyze_run, prepare, simulate_metrics, Intervals, Summary};
+use stopgo_core::{RunOutcome, Scenario, Sim};
+
+fn close(a: f64, b: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= 1e-9 * a.abs().max(b.abs())
+}
+
+fn assert_close(what: &str, a: f64, b: f64) {
+    assert!(close(a, b), "{what}: online {a} vs batch {b}");
+}
+
+fn assert_same_analysis(ctx: &str, on: &Analysis, batch: &Analysis) {
+    assert_eq!(on.onset_s, batch.onset_s, "{ctx}: onset");
+    assert_close(&format!("{ctx}: tau"), on.tau_mps2, batch.tau_mps2);
+    assert_eq!(on.tau_interval, batch.tau_interval, "{ctx}: tau interval");
+    assert_eq!(
+        on.intervals.len(),
+        batch.intervals.len(),
+        "{ctx}: intervals {:?} vs {:?}",
+        on.intervals.iter().map(|m| &m.label).collect::<Vec<_>>(),
+        batch.intervals.iter().map(|m| &m.label).collect::<Vec<_>>()
+    );
+    for (o, b) in on.intervals.iter().zip(&batch.intervals) {
+        let c = format!("{ctx}: `{}`", b.label);
+        assert_eq!(o.label, b.label, "{c}");
+        assert_eq!(o.start_s, b.start_s, "{c}: start");
+        assert_eq!(o.end_s, b.end_s, "{c}: end");
+        assert_close(
+            &format!("{c}: mean v"),
+            o.mean_velocity_mps,
+            b.mean_velocity_mps,
+        );
+        assert_close(
+            &format!("{c}: std v"),
+            o.velocity_std_mps,
+            b.velocity_std_mps,
+        );
+        assert_close(
+            &format!("{c}: fuel"),
+            o.fuel_l_per_100km,
+            b.fuel_l_per_100km,
+        );
+        assert_close(
+            &format!("{c}: throughput"),
+            o.throughput_veh_per_h,
+            b.throughput_veh_per_h,
+        );
+        // Same counts over the same distances, summed in the same order: bit for bit.
+        assert!(
+            o.braking_events_per_veh_km == b.braking_events_per_veh_km
+                || (o.braking_events_per_veh_km.is_nan() && b.braking_events_per_veh_km.is_nan()),
+            "{c}: braking online {} vs batch {}",
+            o.braking_events_per_veh_km,
+            b.braking_events_per_veh_km
+        );
+    }
+    assert_eq!(on.inst_mean_mps.len(), batch.inst_mean_mps.len(), "{ctx}");
+    assert_eq!(on.inst_std_mps.len(), batch.inst_std_mps.len(), "{ctx}");
+    for (k, (o, b)) in on
+        .inst_mean_mps
+        .iter()
+        .zip(&batch.inst_mean_mps)
+        .enumerate()
+    {
+        assert_close(&format!("{ctx}: inst mean {k}"), *o, *b);
+    }
+    for (k, (o, b)) in on.inst_std_mps.iter().zip(&batch.inst_std_mps).enumerate() {
+        assert_close(&format!("{ctx}: inst std {k}"), *o, *b);
+    }
+}
+
+fn assert_same_summary(ctx: &str, on: &Summary, batch: &Summary) {
+    assert_eq!(on.vehicles, batch.vehicles, "{ctx}: vehicles");
+    assert_eq!(on.avs, batch.avs, "{ctx}: avs");
+    assert_close(&format!("{ctx}: duration"), on.duration_s, batch.duration_s);
+    assert_close(
+        &format!("{ctx}: mean speed"),
+        on.mean_speed_mps,
+        batch.mean_speed_mps,
+    );
+    assert_close(
+        &format!("{ctx}: max inst std"),
+        on.max_inst_std_mps,
+        batch.max_inst_std_mps,
+    );
+    assert_eq!(on.onset_s, batch.onset_s, "{ctx}: onset");
+}
+
+/// An online observer with its own scenario variant (intervals) and options,
+/// remembering the most values it held at any frame.
+struct Probe {
+    name: String,
+    sc: Scenario,
+    opts: AnalyzeOptions,
+    online: OnlineMetrics,
+    most_held: usize,
+}
+
+impl Probe {
+    fn new(name: &str, sc: Scenario, opts: AnalyzeOptions) -> Probe {
+        let online = OnlineMetrics::new(&sc, &opts).keep_instantaneous(true);
+        Probe {
+            name: name.into(),
+            sc,
+            opts,
+            online,
+            most_held: 0,
+        }
+    }
+}
+
+impl Observer for Probe {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        self.online.start(info)
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.online.observe(f)?;
+        self.most_held = self.most_held.max(self.online.held_values());
+        Ok(())
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        self.online.finish(o)
+    }
+}
+
+/// Runs `sc` once with a recorder and every probe; checks each probe against
+/// the batch path on the recorded trajectory. Returns the probes' analyses.
+fn check(sc: &Scenario, probes: &mut [Probe]) -> Vec<stopgo_core::Result<Analysis>> {
+    let mut rec = TrajectoryRecorder::new();
+    {
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut rec];
+        for p in probes.iter_mut() {
+            obs.push(p);
+        }
+        Sim::new(sc).unwrap().run(&mut obs, &mut |_| {}).unwrap();
+    }
+    let tr = rec.into_trajectory();
+    let mut out = Vec::new();
+    for p in probes.iter() {
+        let ctx = format!("{} / {}", sc.name, p.name);
+        let batch = analyze_run(&p.sc, &tr, &p.opts);
+        let online = p.online.analysis();
+        match (&online, &batch) {
+            (Ok(o), Ok(b)) => {
+                assert_same_analysis(&ctx, o, b);
+                let prep = prepare(
+                    &tr,
+                    &p.sc.name,
+                    Some(p.sc.road.length_m()),
+                    None,
+                    Intervals::Scenario(&p.sc),
+                    &p.opts,
+                )
+                .unwrap();
+                assert_eq!(&prep.analysis, b, "{ctx}: prepare and analyze_run agree");
+                assert_same_summary(&ctx, &p.online.summary(), &prep.summary);
+            }
+            (Err(o), Err(b)) => assert_eq!(o, b, "{ctx}: errors"),
+            _ => panic!("{ctx}: online {online:?} vs batch {batch:?}"),
+        }
+        eprintln!(
+            "{ctx}: {} frames, at most {} values held beyond the fixed state",
+            p.online.frames(),
+            p.most_held
+        );
+        out.push(online);
+    }
+    out
+}
+
+fn per_sample() -> AnalyzeOptions {
+    AnalyzeOptions {
+        fuel: FuelAveraging::PerSample,
+        ..AnalyzeOptions::default()
+    }
+}
+
+fn experiment(name: &str) {
+    let sc = Scenario::built_in(name).unwrap();
+    let mut probes = [
+        Probe::new("default", sc.clone(), AnalyzeOptions::default()),
+        Probe::new("per-sample fuel", sc.clone(), per_sample()),
+    ];
+    let res = check(&sc, &mut probes);
+    let a = res[0].as_ref().unwrap();
+    assert!(a.intervals.len() >= 3, "{name}: {:?}", a.intervals);
+    assert!(
+        a.intervals
+            .iter()
+            .any(|m| m.braking_events_per_veh_km > 0.0),
+        "{name}: some braking is counted"
+    );
+    assert!(a.intervals.iter().all(|m| m.fuel_l_per_100km.is_finite()));
+    // The probes' memory stays far below the run's size.
+    for p in &probes {
+        assert!(
+            p.most_held < 5_000,
+            "{name} / {}: {} values held",
+            p.name,
+            p.most_held
+        );
+    }
+}
+
+#[test]
+fn experiment_a_matches_the_batch_path() {
+    experiment("experiment-a");
+}
+
+#[test]
+fn experiment_b_matches_the_batch_path() {
+    experiment("experiment-b");
+}
+
+#[test]
+fn experiment_c_matches_the_batch_path() {
+    experiment("experiment-c");
+}
+
+#[test]
+fn a_run_without_waves_uses_the_whole_record() {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 30.0;
+    let mut probes = [
+        Probe::new("default", sc.clone(), AnalyzeOptions::default()),
+        Probe::new("per-sample fuel", sc.clone(), per_sample()),
+    ];
+    let res = check(&sc, &mut probes);
+    let a = res[0].as_ref().unwrap();
+    assert_eq!(a.onset_s, None);
+    assert_eq!(a.tau_interval.0, "whole record");
+    assert_eq!(a.intervals.len(), 1);
+}
+
+fn with_intervals(sc: &Scenario, ivs: &[(&str, f64)]) -> Scenario {
+    let mut sc = sc.clone();
+    sc.intervals = ivs
+        .iter()
+        .map(|(l, s)| IntervalSpec {
+            label: l.to_string(),
+            start_s: *s,
+        })
+        .collect();
+    sc
+}
+
+#[test]
+fn given_intervals_events_cut_short_and_end_times_match_the_batch_path() {
+    // Experiment B cut to 250 s: its events after 250 s are dropped.
+    let mut sc = Scenario::built_in("experiment-b").unwrap();
+    sc.duration_s = 250.0;
+    let end = |e: f64| AnalyzeOptions {
+        end_s: Some(e),
+        ..AnalyzeOptions::default()
+    };
+    let d = AnalyzeOptions::default;
+    // A start between frames, one at a frame, one 1e-10 s before a frame (the bound tolerance).
+    let given = with_intervals(
+        &sc,
+        &[
+            ("Warm-up", 0.0),
+            ("Middle", 60.01),
+            ("Late waves", 100.0),
+            ("Control", 112.0 + 5e-10),
+            ("After the end", 1000.0),
+        ],
+    );
+    let no_waves_label = with_intervals(&sc, &[("Start", 0.0), ("Later", 150.0)]);
+    let from_late = with_intervals(&sc, &[("Late", 30.0), ("Later", 200.0)]);
+    let dropped_out_of_order = with_intervals(&sc, &[("A", 0.0), ("Z", 5000.0), ("B", 100.0)]);
+    let out_of_order = with_intervals(&sc, &[("A", 0.0), ("B", 100.0), ("C", 50.0)]);
+    let empty = with_intervals(&sc, &[("A", 0.0), ("B", 10.0), ("B again", 10.0)]);
+    let all_after = with_intervals(&sc, &[("Late", 300.0), ("Later", 400.0)]);
+    let at_the_end = with_intervals(&sc, &[("A", 0.0), ("At the end", 250.0)]);
+    let mut probes = vec![
+        Probe::new("events", sc.clone(), d()),
+        Probe::new("events, per-sample", sc.clone(), per_sample()),
+        Probe::new("events, end 180", sc.clone(), end(180.0)),
+        Probe::new("events, end 1000", sc.clone(), end(1000.0)),
+        Probe::new("given", given.clone(), d()),
+        Probe::new("given, end 150", given.clone(), end(150.0)),
+        Probe::new("given, end 50", given.clone(), end(50.0)),
+        Probe::new("no waves label", no_waves_label.clone(), d()),
+        Probe::new("no waves label, per-sample", no_waves_label, per_sample()),
+        Probe::new("from 30 s", from_late, d()),
+        Probe::new("out of order, dropped", dropped_out_of_order, d()),
+        Probe::new("out of order", out_of_order, d()),
+        Probe::new("empty interval", empty, d()),
+        Probe::new("all after the end", all_after, d()),
+        Probe::new("at the end", at_the_end, d()),
+    ];
+    let res = check(&sc, &mut probes);
+    let names: Vec<&str> = probes.iter().map(|p| p.name.as_str()).collect();
+    let get = |n: &str| &res[names.iter().position(|x| *x == n).unwrap()];
+    let ev = get("events").as_ref().unwrap();
+    assert!(
+        ev.intervals.iter().all(|m| m.start_s < 250.0),
+        "{:?}",
+        ev.intervals
+    );
+    assert_eq!(get("given").as_ref().unwrap().tau_interval.0, "Late waves");
+    assert_eq!(
+        get("no waves label").as_ref().unwrap().tau_interval.0,
+        "onset"
+    );
+    assert!(get("out of order").is_err());
+    assert!(get("empty interval").is_err());
+    assert!(get("all after the end").is_err());
+    assert!(get("given, end 50").is_err());
+    assert_eq!(
+        get("out of order, dropped")
+            .as_ref()
+            .unwrap()
+            .intervals
+            .len(),
+        2
+    );
+}
+
+#[test]
+fn simulate_metrics_gives_the_online_analysis_and_feeds_extra_observers() {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 120.0;
+    let opts = AnalyzeOptions::default();
+    let mut rec = TrajectoryRecorder::new();
+    let (a, s, outcome) = simulate_metrics(&sc, &opts, &mut [&mut rec], &mut |_| {}).unwrap();
+    assert!(outcome.steps > 0);
+    let tr = rec.into_trajectory();
+    let mut b = analyze_run(&sc, &tr, &opts).unwrap();
+    assert!(a.inst_std_mps.is_empty(), "series are off by default");
+    b.inst_mean_mps.clear();
+    b.inst_std_mps.clear();
+    assert_same_analysis("simulate_metrics", &a, &b);
+    let prep = prepare(
+        &tr,
+        &sc.name,
+        Some(260.0),
+        None,
+        Intervals::Scenario(&sc),
+        &opts,
+    )
+    .unwrap();
+    assert_same_summary("simulate_metrics", &s, &prep.summary);
+}
+
+#[test]
+fn results_before_the_end_are_those_of_the_frames_so_far() {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 40.0;
+    let opts = AnalyzeOptions::default();
+    let mut sim = Sim::new(&sc).unwrap();
+    let mut online = OnlineMetrics::new(&sc, &opts);
+    let mut rec = TrajectoryRecorder::new();
+    online.start(&sim.run_info()).unwrap();
+    rec.start(&sim.run_info()).unwrap();
+    while sim.time_s() < 20.0 {
+        sim.step(&mut [&mut online, &mut rec]).unwrap();
+    }
+    let tr = rec.trajectory.clone();
+    let mut b = analyze_run(&sc, &tr, &opts).unwrap();
+    b.inst_mean_mps.clear();
+    b.inst_std_mps.clear();
+    assert_same_analysis("partial", &online.analysis().unwrap(), &b);
+}
+
+// ---- the peak tracker against count_peaks ----
+
+/// Keys of all peaks of `x`, the floor raised to `late_floor` from sample `from`.
+fn keys(x: &[f64], from: usize, late_floor: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut t = PeakTracker::new();
+    for (i, &v) in x.iter().enumerate() {
+        let floor = if i >= from { late_floor } else { 0.0 };
+        t.push(v, floor, &mut |k| out.push(k));
+    }
+    t.finish(&mut |k| out.push(k));
+    out
+}
+
+fn signal() -> impl Strategy<Value = Vec<f64>> {
+    // Few levels: many plateaus and equal heights; some smooth runs.
+    prop_oneof![
+        prop::collection::vec((-4i32..=4).prop_map(|k| k as f64 * 0.5), 0..80),
+        prop::collection::vec(-3.0f64..3.0, 0..120),
+        prop::collection::vec(
+            (-2i32..=6).prop_map(|k| (k as f64 * 0.7).sin() * 2.0),
+            0..60
+        ),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(2000))]
+
+    #[test]
+    fn tracker_counts_what_count_peaks_counts(x in signal(), tau in 0.0f64..2.5) {
+        let ks = keys(&x, usize::MAX, 0.0);
+        for t in [tau, 0.0, 0.5, 1.0] {
+            let online = ks.iter().filter(|&&k| k > t).count();
+            prop_assert_eq!(online, count_peaks(&x, t, t), "tau {}", t);
+        }
+    }
+
+    #[test]
+    fn tracker_with_the_threshold_known_part_way(x in signal(), tau in 0.0f64..2.5, from in 0usize..120) {
+        let ks = keys(&x, from, tau);
+        let online = ks.iter().filter(|&&k| k > tau).count();
+        prop_assert_eq!(online, count_peaks(&x, tau, tau));
+    }
+
+    #[test]
+    fn tracker_thresholds_at_the_signal_levels(x in prop::collection::vec((-4i32..=4).prop_map(|k| k as f64 * 0.5), 0..60)) {
+        // Thresholds equal to heights and prominences: the strict inequalities.
+        let ks = keys(&x, usize::MAX, 0.0);
+        for k in 0..=8 {
+            let t = k as f64 * 0.5;
+            let online = ks.iter().filter(|&&v| v > t).count();
+            prop_assert_eq!(online, count_peaks(&x, t, t), "tau {}", t);
+            let late = keys(&x, 0, t).iter().filter(|&&v| v > t).count();
+            prop_assert_eq!(late, count_peaks(&x, t, t), "tau {} from the start", t);
+        }
+    }
+}
+
+#[test]
+fn tracker_examples() {
+    let count = |x: &[f64], tau: f64| {
+        keys(x, usize::MAX, 0.0)
+            .iter()
+            .filter(|&&k| k > tau)
+            .count()
+    };
+    let mut x = vec![
+        0.0, 0.1, 2.5, 0.2, -0.1, 0.9, 0.9, 0.9, 0.0, 1.5, 3.0, 2.6, 2.8, 1.0, 0.05, 2.2, 2.2, 0.3,
+        0.0,
+    ];
+    for (k, v) in x.iter_mut().enumerate() {
+        *v += 0.01 * ((k * 7919) % 13) as f64 / 13.0;
+    }
+    assert_eq!(count(&x, 1.0), 3);
+    assert_eq!(count(&[0.0, 2.0, 1.5, 1.6, 0.0], 1.0), 1);
+    assert_eq!(count(&[], 1.0), 0);
+    assert_eq!(count(&[0.0, 1.0, 1.0], 0.5), 0, "a flat top at the end");
+    assert_eq!(count(&[5.0, 5.0, 3.0], 0.5), 0, "the first sample");
+    // A damped oscillation keeps a funnel of open peaks, then one swing clears it.
+    let mut t = PeakTracker::new();
+    let mut n = 0;
+    for i in 0..2000 {
+        let v = 2.0 + (i as f64 * 0.3).sin() * (-(i as f64) * 0.002).exp();
+        t.push(v, 0.0, &mut |_| n += 1);
+    }
+    let held = t.held();
+    t.push(10.0, 0.0, &mut |_| n += 1);
+    assert!(t.held() <= 2, "{held} then {}", t.held());
+}
