@@ -9,6 +9,7 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
 use thiserror::Error;
 
@@ -63,12 +64,68 @@ pub fn format_of(path: &Path) -> Result<Format> {
     }
 }
 
+/// A temporary name beside `path`, unique within this process.
 fn temp_path(path: &Path) -> PathBuf {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    let k = NEXT.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.tmp-{}-{k}", std::process::id()))
+}
+
+/// A file being written under a temporary name in its target folder: `commit`
+/// syncs it and renames it to the final name; dropped uncommitted, the
+/// temporary file is removed.
+pub(crate) struct PendingFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    committed: bool,
+}
+
+impl PendingFile {
+    /// Checks that `path`'s folder exists and creates the temporary file.
+    pub(crate) fn create(path: &Path) -> Result<(Self, File)> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                return Err(IoError::at(
+                    path,
+                    format!("cannot write: folder {} does not exist", dir.display()),
+                ));
+            }
+        }
+        if path.is_dir() {
+            return Err(IoError::at(path, "cannot write: it is a folder"));
+        }
+        let tmp = temp_path(path);
+        let f = File::create(&tmp).map_err(|e| IoError::at(path, format!("cannot write: {e}")))?;
+        let pending = Self {
+            path: path.to_path_buf(),
+            tmp,
+            committed: false,
+        };
+        Ok((pending, f))
+    }
+
+    /// Syncs `f` (the temporary file, fully written) and gives it the final name.
+    pub(crate) fn commit(mut self, f: File) -> Result<()> {
+        let result = f.sync_all().and_then(|()| {
+            drop(f);
+            std::fs::rename(&self.tmp, &self.path)
+        });
+        result.map_err(|e| IoError::at(&self.path, format!("cannot write: {e}")))?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Writes `write` to `path` through a temporary file and a rename.
@@ -76,28 +133,15 @@ pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(IoError::at(
-                path,
-                format!("cannot write: folder {} does not exist", dir.display()),
-            ));
-        }
+    let (pending, f) = PendingFile::create(path)?;
+    let mut w = BufWriter::new(f);
+    let written = write(&mut w)
+        .and_then(|()| w.flush())
+        .and_then(|()| w.into_inner().map_err(|e| e.into_error()));
+    match written {
+        Ok(f) => pending.commit(f),
+        Err(e) => Err(IoError::at(path, format!("cannot write: {e}"))),
     }
-    let tmp = temp_path(path);
-    let result = (|| {
-        let f = File::create(&tmp)?;
-        let mut w = BufWriter::new(f);
-        write(&mut w)?;
-        w.flush()?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(IoError::at(path, format!("cannot write: {e}")));
-    }
-    Ok(())
 }
 
 /// Writes a trajectory; the format follows the extension.
