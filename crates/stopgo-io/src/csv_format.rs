@@ -2,50 +2,95 @@
 
 use crate::{parse_id, parse_num, role_or_human, IoError, Result, REQUIRED_COLUMNS};
 use std::collections::HashMap;
+use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
 use stopgo_core::trajectory::{Row, Trajectory, COLUMNS};
 
-fn num(x: f64) -> String {
+/// Appends a number as the data set writes it ("nan" for missing).
+fn num(out: &mut String, x: f64) {
     if x.is_nan() {
-        "nan".into()
+        out.push_str("nan");
     } else {
-        format!("{x}")
+        let _ = write!(out, "{x}");
     }
 }
 
-fn id(x: Option<u32>) -> String {
-    x.map(|v| v.to_string()).unwrap_or_else(|| "nan".into())
+/// Appends an id ("nan" for none).
+fn id(out: &mut String, x: Option<u32>) {
+    match x {
+        Some(v) => {
+            let _ = write!(out, "{v}");
+        }
+        None => out.push_str("nan"),
+    }
 }
 
-/// Writes `tr` as CSV.
-pub fn write(tr: &Trajectory, w: &mut impl Write) -> std::io::Result<()> {
-    let mut cw = csv::Writer::from_writer(w);
-    cw.write_record(COLUMNS)?;
-    let ring = tr.ring_length_m.map(num).unwrap_or_else(|| "nan".into());
-    for k in 0..tr.len() {
-        let r = tr.row(k);
-        cw.write_record([
-            tr.exp_id.clone(),
-            r.veh_id.to_string(),
-            num(r.length_m),
-            num(r.timestamp_s),
-            num(r.distance_m),
-            num(r.velocity_mps),
-            num(r.acceleration_mps2),
-            id(r.leader_id),
-            num(r.leader_gap_m),
-            id(r.follower_id),
-            num(r.follower_gap_m),
-            num(r.fuel_rate_l_per_h),
-            r.role.as_str().to_string(),
-            tr.controller_names[r.controller as usize].clone(),
-            num(r.position_m),
-            ring.clone(),
-        ])?;
+/// Writes CSV rows one at a time: the header first, then each row as it comes.
+pub(crate) struct CsvRows<W: Write> {
+    w: csv::Writer<W>,
+    exp_id: String,
+    ring: String,
+    cell: String,
+}
+
+impl<W: Write> CsvRows<W> {
+    /// Starts a file on `w` with the header row.
+    pub(crate) fn new(w: W) -> std::io::Result<Self> {
+        let mut w = csv::Writer::from_writer(w);
+        w.write_record(COLUMNS)?;
+        Ok(Self {
+            w,
+            exp_id: String::new(),
+            ring: "nan".into(),
+            cell: String::new(),
+        })
     }
-    cw.flush()?;
-    Ok(())
+
+    /// Sets the columns that are the same on every row.
+    pub(crate) fn begin(&mut self, exp_id: &str, ring_length_m: Option<f64>) {
+        self.exp_id = exp_id.to_string();
+        self.ring.clear();
+        num(&mut self.ring, ring_length_m.unwrap_or(f64::NAN));
+    }
+
+    fn field(&mut self, fill: impl FnOnce(&mut String)) -> std::io::Result<()> {
+        self.cell.clear();
+        fill(&mut self.cell);
+        self.w.write_field(self.cell.as_bytes())?;
+        Ok(())
+    }
+
+    /// Writes one row; `controller` is the name of its controller.
+    pub(crate) fn push(&mut self, r: &Row, controller: &str) -> std::io::Result<()> {
+        self.w.write_field(self.exp_id.as_bytes())?;
+        self.field(|s| id(s, Some(r.veh_id)))?;
+        for x in [
+            r.length_m,
+            r.timestamp_s,
+            r.distance_m,
+            r.velocity_mps,
+            r.acceleration_mps2,
+        ] {
+            self.field(|s| num(s, x))?;
+        }
+        self.field(|s| id(s, r.leader_id))?;
+        self.field(|s| num(s, r.leader_gap_m))?;
+        self.field(|s| id(s, r.follower_id))?;
+        self.field(|s| num(s, r.follower_gap_m))?;
+        self.field(|s| num(s, r.fuel_rate_l_per_h))?;
+        self.w.write_field(r.role.as_str())?;
+        self.w.write_field(controller)?;
+        self.field(|s| num(s, r.position_m))?;
+        self.w.write_field(self.ring.as_bytes())?;
+        self.w.write_record(None::<&[u8]>)?;
+        Ok(())
+    }
+
+    /// Flushes the rows and hands back the underlying writer.
+    pub(crate) fn into_inner(self) -> std::io::Result<W> {
+        self.w.into_inner().map_err(|e| e.into_error())
+    }
 }
 
 /// Reads a CSV trajectory in the data set's schema.

@@ -1,5 +1,11 @@
 //! Trajectory files in the Arizona ring data set's schema: CSV and Parquet.
 //!
+//! [`TrajectoryWriter`] is an observer that writes a run's rows as its frames
+//! arrive (CSV through a buffer, Parquet in row groups of [`ROW_GROUP_ROWS`]),
+//! in memory independent of the run's length; [`write_trajectory`] writes a
+//! whole in-memory trajectory through the same writer, so both give the same
+//! bytes for the same rows.
+//!
 //! Writers go through a temporary file in the target folder and rename it at
 //! the end, so a failure never leaves a half-written file under the final name.
 //! Readers accept the data set's files as they are: "nan" for missing values,
@@ -15,6 +21,9 @@ use thiserror::Error;
 
 mod csv_format;
 mod parquet_format;
+mod stream;
+
+pub use stream::{TrajectoryWriter, ROW_GROUP_ROWS};
 
 /// An I/O error, naming the file.
 #[derive(Debug, Error)]
@@ -144,15 +153,16 @@ pub fn write_atomically(
     }
 }
 
-/// Writes a trajectory; the format follows the extension.
+/// Writes a trajectory; the format follows the extension. The file is the
+/// one a [`TrajectoryWriter`] streams for the same rows, byte for byte.
 pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<()> {
-    match format_of(path)? {
-        Format::Csv => write_atomically(path, |w| csv_format::write(tr, w)),
-        Format::Parquet => {
-            let batch = parquet_format::to_batch(tr).map_err(|e| IoError::at(path, e))?;
-            write_atomically(path, |w| parquet_format::write(&batch, w))
-        }
+    let mut w = TrajectoryWriter::create(path)?;
+    w.begin(&tr.exp_id, tr.ring_length_m)?;
+    for k in 0..tr.len() {
+        let r = tr.row(k);
+        w.push(&r, &tr.controller_names[r.controller as usize])?;
     }
+    w.close()
 }
 
 /// Reads a trajectory; the format follows the extension.

@@ -12,20 +12,41 @@ use std::path::Path;
 use std::sync::Arc;
 use stopgo_core::trajectory::{Row, Trajectory, COLUMNS};
 
-/// The trajectory as one record batch.
-pub fn to_batch(tr: &Trajectory) -> std::result::Result<RecordBatch, String> {
-    let f64s = |v: &Vec<f64>| {
-        Arc::new(Float64Array::from(
-            v.iter()
-                .map(|x| (!x.is_nan()).then_some(*x))
-                .collect::<Vec<_>>(),
+/// The schema written: the data set's columns, then stopgo's own.
+pub(crate) fn schema() -> Arc<Schema> {
+    let fields: Vec<Field> = COLUMNS
+        .iter()
+        .map(|&name| {
+            let ty = match name {
+                "exp_id" | "role" | "controller" => DataType::Utf8,
+                "veh_id" | "leader_id" | "follower_id" => DataType::UInt32,
+                _ => DataType::Float64,
+            };
+            Field::new(
+                name,
+                ty,
+                !matches!(name, "veh_id" | "exp_id" | "role" | "controller"),
+            )
+        })
+        .collect();
+    Arc::new(Schema::new(fields))
+}
+
+/// The rows of `tr` as one record batch (NaN is written as null).
+pub(crate) fn to_batch(tr: &Trajectory) -> std::result::Result<RecordBatch, String> {
+    let f64s = |v: &[f64]| {
+        Arc::new(Float64Array::from_iter(
+            v.iter().map(|x| (!x.is_nan()).then_some(*x)),
         )) as ArrayRef
     };
-    let ids = |v: &Vec<Option<u32>>| Arc::new(UInt32Array::from(v.clone())) as ArrayRef;
+    let ids = |v: &[Option<u32>]| Arc::new(UInt32Array::from_iter(v.iter().copied())) as ArrayRef;
     let n = tr.len();
     let cols: Vec<ArrayRef> = vec![
-        Arc::new(StringArray::from(vec![tr.exp_id.as_str(); n])),
-        Arc::new(UInt32Array::from(tr.veh_id.clone())),
+        Arc::new(StringArray::from_iter_values(std::iter::repeat_n(
+            tr.exp_id.as_str(),
+            n,
+        ))),
+        Arc::new(UInt32Array::from_iter_values(tr.veh_id.iter().copied())),
         f64s(&tr.length_m),
         f64s(&tr.timestamp_s),
         f64s(&tr.distance_m),
@@ -36,42 +57,86 @@ pub fn to_batch(tr: &Trajectory) -> std::result::Result<RecordBatch, String> {
         ids(&tr.follower_id),
         f64s(&tr.follower_gap_m),
         f64s(&tr.fuel_rate_l_per_h),
-        Arc::new(StringArray::from(
-            tr.role.iter().map(|r| r.as_str()).collect::<Vec<_>>(),
+        Arc::new(StringArray::from_iter_values(
+            tr.role.iter().map(|r| r.as_str()),
         )),
-        Arc::new(StringArray::from(
+        Arc::new(StringArray::from_iter_values(
             tr.controller
                 .iter()
-                .map(|&c| tr.controller_names[c as usize].as_str())
-                .collect::<Vec<_>>(),
+                .map(|&c| tr.controller_names[c as usize].as_str()),
         )),
         f64s(&tr.position_m),
-        Arc::new(Float64Array::from(vec![tr.ring_length_m; n])),
+        Arc::new(Float64Array::from_iter(std::iter::repeat_n(
+            tr.ring_length_m,
+            n,
+        ))),
     ];
-    let fields: Vec<Field> = COLUMNS
-        .iter()
-        .zip(&cols)
-        .map(|(name, c)| {
-            Field::new(
-                *name,
-                c.data_type().clone(),
-                !matches!(*name, "veh_id" | "exp_id" | "role" | "controller"),
-            )
-        })
-        .collect();
-    RecordBatch::try_new(Arc::new(Schema::new(fields)), cols).map_err(|e| e.to_string())
+    RecordBatch::try_new(schema(), cols).map_err(|e| e.to_string())
 }
 
-/// Writes one batch as Parquet.
-pub fn write(batch: &RecordBatch, w: &mut (impl Write + Send)) -> std::io::Result<()> {
-    let props = WriterProperties::builder()
-        .set_compression(Compression::SNAPPY)
-        .build();
-    let mut aw =
-        ArrowWriter::try_new(w, batch.schema(), Some(props)).map_err(std::io::Error::other)?;
-    aw.write(batch).map_err(std::io::Error::other)?;
-    aw.close().map_err(std::io::Error::other)?;
-    Ok(())
+/// Writes Parquet row groups as rows come: rows are buffered until there are
+/// `group_rows` of them, then encoded and written as one row group.
+pub(crate) struct ParquetRows<W: Write + Send> {
+    w: ArrowWriter<W>,
+    /// The rows of the row group in progress (with the run's exp_id and ring).
+    group: Trajectory,
+    group_rows: usize,
+}
+
+impl<W: Write + Send> ParquetRows<W> {
+    /// Starts a file on `w` with row groups of `group_rows` rows.
+    pub(crate) fn new(w: W, group_rows: usize) -> std::io::Result<Self> {
+        let group_rows = group_rows.max(1);
+        let props = WriterProperties::builder()
+            .set_compression(Compression::SNAPPY)
+            .set_max_row_group_size(group_rows)
+            .build();
+        let w = ArrowWriter::try_new(w, schema(), Some(props)).map_err(std::io::Error::other)?;
+        Ok(Self {
+            w,
+            group: Trajectory::new("", None),
+            group_rows,
+        })
+    }
+
+    /// Sets the columns that are the same on every row.
+    pub(crate) fn begin(&mut self, exp_id: &str, ring_length_m: Option<f64>) {
+        self.group.exp_id = exp_id.to_string();
+        self.group.ring_length_m = ring_length_m;
+    }
+
+    /// Adds one row; `controller` is the name of its controller.
+    pub(crate) fn push(&mut self, r: &Row, controller: &str) -> std::io::Result<()> {
+        let c = self.group.intern_controller(controller);
+        self.group.push(&Row {
+            controller: c,
+            ..*r
+        });
+        if self.group.len() >= self.group_rows {
+            self.flush_group()?;
+        }
+        Ok(())
+    }
+
+    /// Encodes and writes the rows buffered so far as one row group.
+    fn flush_group(&mut self) -> std::io::Result<()> {
+        if self.group.is_empty() {
+            return Ok(());
+        }
+        let batch = to_batch(&self.group).map_err(std::io::Error::other)?;
+        self.w.write(&batch).map_err(std::io::Error::other)?;
+        self.w.flush().map_err(std::io::Error::other)?;
+        let mut next = Trajectory::new(&self.group.exp_id, self.group.ring_length_m);
+        next.controller_names = std::mem::take(&mut self.group.controller_names);
+        self.group = next;
+        Ok(())
+    }
+
+    /// Writes the last row group and the footer, and hands back the underlying writer.
+    pub(crate) fn into_inner(mut self) -> std::io::Result<W> {
+        self.flush_group()?;
+        self.w.into_inner().map_err(std::io::Error::other)
+    }
 }
 
 fn as_f64(path: &Path, name: &str, a: &dyn Array) -> Result<Vec<f64>> {
@@ -220,6 +285,15 @@ pub fn read(path: &Path) -> Result<Trajectory> {
 mod tests {
     use super::*;
     use arrow_array::{Float32Array, Int32Array, Int64Array};
+
+    /// Writes one batch as Parquet.
+    fn write(batch: &RecordBatch, w: &mut (impl Write + Send)) -> std::io::Result<()> {
+        let mut aw =
+            ArrowWriter::try_new(w, batch.schema(), None).map_err(std::io::Error::other)?;
+        aw.write(batch).map_err(std::io::Error::other)?;
+        aw.close().map_err(std::io::Error::other)?;
+        Ok(())
+    }
 
     fn file_with(dir: &Path, cols: Vec<(&str, ArrayRef)>) -> std::path::PathBuf {
         let fields: Vec<Field> = cols
