@@ -1,5 +1,11 @@
 //! Trajectory files in the Arizona ring data set's schema: CSV and Parquet.
 //!
+//! [`TrajectoryWriter`] is an observer that writes a run's rows as its frames
+//! arrive (CSV through a buffer, Parquet in row groups of [`ROW_GROUP_ROWS`]),
+//! in memory independent of the run's length; [`write_trajectory`] writes a
+//! whole in-memory trajectory through the same writer, so both give the same
+//! bytes for the same rows.
+//!
 //! Writers go through a temporary file in the target folder and rename it at
 //! the end, so a failure never leaves a half-written file under the final name.
 //! Readers accept the data set's files as they are: "nan" for missing values,
@@ -9,11 +15,15 @@
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
 use thiserror::Error;
 
 mod csv_format;
 mod parquet_format;
+mod stream;
+
+pub use stream::{TrajectoryWriter, ROW_GROUP_ROWS};
 
 /// An I/O error, naming the file.
 #[derive(Debug, Error)]
@@ -63,12 +73,68 @@ pub fn format_of(path: &Path) -> Result<Format> {
     }
 }
 
+/// A temporary name beside `path`, unique within this process.
 fn temp_path(path: &Path) -> PathBuf {
+    static NEXT: AtomicU64 = AtomicU64::new(0);
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
-    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+    let k = NEXT.fetch_add(1, Ordering::Relaxed);
+    path.with_file_name(format!(".{name}.tmp-{}-{k}", std::process::id()))
+}
+
+/// A file being written under a temporary name in its target folder: `commit`
+/// syncs it and renames it to the final name; dropped uncommitted, the
+/// temporary file is removed.
+pub(crate) struct PendingFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    committed: bool,
+}
+
+impl PendingFile {
+    /// Checks that `path`'s folder exists and creates the temporary file.
+    pub(crate) fn create(path: &Path) -> Result<(Self, File)> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                return Err(IoError::at(
+                    path,
+                    format!("cannot write: folder {} does not exist", dir.display()),
+                ));
+            }
+        }
+        if path.is_dir() {
+            return Err(IoError::at(path, "cannot write: it is a folder"));
+        }
+        let tmp = temp_path(path);
+        let f = File::create(&tmp).map_err(|e| IoError::at(path, format!("cannot write: {e}")))?;
+        let pending = Self {
+            path: path.to_path_buf(),
+            tmp,
+            committed: false,
+        };
+        Ok((pending, f))
+    }
+
+    /// Syncs `f` (the temporary file, fully written) and gives it the final name.
+    pub(crate) fn commit(mut self, f: File) -> Result<()> {
+        let result = f.sync_all().and_then(|()| {
+            drop(f);
+            std::fs::rename(&self.tmp, &self.path)
+        });
+        result.map_err(|e| IoError::at(&self.path, format!("cannot write: {e}")))?;
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for PendingFile {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Writes `write` to `path` through a temporary file and a rename.
@@ -76,39 +142,27 @@ pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(IoError::at(
-                path,
-                format!("cannot write: folder {} does not exist", dir.display()),
-            ));
-        }
+    let (pending, f) = PendingFile::create(path)?;
+    let mut w = BufWriter::new(f);
+    let written = write(&mut w)
+        .and_then(|()| w.flush())
+        .and_then(|()| w.into_inner().map_err(|e| e.into_error()));
+    match written {
+        Ok(f) => pending.commit(f),
+        Err(e) => Err(IoError::at(path, format!("cannot write: {e}"))),
     }
-    let tmp = temp_path(path);
-    let result = (|| {
-        let f = File::create(&tmp)?;
-        let mut w = BufWriter::new(f);
-        write(&mut w)?;
-        w.flush()?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(IoError::at(path, format!("cannot write: {e}")));
-    }
-    Ok(())
 }
 
-/// Writes a trajectory; the format follows the extension.
+/// Writes a trajectory; the format follows the extension. The file is the
+/// one a [`TrajectoryWriter`] streams for the same rows, byte for byte.
 pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<()> {
-    match format_of(path)? {
-        Format::Csv => write_atomically(path, |w| csv_format::write(tr, w)),
-        Format::Parquet => {
-            let batch = parquet_format::to_batch(tr).map_err(|e| IoError::at(path, e))?;
-            write_atomically(path, |w| parquet_format::write(&batch, w))
-        }
+    let mut w = TrajectoryWriter::create(path)?;
+    w.begin(&tr.exp_id, tr.ring_length_m)?;
+    for k in 0..tr.len() {
+        let r = tr.row(k);
+        w.push(&r, &tr.controller_names[r.controller as usize])?;
     }
+    w.close()
 }
 
 /// Reads a trajectory; the format follows the extension.
