@@ -111,6 +111,35 @@ pub enum FuelAveraging {
     PerSample,
 }
 
+impl FuelAveraging {
+    /// The names [`FuelAveraging::from_str`](std::str::FromStr) accepts, in the
+    /// order of the variants.
+    pub const NAMES: [&'static str; 2] = ["total", "per-sample"];
+
+    /// The name of this averaging.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FuelAveraging::TotalOverDistance => "total",
+            FuelAveraging::PerSample => "per-sample",
+        }
+    }
+}
+
+impl std::str::FromStr for FuelAveraging {
+    type Err = StopgoError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        [FuelAveraging::TotalOverDistance, FuelAveraging::PerSample]
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| StopgoError::Unknown {
+                what: "fuel averaging",
+                name: s.to_string(),
+                known: Self::NAMES.join(", "),
+            })
+    }
+}
+
 /// One row of the paper's interval tables.
 #[derive(Debug, Clone, PartialEq)]
 pub struct IntervalMetrics {
@@ -139,6 +168,63 @@ pub struct IntervalStart {
     pub label: String,
     /// Start in s.
     pub start_s: f64,
+}
+
+/// Interval starts as written on a command line: `LABEL=START_S` pairs
+/// separated by commas, e.g. "Exp. start=0,Waves start=79,Autonomy=126".
+/// Labels and starts are trimmed; empty parts are skipped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IntervalList(pub Vec<IntervalStart>);
+
+/// Why a list of interval starts does not parse.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntervalListError {
+    /// A part without `=`.
+    #[error("`{0}` is not LABEL=START_S")]
+    NotLabelStart(String),
+    /// A start that is not a number.
+    #[error("start `{start}` of `{label}` is not a number")]
+    NotANumber {
+        /// The interval's label.
+        label: String,
+        /// The text given as its start.
+        start: String,
+    },
+    /// A negative or infinite start (the label is given).
+    #[error("start of `{0}` must be >= 0")]
+    Negative(String),
+    /// Nothing but commas and spaces.
+    #[error("no interval given")]
+    Empty,
+}
+
+impl std::str::FromStr for IntervalList {
+    type Err = IntervalListError;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        let mut out = Vec::new();
+        for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (label, t) = part
+                .rsplit_once('=')
+                .ok_or_else(|| IntervalListError::NotLabelStart(part.to_string()))?;
+            let (label, t) = (label.trim(), t.trim());
+            let start_s: f64 = t.parse().map_err(|_| IntervalListError::NotANumber {
+                label: label.to_string(),
+                start: t.to_string(),
+            })?;
+            if !start_s.is_finite() || start_s < 0.0 {
+                return Err(IntervalListError::Negative(label.to_string()));
+            }
+            out.push(IntervalStart {
+                label: label.to_string(),
+                start_s,
+            });
+        }
+        if out.is_empty() {
+            return Err(IntervalListError::Empty);
+        }
+        Ok(IntervalList(out))
+    }
 }
 
 /// tau: the mean over vehicles of the std of deceleration in `[start, end)`.
@@ -494,5 +580,43 @@ mod tests {
         assert_eq!(m.velocity_std_mps, 0.0);
         assert!(m.fuel_l_per_100km.is_nan());
         assert!(interval_metrics(&p, "empty", 50.0, 60.0, 1.0, FuelAveraging::default()).is_err());
+    }
+
+    #[test]
+    fn interval_lists_parse_and_trim() {
+        let l: IntervalList = " Exp. start = 0 ,, Waves start=79.5,A=b=3 ,"
+            .parse()
+            .unwrap();
+        let got: Vec<(&str, f64)> = l.0.iter().map(|i| (i.label.as_str(), i.start_s)).collect();
+        assert_eq!(
+            got,
+            vec![("Exp. start", 0.0), ("Waves start", 79.5), ("A=b", 3.0)]
+        );
+    }
+
+    #[test]
+    fn interval_list_errors_name_the_part() {
+        let e = |s: &str| s.parse::<IntervalList>().unwrap_err();
+        assert_eq!(e("A=0,B"), IntervalListError::NotLabelStart("B".into()));
+        assert_eq!(e("A").to_string(), "`A` is not LABEL=START_S");
+        assert_eq!(e("A=x").to_string(), "start `x` of `A` is not a number");
+        assert_eq!(e(" A = -1").to_string(), "start of `A` must be >= 0");
+        assert_eq!(e("A=inf"), IntervalListError::Negative("A".into()));
+        assert_eq!(e("A=NaN"), IntervalListError::Negative("A".into()));
+        assert_eq!(e(""), IntervalListError::Empty);
+        assert_eq!(e(" , ").to_string(), "no interval given");
+    }
+
+    #[test]
+    fn fuel_averaging_names_round_trip() {
+        for n in FuelAveraging::NAMES {
+            assert_eq!(n.parse::<FuelAveraging>().unwrap().name(), n);
+        }
+        assert_eq!(
+            "total".parse::<FuelAveraging>().unwrap(),
+            FuelAveraging::default()
+        );
+        let e = "mean".parse::<FuelAveraging>().unwrap_err().to_string();
+        assert!(e.contains("mean") && e.contains("per-sample"), "{e}");
     }
 }
