@@ -8,9 +8,11 @@ use crate::fleet::{paper_vehicle, FleetVehicle, PAPER_FLEET};
 use serde::{Deserialize, Serialize};
 
 pub mod circles;
+pub mod fill;
 pub mod vt_micro;
 
 pub use circles::{Circles, CirclesClass};
+pub use fill::FillModel;
 pub use vt_micro::VtMicro;
 
 /// A fuel model.
