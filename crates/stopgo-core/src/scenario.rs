@@ -698,3 +698,97 @@ mod tests {
         assert!(e.to_string().contains("krauss"), "{e}");
     }
 }
+
+impl Scenario {
+    /// A built-in scenario by name, or a TOML file by path. A name that is
+    /// neither a built-in nor an existing file, and does not end in `.toml`,
+    /// is reported as an unknown scenario.
+    pub fn load(name_or_path: &str) -> Result<Scenario> {
+        if BUILT_INS.iter().any(|b| b.name == name_or_path) {
+            return Scenario::built_in(name_or_path);
+        }
+        let p = std::path::Path::new(name_or_path);
+        if p.extension().is_some_and(|e| e == "toml") || p.exists() {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| StopgoError::Invalid(format!("{name_or_path}: cannot read: {e}")))?;
+            return Scenario::from_toml_str(&text, name_or_path);
+        }
+        Scenario::built_in(name_or_path)
+    }
+
+    /// The scenario with its seed and duration replaced where given, validated
+    /// again; `source_name` names it in errors.
+    pub fn with_overrides(
+        mut self,
+        seed: Option<u64>,
+        duration_s: Option<f64>,
+        source_name: &str,
+    ) -> Result<Scenario> {
+        if let Some(s) = seed {
+            self.seed = s;
+        }
+        if let Some(d) = duration_s {
+            self.duration_s = d;
+        }
+        self.validate(source_name)?;
+        Ok(self)
+    }
+}
+
+#[cfg(test)]
+mod load_tests {
+    use super::*;
+
+    #[test]
+    fn load_takes_a_built_in_or_a_file() {
+        assert_eq!(
+            Scenario::load("sugiyama").unwrap(),
+            Scenario::built_in("sugiyama").unwrap()
+        );
+        let d = tempfile::tempdir().unwrap();
+        let mut sc = Scenario::built_in("ring-human-21").unwrap();
+        sc.name = "from-file".into();
+        let f = d.path().join("mine.toml");
+        std::fs::write(&f, sc.to_toml()).unwrap();
+        assert_eq!(Scenario::load(f.to_str().unwrap()).unwrap(), sc);
+        // An existing file is read whatever its extension.
+        let g = d.path().join("mine.scenario");
+        std::fs::write(&g, sc.to_toml()).unwrap();
+        assert_eq!(
+            Scenario::load(g.to_str().unwrap()).unwrap().name,
+            "from-file"
+        );
+    }
+
+    #[test]
+    fn load_errors_name_the_file_or_the_known_scenarios() {
+        let d = tempfile::tempdir().unwrap();
+        let missing = d.path().join("missing.toml");
+        let m = missing.to_str().unwrap();
+        let e = Scenario::load(m).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{m}: cannot read: ")), "{e}");
+        let e = Scenario::load("no-such-scenario").unwrap_err();
+        assert!(matches!(e, StopgoError::Unknown { .. }), "{e}");
+        assert!(e.to_string().contains("experiment-a"), "{e}");
+        let bad = d.path().join("bad.toml");
+        std::fs::write(
+            &bad,
+            "name = \"x\"\nduration_s = 10\n[vehicles]\nbogus = 1\n",
+        )
+        .unwrap();
+        let e = Scenario::load(bad.to_str().unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.toml") && e.contains("bogus"), "{e}");
+    }
+
+    #[test]
+    fn overrides_replace_seed_and_duration_and_are_validated() {
+        let sc = Scenario::load("ring-human-22").unwrap();
+        let o = sc.clone().with_overrides(Some(9), Some(30.0), "x").unwrap();
+        assert_eq!((o.seed, o.duration_s), (9, 30.0));
+        assert_eq!(sc.clone().with_overrides(None, None, "x").unwrap(), sc);
+        let e = sc.with_overrides(None, Some(-5.0), "x.toml").unwrap_err();
+        assert!(e.to_string().contains("x.toml") && e.to_string().contains("duration_s"));
+    }
+}
