@@ -40,6 +40,21 @@ impl FollowerStopperParams {
         )
     }
 
+    /// These parameters with the intercepts and rates replaced where given,
+    /// validated; the error names the field (`dx0_m` or `d_mps2`).
+    pub fn with_overrides(
+        self,
+        dx0_m: Option<[f64; 3]>,
+        d_mps2: Option<[f64; 3]>,
+    ) -> Result<Self, (&'static str, String)> {
+        let p = FollowerStopperParams {
+            dx0_m: dx0_m.unwrap_or(self.dx0_m),
+            d_mps2: d_mps2.unwrap_or(self.d_mps2),
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
     /// The region boundaries dx_1, dx_2, dx_3 at velocity difference `dv_mps` (eq. 1).
     pub fn boundaries(&self, dv_mps: f64) -> [f64; 3] {
         let dvm = dv_mps.min(0.0);
@@ -168,5 +183,28 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(p.validate().unwrap_err().0, "d_mps2");
+    }
+
+    #[test]
+    fn overrides_replace_what_is_given_and_are_validated() {
+        let base = FollowerStopperParams::default();
+        assert_eq!(base.with_overrides(None, None), Ok(base));
+        let p = base.with_overrides(Some([1.0, 2.0, 3.0]), None).unwrap();
+        assert_eq!((p.dx0_m, p.d_mps2), ([1.0, 2.0, 3.0], base.d_mps2));
+        let e = base
+            .with_overrides(None, Some([1.0, 2.0, 3.0]))
+            .unwrap_err();
+        assert_eq!(e.0, "d_mps2");
+        assert!(
+            e.1.starts_with("must be positive and non-increasing"),
+            "{}",
+            e.1
+        );
+        assert_eq!(
+            base.with_overrides(Some([3.0, 2.0, 1.0]), Some([0.0; 3]))
+                .unwrap_err()
+                .0,
+            "dx0_m"
+        );
     }
 }
