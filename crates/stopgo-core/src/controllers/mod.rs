@@ -10,10 +10,12 @@ use serde::{Deserialize, Serialize};
 
 pub mod follower_stopper;
 pub mod pi_saturation;
+pub mod replay;
 pub mod trained_human;
 
 pub use follower_stopper::{FollowerStopper, FollowerStopperParams};
 pub use pi_saturation::{PiSaturation, PiSaturationParams, SafetyDistance};
+pub use replay::{replay, ReplayError, ReplaySample};
 pub use trained_human::{TrainedHuman, TrainedHumanParams};
 
 /// What a controller is given at each control tick.
