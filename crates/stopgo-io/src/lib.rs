@@ -14,6 +14,7 @@ use thiserror::Error;
 
 mod csv_format;
 mod parquet_format;
+pub mod replay_csv;
 
 /// An I/O error, naming the file.
 #[derive(Debug, Error)]
