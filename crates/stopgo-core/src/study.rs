@@ -341,6 +341,138 @@ pub fn mean_intervals(analyses: &[&Analysis]) -> Vec<StudyInterval> {
         .collect()
 }
 
+/// Prepares a simulated run of `sc` for tables and figures: the scenario's
+/// ring and intervals, no fuel filling (the engine records fuel itself).
+pub fn prepare_run(sc: &Scenario, run: &SimRun, opts: &AnalyzeOptions) -> Result<Prepared> {
+    prepare(
+        &run.trajectory,
+        &sc.name,
+        Some(sc.road.length_m()),
+        None,
+        Intervals::Scenario(sc),
+        opts,
+    )
+}
+
+/// The ring circumference assumed for data that gives none, m (the paper's ring).
+pub const DEFAULT_RING_LENGTH_M: f64 = 260.0;
+
+/// What is known about a trajectory beyond its own data (a file, simulated or recorded).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TrajectoryContext<'a> {
+    /// Ring circumference in m; else the data's, else the scenario's, else
+    /// [`DEFAULT_RING_LENGTH_M`].
+    pub ring_length_m: Option<f64>,
+    /// Interval starts; else the scenario's intervals, else "Exp. start" and the
+    /// detected onset.
+    pub intervals: Option<&'a [IntervalStart]>,
+    /// The scenario the data came from, where known.
+    pub scenario: Option<&'a Scenario>,
+    /// The model that fills missing fuel samples.
+    pub fill: crate::fuel::FillModel,
+}
+
+/// Prepares a trajectory in its context: the ring length and the intervals
+/// as [`TrajectoryContext`] says, missing fuel samples filled by its model.
+/// `source` names the data in errors.
+pub fn prepare_trajectory(
+    tr: &Trajectory,
+    source: &str,
+    ctx: &TrajectoryContext,
+    opts: &AnalyzeOptions,
+) -> Result<Prepared> {
+    let ring = ctx
+        .ring_length_m
+        .or(tr.ring_length_m)
+        .or(ctx.scenario.map(|s| s.road.length_m()))
+        .unwrap_or(DEFAULT_RING_LENGTH_M);
+    let how = match (ctx.intervals, ctx.scenario) {
+        (Some(g), _) => Intervals::Given(g),
+        (None, Some(sc)) => Intervals::Scenario(sc),
+        (None, None) => Intervals::Detected,
+    };
+    let model = ctx.fill.build();
+    prepare(tr, source, Some(ring), model.as_deref(), how, opts)
+}
+
+/// Marks the vehicles `ids` as AVs (for recorded data without a role column);
+/// `Err` gives the first id the trajectory does not have, and nothing is marked.
+pub fn mark_avs(tr: &mut Trajectory, ids: &[u32]) -> std::result::Result<(), u32> {
+    if let Some(id) = ids.iter().find(|id| !tr.veh_id.contains(id)) {
+        return Err(*id);
+    }
+    for (role, id) in tr.role.iter_mut().zip(&tr.veh_id) {
+        if ids.contains(id) {
+            *role = crate::trajectory::Role::Av;
+        }
+    }
+    Ok(())
+}
+
+/// A seed study: one run per seed, and their intervals averaged.
+#[derive(Debug, Clone)]
+pub struct StudyResult {
+    /// The seeds, in order.
+    pub seeds: Vec<u64>,
+    /// Each seed's result, in the order of `seeds`.
+    pub runs: Vec<SeedResult>,
+    /// The intervals averaged over the seeds ([`mean_intervals`]).
+    pub intervals: Vec<StudyInterval>,
+    /// Each seed's wave onset, in the order of `seeds`.
+    pub onsets: Vec<Option<f64>>,
+    /// Collisions over all runs.
+    pub collisions: usize,
+}
+
+/// Runs `sc` with every seed of `seeds` in parallel on `threads` worker
+/// threads (`None`: one per core) and averages the runs. `on_seed_done` is
+/// called (from the workers) as each seed finishes. The result does not depend
+/// on the number of threads; the first failing seed's error is returned.
+pub fn run_study(
+    sc: &Scenario,
+    seeds: std::ops::RangeInclusive<u64>,
+    threads: Option<usize>,
+    opts: &AnalyzeOptions,
+    on_seed_done: &(dyn Fn() + Sync),
+) -> Result<StudyResult> {
+    use rayon::prelude::*;
+    if seeds.is_empty() {
+        return Err(crate::StopgoError::Invalid(
+            "a study needs at least one seed".into(),
+        ));
+    }
+    if threads == Some(0) {
+        return Err(crate::StopgoError::Invalid(
+            "a study needs at least one thread".into(),
+        ));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| {
+            crate::StopgoError::Invalid(format!("cannot start the worker threads: {e}"))
+        })?;
+    let results: Vec<Result<SeedResult>> = pool.install(|| {
+        seeds
+            .into_par_iter()
+            .map(|seed| {
+                let r = run_seed(sc, seed, opts);
+                on_seed_done();
+                r
+            })
+            .collect()
+    });
+    let runs = results.into_iter().collect::<Result<Vec<_>>>()?;
+    let analyses: Vec<&Analysis> = runs.iter().map(|r| &r.analysis).collect();
+    Ok(StudyResult {
+        seeds: runs.iter().map(|r| r.seed).collect(),
+        intervals: mean_intervals(&analyses),
+        onsets: runs.iter().map(|r| r.analysis.onset_s).collect(),
+        collisions: runs.iter().map(|r| r.collisions).sum(),
+        runs,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -416,5 +548,69 @@ mod tests {
         let (a, b) = (run_seed(&sc, 7, &o).unwrap(), run_seed(&sc, 7, &o).unwrap());
         assert_eq!(a.analysis, b.analysis);
         assert_ne!(a.analysis, run_seed(&sc, 8, &o).unwrap().analysis);
+    }
+
+    #[test]
+    fn a_study_is_its_seeds_whatever_the_threads() {
+        let mut sc = Scenario::built_in("ring-human-22").unwrap();
+        sc.duration_s = 30.0;
+        let o = AnalyzeOptions::default();
+        let done = std::sync::atomic::AtomicUsize::new(0);
+        let tick = || {
+            done.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let a = run_study(&sc, 4..=6, Some(2), &o, &tick).unwrap();
+        assert_eq!(done.into_inner(), 3);
+        assert_eq!(a.seeds, vec![4, 5, 6]);
+        let one = run_seed(&sc, 5, &o).unwrap();
+        assert_eq!(a.runs[1].analysis, one.analysis);
+        assert_eq!(a.onsets[1], one.analysis.onset_s);
+        let b = run_study(&sc, 4..=6, Some(1), &o, &|| {}).unwrap();
+        assert_eq!(a.intervals, b.intervals);
+        assert_eq!(a.collisions, 0);
+        #[allow(clippy::reversed_empty_ranges)]
+        let empty = 3..=2;
+        assert!(run_study(&sc, empty, None, &o, &|| {}).is_err());
+        assert!(run_study(&sc, 1..=1, Some(0), &o, &|| {}).is_err());
+    }
+
+    #[test]
+    fn context_picks_ring_and_intervals_and_marks_avs() {
+        let mut sc = Scenario::built_in("ring-human-22").unwrap();
+        sc.duration_s = 20.0;
+        let run = simulate(&sc, &mut |_| {}).unwrap();
+        let mut tr = run.trajectory.clone();
+        tr.ring_length_m = None;
+        let o = AnalyzeOptions::default();
+        let given = [IntervalStart {
+            label: "A".into(),
+            start_s: 0.0,
+        }];
+        let ctx = TrajectoryContext {
+            intervals: Some(&given),
+            fill: crate::fuel::FillModel::None,
+            ..Default::default()
+        };
+        let p = prepare_trajectory(&tr, "t", &ctx, &o).unwrap();
+        assert_eq!(p.panel.ring_length_m, Some(DEFAULT_RING_LENGTH_M));
+        assert_eq!(p.analysis.intervals[0].label, "A");
+        let ctx = TrajectoryContext {
+            scenario: Some(&sc),
+            ..Default::default()
+        };
+        let p = prepare_trajectory(&tr, "t", &ctx, &o).unwrap();
+        assert_eq!(p.panel.ring_length_m, Some(sc.road.length_m()));
+        assert_eq!(p.analysis, prepare_run(&sc, &run, &o).unwrap().analysis);
+        assert_eq!(mark_avs(&mut tr, &[2, 99]), Err(99));
+        assert_eq!(tr.role, run.trajectory.role, "nothing marked on error");
+        mark_avs(&mut tr, &[2]).unwrap();
+        let avs: Vec<u32> = tr
+            .veh_id
+            .iter()
+            .zip(&tr.role)
+            .filter(|(_, r)| **r == crate::trajectory::Role::Av)
+            .map(|(id, _)| *id)
+            .collect();
+        assert!(!avs.is_empty() && avs.iter().all(|id| *id == 2), "{avs:?}");
     }
 }
