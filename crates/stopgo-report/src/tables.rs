@@ -1,8 +1,9 @@
 //! Tables in the paper's layouts (Tables 2-5): Markdown, CSV, JSON and HTML.
 
+use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
 use stopgo_core::paper::{self, PaperRow};
-use stopgo_core::study::{MeanSd, StudyInterval, Summary};
+use stopgo_core::study::{MeanSd, Prepared, SimRun, StudyInterval, StudyResult, Summary};
 use stopgo_core::Scenario;
 
 /// The four metrics of an interval: velocity std, fuel, braking, throughput.
@@ -455,6 +456,124 @@ pub fn study_json(
     .to_string()
 }
 
+/// What `stopgo run` prints of a run: the scenario and seed, the summary, the
+/// collisions and the first five of them.
+pub fn run_summary(sc: &Scenario, run: &SimRun, summary: &Summary) -> String {
+    let mut s = format!("scenario:          {} (seed {})\n", sc.name, sc.seed);
+    for l in summary.lines() {
+        s += &l;
+        s += "\n";
+    }
+    let collisions = &run.outcome.collisions;
+    s += &format!("collisions:        {}\n", collisions.len());
+    for c in collisions.iter().take(5) {
+        s += &format!(
+            "  t = {:.2} s: vehicle {} ran into vehicle {}\n",
+            c.t_s, c.follower_id, c.leader_id
+        );
+    }
+    s
+}
+
+/// The analysis of a trajectory in Markdown, as `stopgo analyze` prints it:
+/// the summary, tau, what was filled or derived, the interval table and the
+/// Table 5 comparison where there is one. `source` is the heading.
+pub fn analysis_markdown(source: &str, p: &Prepared) -> String {
+    let a = &p.analysis;
+    let mut s = format!("# {source}\n\n");
+    for l in p.summary.lines() {
+        s += &format!("- {l}\n");
+    }
+    s += &format!(
+        "- braking threshold tau: {:.3} m/s^2 (from `{}`, {:.2}-{:.2} s)\n",
+        a.tau_mps2, a.tau_interval.0, a.tau_interval.1, a.tau_interval.2
+    );
+    if p.filled_fuel_samples > 0 {
+        s += &format!(
+            "- fuel samples filled by the model: {}\n",
+            p.filled_fuel_samples
+        );
+    }
+    if p.panel.derived_velocity + p.panel.derived_accel > 0 {
+        s += &format!(
+            "- derived from cam_distance: {} velocity and {} acceleration samples\n",
+            p.panel.derived_velocity, p.panel.derived_accel
+        );
+    }
+    s += "\n";
+    s += &interval_table(a);
+    if let Some(c) = comparison_table(a) {
+        s += "\n";
+        s += &c;
+    }
+    s
+}
+
+/// A seed study in Markdown: the heading, how many seeds had waves before the
+/// scenario's first event, the wave onset over the seeds, the collisions, the
+/// study table and, where the means have a waves and a controlled interval,
+/// their Table 5 comparison.
+pub fn study_markdown(r: &StudyResult, sc: &Scenario) -> String {
+    let n = r.seeds.len();
+    let first = r.seeds.first().copied().unwrap_or_default();
+    let last = r.seeds.last().copied().unwrap_or_default();
+    let mut s = format!("# {}: {n} seeds ({first}-{last})\n\n", sc.name);
+    let first_event = sc
+        .events
+        .iter()
+        .map(|e| e.t_s)
+        .fold(f64::INFINITY, f64::min);
+    let before = r
+        .onsets
+        .iter()
+        .filter(|o| o.is_some_and(|t| t < first_event))
+        .count();
+    let found: Vec<f64> = r.onsets.iter().flatten().copied().collect();
+    let onset = MeanSd::of(&found);
+    if first_event.is_finite() {
+        s += &format!("- waves before the first event ({first_event} s): {before} of {n} seeds\n");
+    }
+    if found.is_empty() {
+        s += "- wave onset: no wave in any seed\n";
+    } else {
+        s += &format!(
+            "- wave onset: {:.1} s mean, {:.1} s sd, in {} of {n} seeds\n",
+            onset.mean,
+            if onset.sd.is_finite() { onset.sd } else { 0.0 },
+            found.len()
+        );
+    }
+    s += &format!("- collisions: {}\n\n", r.collisions);
+    s += &study_table(&r.intervals, sc.paper_experiment.as_deref());
+    if let Some(c) = comparison_table(&study_analysis(&r.intervals)) {
+        s += "\nOf the means:\n\n";
+        s += &c;
+    }
+    s
+}
+
+/// The paper's step-response figures of the low-level controller (section
+/// 3.3): rise time, overshoot and settling time of each mode.
+const PAPER_STEP_RESPONSE: [(&str, Mode, f64, &str); 2] = [
+    ("h1 (accelerate)", Mode::Accelerate, 1.0, "1.6 / 5 / 5.52"),
+    ("h2 (brake)", Mode::Brake, -1.0, "0.8 / 11 / 1.94"),
+];
+
+/// The 1 m/s step responses (from 7 m/s) of the low-level controller's two
+/// modes beside the paper's figures, and the gains and plant lags used.
+pub fn step_response_markdown(spec: LowLevelSpec, plant: PlantSpec) -> String {
+    let mut s = String::from("| mode | step | rise time (s) | overshoot (%) | settling time (s) | paper rise / overshoot / settling |\n|---|---|---|---|---|---|\n");
+    for (name, mode, step, paper) in PAPER_STEP_RESPONSE {
+        let f = step_response(spec, plant, mode, 7.0, step);
+        s += &format!(
+            "| {name} | {step:+.0} m/s | {:.2} | {:.1} | {:.2} | {paper} |\n",
+            f.rise_s, f.overshoot_pct, f.settling_s
+        );
+    }
+    s += &format!("\ngains: h1 kp {} ki {} kd {}; h2 kp {} ki {} kd {}; plant lag {} s (throttle), {} s (brake)\n", spec.h1.kp, spec.h1.ki, spec.h1.kd, spec.h2.kp, spec.h2.ki, spec.h2.kd, plant.lag_s, plant.brake_lag_s);
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -521,5 +640,61 @@ mod tests {
         let c = comparison_html(&a, Some("A")).unwrap();
         assert!(c.contains("paper (WS = Waves start"), "{c}");
         assert!(c.contains("-75.0"), "std 2.0 -> 0.5 is -75 %: {c}");
+    }
+
+    #[test]
+    fn study_markdown_counts_waves_before_the_first_event() {
+        let sc = Scenario::built_in("experiment-a").unwrap();
+        let (a, b) = (
+            analysis(&[
+                ("Exp. start", 1.0),
+                ("Waves start", 3.0),
+                ("Autonomy 7.50m/s", 0.5),
+            ]),
+            analysis(&[("Exp. start", 2.0), ("Autonomy 7.50m/s", 0.7)]),
+        );
+        let intervals = stopgo_core::study::mean_intervals(&[&a, &b]);
+        let r = StudyResult {
+            seeds: vec![3, 4],
+            runs: vec![],
+            intervals,
+            onsets: vec![Some(50.0), Some(200.0)],
+            collisions: 1,
+        };
+        let md = study_markdown(&r, &sc);
+        assert!(md.starts_with("# experiment-a: 2 seeds (3-4)\n\n"), "{md}");
+        assert!(
+            md.contains("- waves before the first event (126 s): 1 of 2 seeds\n"),
+            "{md}"
+        );
+        assert!(
+            md.contains("- wave onset: 125.0 s mean, 106.1 s sd, in 2 of 2 seeds\n"),
+            "{md}"
+        );
+        assert!(
+            md.contains("- collisions: 1\n\n| Interval | seeds |"),
+            "{md}"
+        );
+        assert!(md.contains("\nOf the means:\n\nTable 5 layout"), "{md}");
+        let none = StudyResult {
+            onsets: vec![None, None],
+            ..r
+        };
+        let mut free = sc.clone();
+        free.events.clear();
+        let md = study_markdown(&none, &free);
+        assert!(!md.contains("waves before"), "{md}");
+        assert!(md.contains("- wave onset: no wave in any seed\n"), "{md}");
+    }
+
+    #[test]
+    fn step_response_table_has_both_modes_and_the_gains() {
+        let t = step_response_markdown(LowLevelSpec::default(), PlantSpec::default());
+        let lines: Vec<&str> = t.lines().collect();
+        assert_eq!(lines.len(), 6, "{t}");
+        assert!(lines[2].starts_with("| h1 (accelerate) | +1 m/s |"), "{t}");
+        assert!(lines[3].starts_with("| h2 (brake) | -1 m/s |"), "{t}");
+        assert!(lines[3].ends_with("| 0.8 / 11 / 1.94 |"), "{t}");
+        assert!(lines[5].starts_with("gains: h1 kp 30 "), "{t}");
     }
 }
