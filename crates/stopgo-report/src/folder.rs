@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use stopgo_core::metrics::Analysis;
 use stopgo_core::panel::Panel;
-use stopgo_core::study::Summary;
+use stopgo_core::study::{Prepared, SimRun, Summary};
 use stopgo_core::{Scenario, Trajectory};
 
 /// What a report is made of.
@@ -34,6 +34,29 @@ pub struct ReportInput<'a> {
     pub collisions: Option<usize>,
     /// Also write the trajectory as trajectory.parquet.
     pub write_trajectory: bool,
+}
+
+impl<'a> ReportInput<'a> {
+    /// The report of a simulated run of `sc`, titled with the scenario and seed,
+    /// at the paper's wave threshold.
+    pub fn for_run(
+        sc: &'a Scenario,
+        run: &'a SimRun,
+        prepared: &'a Prepared,
+        write_trajectory: bool,
+    ) -> Self {
+        ReportInput {
+            title: format!("{} (seed {})", sc.name, sc.seed),
+            scenario: Some(sc),
+            trajectory: &run.trajectory,
+            panel: &prepared.panel,
+            analysis: &prepared.analysis,
+            summary: &prepared.summary,
+            wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
+            collisions: Some(run.outcome.collisions.len()),
+            write_trajectory,
+        }
+    }
 }
 
 /// Names of the files of a report, relative to its folder.

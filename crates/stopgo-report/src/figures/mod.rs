@@ -87,6 +87,69 @@ impl FigureKind {
     }
 }
 
+/// One figure or all of them, as `stopgo plot --kind` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FigureSelection {
+    /// One figure.
+    One(FigureKind),
+    /// Every figure, in the paper's order ([`FigureKind::ALL`]).
+    #[default]
+    All,
+}
+
+impl FigureSelection {
+    /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
+    /// each figure's name, in the order of [`FigureKind`]'s variants, then `all`.
+    pub const NAMES: [&'static str; 6] = [
+        "trajectories",
+        "velocity",
+        "std",
+        "regions",
+        "intervals",
+        "all",
+    ];
+
+    /// The figures selected.
+    pub fn kinds(&self) -> Vec<FigureKind> {
+        match self {
+            FigureSelection::One(k) => vec![*k],
+            FigureSelection::All => FigureKind::ALL.to_vec(),
+        }
+    }
+
+    /// The name: the figure's, or `all`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FigureSelection::One(k) => k.name(),
+            FigureSelection::All => "all",
+        }
+    }
+}
+
+impl std::str::FromStr for FigureSelection {
+    type Err = ReportError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "all" {
+            return Ok(FigureSelection::All);
+        }
+        FigureKind::parse(s)
+            .map(FigureSelection::One)
+            .ok_or_else(|| {
+                ReportError::Invalid(format!(
+                    "unknown figure `{s}` (known: {})",
+                    Self::NAMES.join(", ")
+                ))
+            })
+    }
+}
+
+impl std::fmt::Display for FigureSelection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What the figures are drawn from.
 #[derive(Debug, Clone)]
 pub struct FigureInput<'a> {
@@ -439,6 +502,27 @@ mod tests {
         for k in FigureKind::ALL {
             assert_eq!(FigureKind::parse(k.name()), Some(k));
         }
+    }
+
+    #[test]
+    fn selections_parse_every_listed_name() {
+        for n in FigureSelection::NAMES {
+            let sel: FigureSelection = n.parse().unwrap();
+            assert_eq!(sel.name(), n);
+            assert_eq!(sel.to_string(), n);
+        }
+        assert_eq!(
+            "all".parse::<FigureSelection>().unwrap().kinds(),
+            FigureKind::ALL.to_vec()
+        );
+        assert_eq!(
+            "std".parse::<FigureSelection>().unwrap().kinds(),
+            vec![FigureKind::Std]
+        );
+        // Every figure is listed once, besides `all`.
+        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 1);
+        let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
+        assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }
 }
 
