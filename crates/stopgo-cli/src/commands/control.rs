@@ -1,0 +1,95 @@
+//! `stopgo control`: the AV controllers outside a simulation: one
+//! FollowerStopper command, a law replayed over a recorded series, the
+//! low-level controller's step responses.
+
+use anyhow::{anyhow, bail, Result};
+use clap::Subcommand;
+use std::path::PathBuf;
+use stopgo_core::controllers::replay::{replay_law, REPLAY_LAW_NAMES};
+use stopgo_core::controllers::FollowerStopperParams;
+use stopgo_core::lowlevel::{LowLevelSpec, PlantSpec};
+use stopgo_report::tables;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    action: Action,
+}
+
+#[derive(Subcommand)]
+enum Action {
+    /// Print the commanded velocity (m/s) of FollowerStopper for one input.
+    Eval {
+        /// Law: follower-stopper.
+        law: String,
+        /// Gap to the leader in m.
+        #[arg(long, allow_hyphen_values = true)]
+        gap_m: f64,
+        /// Velocity difference v_lead - v_AV in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        dv_mps: f64,
+        /// Lead vehicle speed in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        v_lead_mps: f64,
+        /// Desired velocity U in m/s.
+        #[arg(long, allow_hyphen_values = true)]
+        u_mps: f64,
+    },
+    /// Run a law over a recorded time series (t_s, gap_m, v_av_mps, v_lead_mps[, u_mps]).
+    Replay {
+        /// Law: follower-stopper, pi-saturation, trained-human.
+        law: String,
+        /// Input CSV.
+        input: PathBuf,
+        /// Output CSV: the input columns plus v_cmd_mps.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print the 1 m/s step-response figures of the low-level controller's two modes.
+    StepResponse,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    match a.action {
+        Action::Eval {
+            law,
+            gap_m,
+            dv_mps,
+            v_lead_mps,
+            u_mps,
+        } => {
+            if law != "follower-stopper" {
+                bail!("control eval: law `{law}` is stateful or unknown; eval takes follower-stopper (use `control replay` for the others)");
+            }
+            for (n, x) in [
+                ("--gap-m", gap_m),
+                ("--dv-mps", dv_mps),
+                ("--v-lead-mps", v_lead_mps),
+                ("--u-mps", u_mps),
+            ] {
+                if !x.is_finite() {
+                    bail!("control eval: {n} must be a finite number");
+                }
+            }
+            if u_mps < 0.0 {
+                bail!("control eval: --u-mps must be >= 0, got {u_mps}");
+            }
+            println!(
+                "{}",
+                FollowerStopperParams::default().command(u_mps, gap_m, dv_mps, v_lead_mps)
+            );
+        }
+        Action::Replay { law, input, out } => {
+            let spec = replay_law(&law).ok_or_else(|| {
+                anyhow!("control replay: unknown law `{law}` (known: {REPLAY_LAW_NAMES})")
+            })?;
+            let rows = stopgo_io::replay_csv::replay_csv(&spec, &input, &out)?;
+            println!("{}: {rows} rows, law {law}", out.display());
+        }
+        Action::StepResponse => print!(
+            "{}",
+            tables::step_response_markdown(LowLevelSpec::default(), PlantSpec::default())
+        ),
+    }
+    Ok(())
+}

@@ -1,0 +1,122 @@
+//! The subcommands, one module each: its clap arguments (`Args`) and its
+//! `run`. What several commands share lives here: the output format, the
+//! trajectory-file arguments and the checks of their values.
+
+pub mod analyze;
+pub mod control;
+pub mod plot;
+pub mod report;
+pub mod run;
+pub mod scenario;
+pub mod study;
+pub mod view;
+
+use anyhow::{anyhow, bail, Result};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::ValueEnum;
+use std::path::Path;
+use stopgo_core::fuel::FillModel;
+use stopgo_core::metrics::{AnalyzeOptions, IntervalList};
+use stopgo_core::study::{mark_avs, prepare_trajectory, Prepared, TrajectoryContext};
+use stopgo_core::{Scenario, Trajectory};
+
+/// How tables are printed (analyze, study).
+#[derive(Clone, Copy, ValueEnum)]
+pub enum OutFormat {
+    Markdown,
+    Csv,
+    Json,
+}
+
+/// A parser for a library type named by one of `names` (its `FromStr`
+/// accepts exactly those): clap lists them in the help and in its errors.
+pub fn one_of<T>(names: &'static [&'static str]) -> impl TypedValueParser<Value = T>
+where
+    T: std::str::FromStr + Clone + Send + Sync + 'static,
+    T::Err: std::error::Error + Send + Sync + 'static,
+{
+    PossibleValuesParser::new(names.iter().copied()).try_map(|s| s.parse::<T>())
+}
+
+/// How a trajectory file is read and cut into intervals (plot, view).
+#[derive(clap::Args)]
+pub struct DataArgs {
+    /// Ring circumference in m (default: the file's, else 260).
+    #[arg(long)]
+    pub ring_length_m: Option<f64>,
+    /// The scenario the file came from (built-in name or TOML): its intervals,
+    /// the paper's numbers and FollowerStopper's parameters.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Interval starts, e.g. "Exp. start=0,Waves start=79,Autonomy=126".
+    #[arg(long, value_parser = clap::value_parser!(IntervalList))]
+    pub intervals: Option<IntervalList>,
+    /// Title of the figures (default: the file name).
+    #[arg(long)]
+    pub title: Option<String>,
+    /// Mark these vehicle ids as the AV (for recorded files without a role column).
+    #[arg(long = "av", value_delimiter = ',')]
+    pub av_ids: Vec<u32>,
+    /// Wave threshold on the instantaneous velocity std, m/s.
+    #[arg(long, default_value_t = 2.5)]
+    pub wave_threshold_mps: f64,
+}
+
+impl DataArgs {
+    /// The scenario of `--scenario`, where given.
+    pub fn load_scenario(&self) -> Result<Option<Scenario>> {
+        Ok(self.scenario.as_deref().map(Scenario::load).transpose()?)
+    }
+
+    /// The context of the file: these arguments, the scenario and a fill model.
+    pub fn context<'a>(
+        &'a self,
+        scenario: Option<&'a Scenario>,
+        fill: FillModel,
+    ) -> TrajectoryContext<'a> {
+        TrajectoryContext {
+            ring_length_m: self.ring_length_m,
+            intervals: self.intervals.as_ref().map(|l| l.0.as_slice()),
+            scenario,
+            fill,
+        }
+    }
+
+    /// Analysis options with `--wave-threshold-mps`, checked.
+    pub fn options(&self) -> Result<AnalyzeOptions> {
+        let t = self.wave_threshold_mps;
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--wave-threshold-mps must be positive, got {t}");
+        }
+        Ok(AnalyzeOptions {
+            wave_threshold_mps: t,
+            ..AnalyzeOptions::default()
+        })
+    }
+}
+
+/// Reads a trajectory file, marks `av_ids` as AVs and prepares it in `ctx`.
+pub fn read_prepared(
+    traj: &Path,
+    ctx: &TrajectoryContext,
+    opts: &AnalyzeOptions,
+    av_ids: &[u32],
+) -> Result<(Trajectory, Prepared)> {
+    if let Some(l) = ctx.ring_length_m {
+        if !(l.is_finite() && l > 0.0) {
+            bail!("--ring-length-m must be positive, got {l}");
+        }
+    }
+    let mut tr = stopgo_io::read_trajectory(traj)?;
+    let src = traj.display().to_string();
+    mark_avs(&mut tr, av_ids).map_err(|id| anyhow!("--av: {src} has no vehicle {id}"))?;
+    let p = prepare_trajectory(&tr, &src, ctx, opts)?;
+    Ok((tr, p))
+}
+
+/// A title from a file name.
+pub fn file_title(p: &Path) -> String {
+    p.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string())
+}

@@ -1,0 +1,43 @@
+//! `stopgo report`: simulate a scenario and write its report folder.
+
+use crate::progress;
+use anyhow::Result;
+use std::path::PathBuf;
+use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::study::prepare_run;
+use stopgo_core::Scenario;
+use stopgo_report::ReportInput;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Built-in scenario name (e.g. experiment-a) or a TOML file.
+    scenario: String,
+    /// The folder to write (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed of every random stream (overrides the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Simulated time in s (overrides the scenario's).
+    #[arg(long, allow_hyphen_values = true)]
+    duration: Option<f64>,
+    /// Also write the trajectory (trajectory.parquet, about 20 MB for a paper experiment).
+    #[arg(long)]
+    trajectory: bool,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
+    let run = progress::simulate(&sc)?;
+    let prepared = prepare_run(&sc, &run, &AnalyzeOptions::default())?;
+    let input = ReportInput::for_run(&sc, &run, &prepared, a.trajectory);
+    let files = progress::write_report(&a.out, &input)?;
+    println!(
+        "{}: {} files for {} (seed {})",
+        a.out.join(stopgo_report::folder::INDEX).display(),
+        files.len(),
+        sc.name,
+        sc.seed
+    );
+    Ok(())
+}

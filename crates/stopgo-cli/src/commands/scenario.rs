@@ -1,0 +1,36 @@
+//! `stopgo scenario`: list the built-in scenarios, or print one as TOML.
+
+use anyhow::Result;
+use clap::Subcommand;
+use stopgo_core::scenario::BUILT_INS;
+use stopgo_core::Scenario;
+
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    action: Action,
+}
+
+#[derive(Subcommand)]
+enum Action {
+    /// List the built-in scenarios.
+    List,
+    /// Print a scenario as a TOML file to start from, every parameter written out.
+    Show {
+        /// Built-in name or TOML file.
+        name: String,
+    },
+}
+
+pub fn run(a: Args) -> Result<()> {
+    match a.action {
+        Action::List => {
+            for b in BUILT_INS {
+                let s = Scenario::built_in(b.name)?;
+                println!("{:<16} {}", b.name, s.description);
+            }
+        }
+        Action::Show { name } => print!("{}", Scenario::load(&name)?.to_toml()),
+    }
+    Ok(())
+}

@@ -1,0 +1,71 @@
+//! `stopgo study`: a scenario over many seeds in parallel, the intervals as
+//! mean ± sd over the seeds.
+
+use super::OutFormat;
+use crate::progress;
+use anyhow::{anyhow, bail, Result};
+use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::study::run_study;
+use stopgo_core::Scenario;
+use stopgo_report::tables;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Built-in scenario name (e.g. experiment-a) or a TOML file.
+    scenario: String,
+    /// Number of seeds.
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// The first seed; the study runs first-seed .. first-seed + seeds - 1.
+    #[arg(long, default_value_t = 1)]
+    first_seed: u64,
+    /// Simulated time in s (overrides the scenario's).
+    #[arg(long, allow_hyphen_values = true)]
+    duration: Option<f64>,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = OutFormat::Markdown)]
+    format: OutFormat,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let (first, n) = (a.first_seed, a.seeds);
+    let last = first
+        .checked_add(n - 1)
+        .ok_or_else(|| anyhow!("--first-seed {first} + --seeds {n} overflows"))?;
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let sc = Scenario::load(&a.scenario)?.with_overrides(None, a.duration, &a.scenario)?;
+    let bar = progress::seeds_bar(n);
+    let tick = || {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let result = run_study(
+        &sc,
+        first..=last,
+        a.threads,
+        &AnalyzeOptions::default(),
+        &tick,
+    );
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let r = result?;
+    match a.format {
+        OutFormat::Markdown => print!("{}", tables::study_markdown(&r, &sc)),
+        OutFormat::Csv => print!("{}", tables::study_csv(&r.intervals)),
+        OutFormat::Json => println!(
+            "{}",
+            tables::study_json(&r.intervals, &r.seeds, &r.onsets, r.collisions)
+        ),
+    }
+    Ok(())
+}
