@@ -464,6 +464,51 @@ pub(crate) fn segments(
     out
 }
 
+/// FollowerStopper's parameters and first set point in a scenario: those of
+/// its first FollowerStopper event (or trained human, who runs the same law),
+/// else the paper's defaults.
+pub fn follower_stopper_of(sc: &stopgo_core::Scenario) -> (FollowerStopperParams, Option<f64>) {
+    use stopgo_core::controllers::ControllerSpec;
+    let params = sc.events.iter().find_map(|e| match e.controller {
+        Some(ControllerSpec::FollowerStopper(p)) => Some(p),
+        Some(ControllerSpec::TrainedHuman(p)) => Some(p.regions),
+        _ => None,
+    });
+    let u = sc.events.iter().find_map(|e| e.set_point_mps());
+    (params.unwrap_or_default(), u)
+}
+
+/// Set point the regions figure uses when none is given, m/s.
+pub const DEFAULT_REGIONS_U_MPS: f64 = 7.0;
+
+impl<'a> FigureInput<'a> {
+    /// Input for every figure of a run or recording; `scenario` (where known)
+    /// gives the paper experiment and FollowerStopper's parameters.
+    pub fn for_run(
+        title: &str,
+        panel: &'a Panel,
+        analysis: &'a Analysis,
+        scenario: Option<&stopgo_core::Scenario>,
+        wave_threshold_mps: f64,
+    ) -> Self {
+        let exp = scenario.and_then(|s| s.paper_experiment.clone());
+        let (fs, u) = scenario.map(follower_stopper_of).unwrap_or_default();
+        FigureInput {
+            title: title.to_string(),
+            panel: Some(panel),
+            analysis: Some(analysis),
+            wave_threshold_mps,
+            paper: exp
+                .as_deref()
+                .map(stopgo_core::paper::table)
+                .unwrap_or_default(),
+            paper_experiment: exp,
+            follower_stopper: fs,
+            regions_u_mps: u.unwrap_or(DEFAULT_REGIONS_U_MPS),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -523,50 +568,5 @@ mod tests {
         assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 1);
         let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
-    }
-}
-
-/// FollowerStopper's parameters and first set point in a scenario: those of
-/// its first FollowerStopper event (or trained human, who runs the same law),
-/// else the paper's defaults.
-pub fn follower_stopper_of(sc: &stopgo_core::Scenario) -> (FollowerStopperParams, Option<f64>) {
-    use stopgo_core::controllers::ControllerSpec;
-    let params = sc.events.iter().find_map(|e| match e.controller {
-        Some(ControllerSpec::FollowerStopper(p)) => Some(p),
-        Some(ControllerSpec::TrainedHuman(p)) => Some(p.regions),
-        _ => None,
-    });
-    let u = sc.events.iter().find_map(|e| e.set_point_mps());
-    (params.unwrap_or_default(), u)
-}
-
-/// Set point the regions figure uses when none is given, m/s.
-pub const DEFAULT_REGIONS_U_MPS: f64 = 7.0;
-
-impl<'a> FigureInput<'a> {
-    /// Input for every figure of a run or recording; `scenario` (where known)
-    /// gives the paper experiment and FollowerStopper's parameters.
-    pub fn for_run(
-        title: &str,
-        panel: &'a Panel,
-        analysis: &'a Analysis,
-        scenario: Option<&stopgo_core::Scenario>,
-        wave_threshold_mps: f64,
-    ) -> Self {
-        let exp = scenario.and_then(|s| s.paper_experiment.clone());
-        let (fs, u) = scenario.map(follower_stopper_of).unwrap_or_default();
-        FigureInput {
-            title: title.to_string(),
-            panel: Some(panel),
-            analysis: Some(analysis),
-            wave_threshold_mps,
-            paper: exp
-                .as_deref()
-                .map(stopgo_core::paper::table)
-                .unwrap_or_default(),
-            paper_experiment: exp,
-            follower_stopper: fs,
-            regions_u_mps: u.unwrap_or(DEFAULT_REGIONS_U_MPS),
-        }
     }
 }
