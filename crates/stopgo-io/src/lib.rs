@@ -21,6 +21,7 @@ use thiserror::Error;
 
 mod csv_format;
 mod parquet_format;
+pub mod replay_csv;
 mod stream;
 
 pub use stream::{TrajectoryWriter, ROW_GROUP_ROWS};

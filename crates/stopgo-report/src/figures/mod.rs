@@ -87,6 +87,69 @@ impl FigureKind {
     }
 }
 
+/// One figure or all of them, as `stopgo plot --kind` names them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FigureSelection {
+    /// One figure.
+    One(FigureKind),
+    /// Every figure, in the paper's order ([`FigureKind::ALL`]).
+    #[default]
+    All,
+}
+
+impl FigureSelection {
+    /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
+    /// each figure's name, in the order of [`FigureKind`]'s variants, then `all`.
+    pub const NAMES: [&'static str; 6] = [
+        "trajectories",
+        "velocity",
+        "std",
+        "regions",
+        "intervals",
+        "all",
+    ];
+
+    /// The figures selected.
+    pub fn kinds(&self) -> Vec<FigureKind> {
+        match self {
+            FigureSelection::One(k) => vec![*k],
+            FigureSelection::All => FigureKind::ALL.to_vec(),
+        }
+    }
+
+    /// The name: the figure's, or `all`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            FigureSelection::One(k) => k.name(),
+            FigureSelection::All => "all",
+        }
+    }
+}
+
+impl std::str::FromStr for FigureSelection {
+    type Err = ReportError;
+
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "all" {
+            return Ok(FigureSelection::All);
+        }
+        FigureKind::parse(s)
+            .map(FigureSelection::One)
+            .ok_or_else(|| {
+                ReportError::Invalid(format!(
+                    "unknown figure `{s}` (known: {})",
+                    Self::NAMES.join(", ")
+                ))
+            })
+    }
+}
+
+impl std::fmt::Display for FigureSelection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What the figures are drawn from.
 #[derive(Debug, Clone)]
 pub struct FigureInput<'a> {
@@ -401,47 +464,6 @@ pub(crate) fn segments(
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn segments_break_at_nan_and_wraps() {
-        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
-        let y = [250.0, 255.0, 2.0, 5.0, f64::NAN, 9.0, 10.0];
-        let s = segments(&t, &y, 1, |a, b| b < a - 130.0);
-        assert_eq!(s.len(), 3);
-        assert_eq!(s[0], vec![(0.0, 250.0), (1.0, 255.0)]);
-        assert_eq!(s[1], vec![(2.0, 2.0), (3.0, 5.0)]);
-        assert_eq!(s[2], vec![(5.0, 9.0), (6.0, 10.0)]);
-    }
-
-    #[test]
-    fn stride_keeps_at_most_the_target() {
-        assert_eq!(stride(10, 100), 1);
-        assert_eq!(stride(17010, 4000), 5);
-        assert!(17010 / stride(17010, 4000) <= 4000);
-    }
-
-    #[test]
-    fn figures_that_need_a_trajectory_refuse_without_one() {
-        let input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
-        for k in FigureKind::ALL {
-            let r = render_bitmap(k, &input);
-            assert_eq!(r.is_ok(), !k.needs_trajectory(), "{}", k.name());
-        }
-        let svg = render_svg(FigureKind::Regions, &input).unwrap();
-        assert!(svg.contains("FollowerStopper regions"));
-    }
-
-    #[test]
-    fn kinds_round_trip_their_names() {
-        for k in FigureKind::ALL {
-            assert_eq!(FigureKind::parse(k.name()), Some(k));
-        }
-    }
-}
-
 /// FollowerStopper's parameters and first set point in a scenario: those of
 /// its first FollowerStopper event (or trained human, who runs the same law),
 /// else the paper's defaults.
@@ -484,5 +506,67 @@ impl<'a> FigureInput<'a> {
             follower_stopper: fs,
             regions_u_mps: u.unwrap_or(DEFAULT_REGIONS_U_MPS),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_break_at_nan_and_wraps() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let y = [250.0, 255.0, 2.0, 5.0, f64::NAN, 9.0, 10.0];
+        let s = segments(&t, &y, 1, |a, b| b < a - 130.0);
+        assert_eq!(s.len(), 3);
+        assert_eq!(s[0], vec![(0.0, 250.0), (1.0, 255.0)]);
+        assert_eq!(s[1], vec![(2.0, 2.0), (3.0, 5.0)]);
+        assert_eq!(s[2], vec![(5.0, 9.0), (6.0, 10.0)]);
+    }
+
+    #[test]
+    fn stride_keeps_at_most_the_target() {
+        assert_eq!(stride(10, 100), 1);
+        assert_eq!(stride(17010, 4000), 5);
+        assert!(17010 / stride(17010, 4000) <= 4000);
+    }
+
+    #[test]
+    fn figures_that_need_a_trajectory_refuse_without_one() {
+        let input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
+        for k in FigureKind::ALL {
+            let r = render_bitmap(k, &input);
+            assert_eq!(r.is_ok(), !k.needs_trajectory(), "{}", k.name());
+        }
+        let svg = render_svg(FigureKind::Regions, &input).unwrap();
+        assert!(svg.contains("FollowerStopper regions"));
+    }
+
+    #[test]
+    fn kinds_round_trip_their_names() {
+        for k in FigureKind::ALL {
+            assert_eq!(FigureKind::parse(k.name()), Some(k));
+        }
+    }
+
+    #[test]
+    fn selections_parse_every_listed_name() {
+        for n in FigureSelection::NAMES {
+            let sel: FigureSelection = n.parse().unwrap();
+            assert_eq!(sel.name(), n);
+            assert_eq!(sel.to_string(), n);
+        }
+        assert_eq!(
+            "all".parse::<FigureSelection>().unwrap().kinds(),
+            FigureKind::ALL.to_vec()
+        );
+        assert_eq!(
+            "std".parse::<FigureSelection>().unwrap().kinds(),
+            vec![FigureKind::Std]
+        );
+        // Every figure is listed once, besides `all`.
+        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 1);
+        let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
+        assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }
 }
