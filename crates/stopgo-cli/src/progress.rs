@@ -73,6 +73,21 @@ pub fn simulate(sc: &Scenario) -> Result<SimRun> {
     Ok(run)
 }
 
+/// Simulates a scenario with the online metrics and `extra` observers, with a progress bar.
+pub fn simulate_online(
+    sc: &Scenario,
+    opts: &stopgo_core::metrics::AnalyzeOptions,
+    extra: &mut [&mut dyn stopgo_core::Observer],
+    timings: bool,
+) -> Result<study::OnlineRun> {
+    let mut p = Progress::new("{bar:40} {percent:>3}% simulated, eta {eta}");
+    let run = study::simulate_online(sc, opts, extra, timings, &mut |f: f64| {
+        p.set((f * 1000.0) as u64, 1000, "")
+    })?;
+    p.finish();
+    Ok(run)
+}
+
 /// Writes a report folder with a progress bar; returns the files written.
 pub fn write_report(dir: &Path, input: &ReportInput) -> Result<Vec<PathBuf>> {
     let mut p = Progress::new("{bar:40} {pos}/{len} writing {msg}");

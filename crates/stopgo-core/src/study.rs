@@ -8,6 +8,7 @@ use crate::metrics::{
 };
 use crate::observer::{Observer, TrajectoryRecorder};
 use crate::online::OnlineMetrics;
+use crate::engine::StageTimings;
 use crate::panel::Panel;
 use crate::{RunOutcome, Scenario, Sim, Trajectory};
 
@@ -41,7 +42,35 @@ pub fn simulate_metrics(
     extra_observers: &mut [&mut dyn Observer],
     progress: &mut dyn FnMut(f64),
 ) -> Result<(Analysis, Summary, RunOutcome)> {
+    let r = simulate_online(sc, opts, extra_observers, false, progress)?;
+    Ok((r.analysis, r.summary, r.outcome))
+}
+
+/// A run analysed as it went (see [`simulate_online`]).
+#[derive(Debug, Clone)]
+pub struct OnlineRun {
+    /// The paper's metrics over the scenario's intervals (no instantaneous series).
+    pub analysis: Analysis,
+    /// The short summary.
+    pub summary: Summary,
+    /// Steps and collisions.
+    pub outcome: RunOutcome,
+    /// Wall time per engine stage, when asked for.
+    pub timings: Option<StageTimings>,
+}
+
+/// Runs a scenario with the online metrics and `extra_observers` (file writers,
+/// a recorder, callbacks) watching, optionally timing each engine stage.
+/// Memory grows with the vehicles, not with the run's length.
+pub fn simulate_online(
+    sc: &Scenario,
+    opts: &AnalyzeOptions,
+    extra_observers: &mut [&mut dyn Observer],
+    timings: bool,
+    progress: &mut dyn FnMut(f64),
+) -> Result<OnlineRun> {
     let mut sim = Sim::new(sc)?;
+    sim.enable_timings(timings);
     let mut online = OnlineMetrics::new(sc, opts);
     let outcome = {
         let mut observers: Vec<&mut dyn Observer> = Vec::with_capacity(1 + extra_observers.len());
@@ -51,7 +80,12 @@ pub fn simulate_metrics(
         }
         sim.run(&mut observers, progress)?
     };
-    Ok((online.analysis()?, online.summary(), outcome))
+    Ok(OnlineRun {
+        analysis: online.analysis()?,
+        summary: online.summary(),
+        outcome,
+        timings: timings.then(|| sim.timings().clone()),
+    })
 }
 
 /// The interval starts of a scenario's run: its own intervals, else derived

@@ -3,7 +3,9 @@
 use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
 use stopgo_core::paper::{self, PaperRow};
-use stopgo_core::study::{MeanSd, Prepared, SimRun, StudyInterval, StudyResult, Summary};
+use stopgo_core::engine::StageTimings;
+use stopgo_core::study::{MeanSd, Prepared, StudyInterval, StudyResult, Summary};
+use stopgo_core::RunOutcome;
 use stopgo_core::Scenario;
 
 /// The four metrics of an interval: velocity std, fuel, braking, throughput.
@@ -458,13 +460,13 @@ pub fn study_json(
 
 /// What `stopgo run` prints of a run: the scenario and seed, the summary, the
 /// collisions and the first five of them.
-pub fn run_summary(sc: &Scenario, run: &SimRun, summary: &Summary) -> String {
+pub fn run_summary(sc: &Scenario, outcome: &RunOutcome, summary: &Summary) -> String {
     let mut s = format!("scenario:          {} (seed {})\n", sc.name, sc.seed);
     for l in summary.lines() {
         s += &l;
         s += "\n";
     }
-    let collisions = &run.outcome.collisions;
+    let collisions = &outcome.collisions;
     s += &format!("collisions:        {}\n", collisions.len());
     for c in collisions.iter().take(5) {
         s += &format!(
@@ -472,6 +474,27 @@ pub fn run_summary(sc: &Scenario, run: &SimRun, summary: &Summary) -> String {
             c.t_s, c.follower_id, c.leader_id
         );
     }
+    s
+}
+
+/// The wall time of each engine stage as a Markdown table, with its share and
+/// the time per vehicle-step (`stopgo run --timings`).
+pub fn timings_markdown(t: &StageTimings, vehicles: usize) -> String {
+    let total = t.total_s().max(1e-12);
+    let vs = (t.steps as f64 * vehicles as f64).max(1.0);
+    let mut s = String::from("| stage | time (s) | share | ns per vehicle-step |\n|---|---|---|---|\n");
+    for (name, sec) in t.seconds() {
+        s += &format!(
+            "| {name} | {sec:.4} | {:.1} % | {:.2} |\n",
+            100.0 * sec / total,
+            sec / vs * 1e9
+        );
+    }
+    s += &format!(
+        "| all | {:.4} | 100 % | {:.2} |\n",
+        t.total_s(),
+        t.total_s() / vs * 1e9
+    );
     s
 }
 

@@ -1,21 +1,27 @@
-//! `stopgo run`: simulate a scenario and print its summary; optionally write
-//! the trajectory, a report folder and the interval table.
+//! `stopgo run`: simulate a scenario and print its summary, its metrics computed
+//! while it runs; optionally stream the trajectory to a file, write a report
+//! folder, print the interval table and the engine's stage timings.
 
 use crate::progress;
-use anyhow::Result;
+use anyhow::{bail, Result};
 use std::path::PathBuf;
 use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::study::prepare_run;
+use stopgo_core::observer::{Observer, TrajectoryRecorder};
+use stopgo_core::study::{prepare_run, SimRun};
 use stopgo_core::Scenario;
+use stopgo_io::TrajectoryWriter;
 use stopgo_report::{tables, ReportInput};
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in scenario name (see `stopgo scenario list`) or a TOML file.
     scenario: String,
-    /// Write the trajectory here (.csv or .parquet).
+    /// Write the trajectory here (.csv or .parquet), row by row as the run goes.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Rate of the written file in Hz: the scenario's output rate divided by a whole number.
+    #[arg(long, allow_hyphen_values = true, requires = "out")]
+    output_hz: Option<f64>,
     /// Seed of every random stream (overrides the scenario's).
     #[arg(long)]
     seed: Option<u64>,
@@ -25,30 +31,63 @@ pub struct Args {
     /// Print the interval table (with the paper's numbers for the built-in experiments).
     #[arg(long)]
     report: bool,
-    /// Also write a report folder here: tables, figures, viewer, index.html.
+    /// Also write a report folder here: tables, figures, viewer, index.html (keeps the
+    /// whole trajectory in memory).
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Print the wall time of each engine stage.
+    #[arg(long)]
+    timings: bool,
+}
+
+/// How many scenario frames make one written frame at `hz`.
+fn decimation(sc: &Scenario, hz: f64) -> Result<u64> {
+    if !(hz.is_finite() && hz > 0.0) {
+        bail!("--output-hz must be a positive number, got {hz}");
+    }
+    let k = sc.output_hz / hz;
+    let whole = k.round();
+    if whole < 1.0 || (k - whole).abs() > 1e-9 * k {
+        bail!(
+            "--output-hz {hz}: must be the scenario's output rate ({} Hz) divided by a whole number",
+            sc.output_hz
+        );
+    }
+    Ok(whole as u64)
 }
 
 pub fn run(a: Args) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
-    if let Some(o) = &a.out {
-        stopgo_io::format_of(o)?;
+    let every = a.output_hz.map(|hz| decimation(&sc, hz)).transpose()?;
+    // Output paths are checked (and the temporary file created) before the run.
+    let mut writer = a
+        .out
+        .as_ref()
+        .map(|o| TrajectoryWriter::create(o).map(|w| w.every(every.unwrap_or(1))))
+        .transpose()?;
+    let mut recorder = a.plots.as_ref().map(|_| TrajectoryRecorder::new());
+    let mut extra: Vec<&mut dyn Observer> = Vec::new();
+    if let Some(w) = writer.as_mut() {
+        extra.push(w);
     }
-    let run = progress::simulate(&sc)?;
-    let prepared = prepare_run(&sc, &run, &AnalyzeOptions::default())?;
-    print!("{}", tables::run_summary(&sc, &run, &prepared.summary));
-    if let Some(o) = &a.out {
-        stopgo_io::write_trajectory(&run.trajectory, o)?;
-        println!(
-            "trajectory:        {} ({} rows)",
-            o.display(),
-            run.trajectory.len()
-        );
+    if let Some(r) = recorder.as_mut() {
+        extra.push(r);
     }
-    if let Some(dir) = &a.plots {
+    let opts = AnalyzeOptions::default();
+    let run = progress::simulate_online(&sc, &opts, &mut extra, a.timings)?;
+    drop(extra);
+    print!("{}", tables::run_summary(&sc, &run.outcome, &run.summary));
+    if let (Some(o), Some(w)) = (&a.out, &writer) {
+        println!("trajectory:        {} ({} rows)", o.display(), w.rows_written());
+    }
+    if let (Some(dir), Some(rec)) = (&a.plots, recorder) {
+        let sim_run = SimRun {
+            trajectory: rec.into_trajectory(),
+            outcome: run.outcome.clone(),
+        };
+        let prepared = prepare_run(&sc, &sim_run, &opts)?;
         let files =
-            progress::write_report(dir, &ReportInput::for_run(&sc, &run, &prepared, false))?;
+            progress::write_report(dir, &ReportInput::for_run(&sc, &sim_run, &prepared, false))?;
         println!(
             "report:            {} ({} files)",
             dir.join(stopgo_report::folder::INDEX).display(),
@@ -57,7 +96,11 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.report {
         println!();
-        print!("{}", tables::run_report(&sc, &prepared.analysis));
+        print!("{}", tables::run_report(&sc, &run.analysis));
+    }
+    if let Some(t) = &run.timings {
+        println!();
+        print!("{}", tables::timings_markdown(t, sc.vehicles.count));
     }
     Ok(())
 }
