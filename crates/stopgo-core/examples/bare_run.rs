@@ -1,13 +1,14 @@
 //! The bare engine on a scenario: no observers, no metrics, no output. The baseline that
 //! `stopgo run` is compared with in BENCHMARKS.md.
-//! `cargo run --release -p stopgo-core --example bare_run -- ring-large 60`
+//! `cargo run --release -p stopgo-core --example bare_run -- ring-large 60` (a built-in name
+//! or a TOML file, and an optional duration in s)
 use std::time::Instant;
 use stopgo_core::{Scenario, Sim};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map(String::as_str).unwrap_or("ring-large");
-    let mut sc = Scenario::built_in(name).unwrap_or_else(|e| {
+    let mut sc = Scenario::load(name).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)
     });
