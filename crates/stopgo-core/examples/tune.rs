@@ -22,9 +22,11 @@ fn main() {
                 for kd in (18..30).map(|k| k as f64 * 0.5) {
                     for ki in (0..10).map(|k| k as f64 * 0.1) {
                         let g = PidGains { kp, ki, kd };
-                        let mut spec = LowLevelSpec::default();
-                        spec.h1 = g;
-                        spec.h2 = g;
+                        let spec = LowLevelSpec {
+                            h1: g,
+                            h2: g,
+                            ..Default::default()
+                        };
                         let f = step_response(spec, plant, mode, 7.0, step);
                         let c = [
                             ((f.rise_s - want.0) / want.0).abs(),

@@ -198,7 +198,7 @@ impl Observer for TrajectoryRecorder {
         Ok(())
     }
     fn observe(&mut self, f: &Frame) -> Result<()> {
-        if f.index % self.every != 0 {
+        if !f.index.is_multiple_of(self.every) {
             return Ok(());
         }
         let map: Vec<u16> = f
