@@ -14,6 +14,7 @@ pub mod noise;
 pub mod observer;
 pub mod panel;
 pub mod paper;
+mod registry;
 pub mod road;
 pub mod scenario;
 pub mod sensing;

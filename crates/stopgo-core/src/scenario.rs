@@ -8,7 +8,7 @@ use crate::error::{Result, StopgoError};
 use crate::fleet::PAPER_FLEET;
 use crate::fuel::FuelSpec;
 use crate::lowlevel::{LowLevelSpec, PlantSpec};
-use crate::models::{HumanModelSpec, HUMAN_MODEL_NAMES};
+use crate::models::HumanModelSpec;
 use crate::noise::NoiseSpec;
 use crate::road::Road;
 use crate::sensing::SensingSpec;
@@ -116,7 +116,7 @@ impl HumanSpec {
         &self,
         n: usize,
         seed: u64,
-        _dt_s: f64,
+        dt_s: f64,
     ) -> Result<Vec<Box<dyn crate::models::DriverGroup>>> {
         use rand::Rng;
         let mut het_rng = crate::engine::stream(seed, 1 << 40);
@@ -129,7 +129,13 @@ impl HumanSpec {
                 1.0 + spread * z.clamp(-2.0, 2.0)
             }
         };
-        Ok(vec![self.model.build_group((0..n).collect(), &mut factor)])
+        let rng = crate::engine::stream(seed, 1 << 42);
+        Ok(vec![self.model.build_group(
+            (0..n).collect(),
+            &mut factor,
+            dt_s,
+            rng,
+        )])
     }
 }
 
@@ -703,8 +709,9 @@ impl Scenario {
             err(
                 &format!("human.model.{f}"),
                 format!(
-                    "{m} (model {}, known models: {HUMAN_MODEL_NAMES})",
-                    h.model.name()
+                    "{m} (model {}, known models: {})",
+                    h.model.name(),
+                    HumanModelSpec::names_joined()
                 ),
             )
         })?;

@@ -44,6 +44,7 @@ impl Default for IdmParams {
 
 impl CarFollowing for Idm {
     type Params = IdmParams;
+    type State = ();
     const NAME: &'static str = "idm";
 
     #[inline]

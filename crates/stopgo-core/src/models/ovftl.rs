@@ -64,6 +64,7 @@ impl Default for OvFtlParams {
 
 impl CarFollowing for OvFtl {
     type Params = OvFtlParams;
+    type State = ();
     const NAME: &'static str = "ov-ftl";
 
     #[inline]

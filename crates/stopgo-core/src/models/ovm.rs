@@ -46,6 +46,7 @@ impl OvmParams {
 
 impl CarFollowing for Ovm {
     type Params = OvmParams;
+    type State = ();
     const NAME: &'static str = "ovm";
 
     #[inline]
