@@ -19,11 +19,13 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 pub mod idm;
 pub mod optimal_velocity;
 pub mod ovftl;
+pub mod ovftl_delayed;
 pub mod ovm;
 
 pub use idm::{Idm, IdmParams};
 pub use optimal_velocity::OptimalVelocity;
 pub use ovftl::{OvFtl, OvFtlParams};
+pub use ovftl_delayed::{OvFtlDelayed, OvFtlDelayedParams, OvFtlDelayedState};
 pub use ovm::{Ovm, OvmParams};
 
 /// A car-following law.
@@ -297,6 +299,8 @@ human_models! {
     Idm => Idm,
     /// Bando's plain optimal velocity model.
     Ovm => Ovm,
+    /// OV-FTL acting on what the driver saw a reaction time ago.
+    OvFtlDelayed => OvFtlDelayed,
 }
 
 impl Default for HumanModelSpec {
