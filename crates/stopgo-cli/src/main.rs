@@ -6,7 +6,10 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use stopgo_core::controllers::{AvInput, ControllerSpec, FollowerStopperParams};
+use stopgo_core::controllers::{
+    AvInput, ControlLaw, ControllerSpec, External, FollowerStopper, FollowerStopperParams,
+    CONTROLLER_NAMES,
+};
 use stopgo_core::fuel::{Circles, CirclesClass, FuelModel, VtMicro};
 use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::metrics::{AnalyzeOptions, FuelAveraging, IntervalStart};
@@ -224,7 +227,7 @@ enum ControlCmd {
     },
     /// Run a law over a recorded time series (t_s, gap_m, v_av_mps, v_lead_mps[, u_mps]).
     Replay {
-        /// Law: follower-stopper, pi-saturation, trained-human.
+        /// Law: any controller kind but external (an unknown name lists them).
         law: String,
         /// Input CSV.
         input: PathBuf,
@@ -341,8 +344,8 @@ fn dispatch(cli: Cli) -> Result<()> {
                 v_lead_mps,
                 u_mps,
             } => {
-                if law != "follower-stopper" {
-                    bail!("control eval: law `{law}` is stateful or unknown; eval takes follower-stopper (use `control replay` for the others)");
+                if law != FollowerStopper::NAME {
+                    bail!("control eval: law `{law}` is stateful or unknown; eval takes {} (use `control replay` for the others)", FollowerStopper::NAME);
                 }
                 for (n, x) in [
                     ("--gap-m", gap_m),
@@ -1004,7 +1007,20 @@ fn cmd_view(traj: &Path, out: &Path, data: &DataArgs) -> Result<()> {
 }
 
 fn cmd_replay(law: &str, input: &Path, out: &Path) -> Result<()> {
-    let spec = ControllerSpec::from_name(law).filter(|s| !matches!(s, ControllerSpec::External)).ok_or_else(|| anyhow!("control replay: unknown law `{law}` (known: follower-stopper, pi-saturation, trained-human)"))?;
+    let replayable = |name: &str| name != External::NAME;
+    let spec = ControllerSpec::from_name(law)
+        .filter(|s| replayable(s.name()))
+        .ok_or_else(|| {
+            let known: Vec<&str> = CONTROLLER_NAMES
+                .iter()
+                .copied()
+                .filter(|n| replayable(n))
+                .collect();
+            anyhow!(
+                "control replay: unknown law `{law}` (known: {})",
+                known.join(", ")
+            )
+        })?;
     let src = input.display().to_string();
     let mut rd = csv_reader(input)?;
     let headers = rd

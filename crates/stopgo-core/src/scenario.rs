@@ -3,7 +3,7 @@
 //! A run is a pure function of (scenario, seed). Built-in scenarios are TOML
 //! files compiled into the library (`crates/stopgo-core/scenarios/`).
 
-use crate::controllers::{trained_human::MPS_PER_MPH, ControllerSpec, CONTROLLER_NAMES};
+use crate::controllers::{trained_human::MPS_PER_MPH, ControllerSpec};
 use crate::error::{Result, StopgoError};
 use crate::fleet::PAPER_FLEET;
 use crate::fuel::FuelSpec;
@@ -848,7 +848,11 @@ impl Scenario {
                 c.validate().map_err(|(p, m)| {
                     err(
                         &f(&format!("controller.{p}")),
-                        format!("{m} (controller {}, known: {CONTROLLER_NAMES})", c.name()),
+                        format!(
+                            "{m} (controller {}, known: {})",
+                            c.name(),
+                            ControllerSpec::names_joined()
+                        ),
                     )
                 })?;
             }

@@ -200,7 +200,7 @@ fn external_controller_is_driven_step_by_step() {
         t_s: 10.0,
         vehicle: Some(21),
         group: None,
-        controller: Some(ControllerSpec::External),
+        controller: Some(ControllerSpec::External(Default::default())),
         human: false,
         u_mps: None,
         u_mph: None,

@@ -1,6 +1,6 @@
 //! The FollowerStopper controller (paper section 3.1, equations (1)-(2)).
 
-use super::{check, AvInput, Controller};
+use super::{check, AvInput, ControlLaw, Controller};
 use serde::{Deserialize, Serialize};
 
 /// FollowerStopper parameters; the defaults are the paper's.
@@ -90,9 +90,20 @@ impl FollowerStopper {
     }
 }
 
+impl ControlLaw for FollowerStopper {
+    type Params = FollowerStopperParams;
+    const NAME: &'static str = "follower-stopper";
+    fn validate(p: &FollowerStopperParams) -> Result<(), (&'static str, String)> {
+        p.validate()
+    }
+    fn build(p: &FollowerStopperParams, _control_dt_s: f64) -> Self {
+        Self::new(*p)
+    }
+}
+
 impl Controller for FollowerStopper {
     fn name(&self) -> &'static str {
-        "follower-stopper"
+        Self::NAME
     }
     fn needs_desired_speed(&self) -> bool {
         true

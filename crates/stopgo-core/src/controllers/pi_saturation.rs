@@ -1,6 +1,6 @@
 //! The PI with saturation controller (paper section 3.2, equation (3)).
 
-use super::{check, AvInput, Controller};
+use super::{check, AvInput, ControlLaw, Controller};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -176,9 +176,23 @@ impl PiSaturation {
     }
 }
 
+impl ControlLaw for PiSaturation {
+    type Params = PiSaturationParams;
+    const NAME: &'static str = "pi-saturation";
+    fn validate(p: &PiSaturationParams) -> Result<(), (&'static str, String)> {
+        p.validate()
+    }
+    fn build(p: &PiSaturationParams, control_dt_s: f64) -> Self {
+        Self::new(*p, control_dt_s)
+    }
+    fn history_s(p: &PiSaturationParams) -> f64 {
+        p.window_s
+    }
+}
+
 impl Controller for PiSaturation {
     fn name(&self) -> &'static str {
-        "pi-saturation"
+        Self::NAME
     }
     fn activate(&mut self, input: &AvInput, speed_history_mps: &[f64]) {
         self.history.clear();

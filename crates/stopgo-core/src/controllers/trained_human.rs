@@ -4,7 +4,7 @@
 //! time ago, reads the speedometer at whole mph and drives with the pedals,
 //! with the same noise as the other humans.
 
-use super::{check, Actuation, AvInput, Controller, FollowerStopperParams};
+use super::{check, Actuation, AvInput, ControlLaw, Controller, FollowerStopperParams};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
@@ -95,9 +95,20 @@ impl TrainedHuman {
     }
 }
 
+impl ControlLaw for TrainedHuman {
+    type Params = TrainedHumanParams;
+    const NAME: &'static str = "trained-human";
+    fn validate(p: &TrainedHumanParams) -> Result<(), (&'static str, String)> {
+        p.validate()
+    }
+    fn build(p: &TrainedHumanParams, control_dt_s: f64) -> Self {
+        Self::new(*p, control_dt_s)
+    }
+}
+
 impl Controller for TrainedHuman {
     fn name(&self) -> &'static str {
-        "trained-human"
+        Self::NAME
     }
     fn needs_desired_speed(&self) -> bool {
         true

@@ -8,7 +8,7 @@
 //! [`ModelGroup`], so the inner loop is monomorphised per model and dynamic
 //! dispatch happens once per group and step, never per vehicle.
 //!
-//! The models are declared once, in the [`human_models!`] registry at the end of
+//! The models are declared once, in the `human_models!` registry at the end of
 //! this file: it generates the scenario enum [`HumanModelSpec`], the list
 //! [`HUMAN_MODEL_NAMES`] and every dispatch over models. A new model is a new
 //! file here (with its tests) plus one registry line (docs/models.md).
