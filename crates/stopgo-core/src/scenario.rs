@@ -94,6 +94,9 @@ impl Default for VehiclesSpec {
 }
 
 /// The human drivers.
+///
+/// Every vehicle follows `model`, except the members of `groups`, each of which
+/// has a model (and, optionally, a heterogeneity) of its own.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(default, deny_unknown_fields)]
 pub struct HumanSpec {
@@ -106,11 +109,210 @@ pub struct HumanSpec {
     pub min_accel_mps2: Option<f64>,
     /// Upper bound on human acceleration in m/s^2, if any.
     pub max_accel_mps2: Option<f64>,
+    /// Groups of vehicles driven by other models (`[[human.groups]]`), disjoint.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<HumanGroupSpec>,
+}
+
+/// Vehicles driven by a model of their own (`[[human.groups]]` with `[human.groups.model]`).
+///
+/// Exactly one of `ids` or `every` selects the members.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HumanGroupSpec {
+    /// An explicit list of vehicle ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ids: Option<Vec<u32>>,
+    /// Every k-th vehicle: ids `first`, `first + k`, ... .
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub every: Option<u32>,
+    /// The first id with `every` (default: `every` itself, so the last of each k).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first: Option<u32>,
+    /// Heterogeneity of this group (default: `human.heterogeneity`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heterogeneity: Option<f64>,
+    /// The group's model and nominal parameters.
+    pub model: HumanModelSpec,
+}
+
+/// Ids `first`, `first + k`, ... up to `n` (`first` defaults to `k`).
+fn every_kth(k: u32, first: Option<u32>, n: u32) -> Vec<u32> {
+    let first = first.unwrap_or(k).max(1);
+    (first..=n).step_by(k.max(1) as usize).collect()
+}
+
+impl HumanGroupSpec {
+    /// The member ids (increasing, without repeats) among vehicles 1..=`n`.
+    pub fn member_ids(&self, n: u32) -> Vec<u32> {
+        let mut ids = match (self.every, &self.ids) {
+            (Some(k), _) => every_kth(k, self.first, n),
+            (None, Some(list)) => list.clone(),
+            (None, None) => Vec::new(),
+        };
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    }
+}
+
+/// One model group of the human drivers ([`HumanSpec::memberships`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelMembers<'a> {
+    /// 0 for the vehicles driven by `human.model`, k + 1 for `human.groups[k]`.
+    pub number: usize,
+    /// The model and its nominal parameters.
+    pub model: &'a HumanModelSpec,
+    /// The relative spread of the drivers' parameters.
+    pub heterogeneity: f64,
+    /// Vehicle indices (0-based, increasing).
+    pub members: Vec<usize>,
+}
+
+/// A checked part of a scenario: the offending field's full path and what is wrong.
+type FieldError = (String, String);
+
+/// Checks a model's parameters, the field under `at` (`human.model`, ...).
+fn validate_model(at: &str, model: &HumanModelSpec) -> std::result::Result<(), FieldError> {
+    model.validate().map_err(|(f, m)| {
+        (
+            format!("{at}.{f}"),
+            format!(
+                "{m} (model {}, known models: {})",
+                model.name(),
+                HumanModelSpec::names_joined()
+            ),
+        )
+    })
+}
+
+/// Checks a heterogeneity, the field `at`.
+fn validate_heterogeneity(at: &str, h: f64) -> std::result::Result<(), FieldError> {
+    if h.is_finite() && (0.0..0.5).contains(&h) {
+        Ok(())
+    } else {
+        Err((at.to_string(), format!("must be in [0, 0.5), got {h}")))
+    }
 }
 
 impl HumanSpec {
-    /// The driver groups of `n` vehicles: one group of the model over all of them, each
-    /// driver's parameters perturbed by the heterogeneity (seeded from `seed`).
+    /// Checks every value for `n` vehicles; the error names the field (`human.groups[1].ids`).
+    pub fn validate(&self, n: usize) -> std::result::Result<(), FieldError> {
+        validate_heterogeneity("human.heterogeneity", self.heterogeneity)?;
+        validate_model("human.model", &self.model)?;
+        if let Some(x) = self.min_accel_mps2 {
+            if !(x.is_finite() && x < 0.0) {
+                return Err((
+                    "human.min_accel_mps2".into(),
+                    format!("must be negative, got {x}"),
+                ));
+            }
+        }
+        if let Some(x) = self.max_accel_mps2 {
+            if !(x.is_finite() && x > 0.0) {
+                return Err((
+                    "human.max_accel_mps2".into(),
+                    format!("must be a positive number, got {x}"),
+                ));
+            }
+        }
+        let mut owner: Vec<Option<usize>> = vec![None; n];
+        for (k, g) in self.groups.iter().enumerate() {
+            let f = |name: &str| format!("human.groups[{k}].{name}");
+            let selector =
+                match (&g.ids, g.every) {
+                    (Some(_), None) => "ids",
+                    (None, Some(_)) => "every",
+                    _ => return Err((
+                        f("ids"),
+                        "give exactly one of ids or every (a list of vehicle ids, or every k-th)"
+                            .into(),
+                    )),
+                };
+            if let Some(k) = g.every {
+                if k == 0 || k as usize > n {
+                    return Err((f("every"), format!("must be in 1..={n}, got {k}")));
+                }
+            }
+            if let Some(first) = g.first {
+                if g.every.is_none() {
+                    return Err((f("first"), "only goes with every".into()));
+                }
+                if first == 0 || first as usize > n {
+                    return Err((f("first"), format!("no vehicle {first} (ids are 1..{n})")));
+                }
+            }
+            if let Some(list) = &g.ids {
+                if list.is_empty() {
+                    return Err((f("ids"), "must not be empty".into()));
+                }
+                if let Some(bad) = list.iter().find(|id| !(1..=n as u32).contains(id)) {
+                    return Err((f("ids"), format!("no vehicle {bad} (ids are 1..{n})")));
+                }
+            }
+            for id in g.member_ids(n as u32) {
+                let slot = &mut owner[id as usize - 1];
+                if let Some(other) = *slot {
+                    return Err((
+                        f(selector),
+                        format!("vehicle {id} is also in human.groups[{other}]: groups must not overlap"),
+                    ));
+                }
+                *slot = Some(k);
+            }
+            if let Some(h) = g.heterogeneity {
+                validate_heterogeneity(&f("heterogeneity"), h)?;
+            }
+            validate_model(&f("model"), &g.model)?;
+        }
+        Ok(())
+    }
+
+    /// The model groups of `n` vehicles: first the vehicles in no `[[human.groups]]`,
+    /// driven by `model` (left out when there are none), then each listed group.
+    /// Their members are disjoint and cover `0..n`.
+    pub fn memberships(&self, n: usize) -> Vec<ModelMembers<'_>> {
+        let listed: Vec<Vec<usize>> = self
+            .groups
+            .iter()
+            .map(|g| {
+                g.member_ids(n as u32)
+                    .into_iter()
+                    .map(|id| id as usize - 1)
+                    .filter(|&i| i < n)
+                    .collect()
+            })
+            .collect();
+        let mut taken = vec![false; n];
+        for &i in listed.iter().flatten() {
+            taken[i] = true;
+        }
+        let rest: Vec<usize> = (0..n).filter(|&i| !taken[i]).collect();
+        let mut out = Vec::with_capacity(self.groups.len() + 1);
+        if !rest.is_empty() {
+            out.push(ModelMembers {
+                number: 0,
+                model: &self.model,
+                heterogeneity: self.heterogeneity,
+                members: rest,
+            });
+        }
+        for (k, (g, members)) in self.groups.iter().zip(listed).enumerate() {
+            out.push(ModelMembers {
+                number: k + 1,
+                model: &g.model,
+                heterogeneity: g.heterogeneity.unwrap_or(self.heterogeneity),
+                members,
+            });
+        }
+        out
+    }
+
+    /// The driver groups of `n` vehicles stepping by `dt_s`: one per model group
+    /// ([`HumanSpec::memberships`]), each driver's parameters perturbed by its group's
+    /// heterogeneity. Group number j draws its heterogeneity from stream
+    /// `2^40 + j` and its model's chance from stream `2^42 + j` of `seed`, so a
+    /// scenario with one model draws as before groups existed.
     /// AVs drive as humans while no controller is active, so they are members too.
     pub fn build_groups(
         &self,
@@ -119,23 +321,31 @@ impl HumanSpec {
         dt_s: f64,
     ) -> Result<Vec<Box<dyn crate::models::DriverGroup>>> {
         use rand::Rng;
-        let mut het_rng = crate::engine::stream(seed, 1 << 40);
-        let spread = self.heterogeneity;
-        let mut factor = move || {
-            if spread == 0.0 {
-                1.0
-            } else {
-                let z: f64 = het_rng.sample(rand_distr::StandardNormal);
-                1.0 + spread * z.clamp(-2.0, 2.0)
-            }
-        };
-        let rng = crate::engine::stream(seed, 1 << 42);
-        Ok(vec![self.model.build_group(
-            (0..n).collect(),
-            &mut factor,
-            dt_s,
-            rng,
-        )])
+        self.validate(n)
+            .map_err(|(field, message)| StopgoError::ScenarioInvalid {
+                source_name: "human drivers".into(),
+                field,
+                message,
+            })?;
+        let groups = self
+            .memberships(n)
+            .into_iter()
+            .map(|g| {
+                let (j, spread) = (g.number as u64, g.heterogeneity);
+                let mut het_rng = crate::engine::stream(seed, (1 << 40) + j);
+                let mut factor = move || {
+                    if spread == 0.0 {
+                        1.0
+                    } else {
+                        let z: f64 = het_rng.sample(rand_distr::StandardNormal);
+                        1.0 + spread * z.clamp(-2.0, 2.0)
+                    }
+                };
+                let rng = crate::engine::stream(seed, (1 << 42) + j);
+                g.model.build_group(g.members, &mut factor, dt_s, rng)
+            })
+            .collect();
+        Ok(groups)
     }
 }
 
@@ -442,8 +652,7 @@ impl Scenario {
             return Vec::new();
         };
         let mut ids: Vec<u32> = if let Some(k) = g.every {
-            let first = g.first.unwrap_or(k).max(1);
-            (first..=n).step_by(k.max(1) as usize).collect()
+            every_kth(k, g.first, n)
         } else if let Some(share) = g.share {
             let m = ((share * n as f64).round() as u32).clamp(1, n);
             match g.placement {
@@ -698,34 +907,7 @@ impl Scenario {
                 }
             }
         }
-        let h = &self.human;
-        if !(h.heterogeneity.is_finite() && (0.0..0.5).contains(&h.heterogeneity)) {
-            return Err(err(
-                "human.heterogeneity",
-                format!("must be in [0, 0.5), got {}", h.heterogeneity),
-            ));
-        }
-        h.model.validate().map_err(|(f, m)| {
-            err(
-                &format!("human.model.{f}"),
-                format!(
-                    "{m} (model {}, known models: {})",
-                    h.model.name(),
-                    HumanModelSpec::names_joined()
-                ),
-            )
-        })?;
-        if let Some(x) = h.min_accel_mps2 {
-            if !(x.is_finite() && x < 0.0) {
-                return Err(err(
-                    "human.min_accel_mps2",
-                    format!("must be negative, got {x}"),
-                ));
-            }
-        }
-        if let Some(x) = h.max_accel_mps2 {
-            pos("human.max_accel_mps2", x)?;
-        }
+        self.human.validate(v.count).map_err(|(f, m)| err(&f, m))?;
         self.noise
             .validate()
             .map_err(|(f, m)| err(&format!("noise.{f}"), m))?;
