@@ -15,6 +15,7 @@ pub mod observer;
 pub mod online;
 pub mod panel;
 pub mod paper;
+mod registry;
 pub mod road;
 pub mod scenario;
 pub mod sensing;

@@ -1,6 +1,7 @@
 //! Runs and analyses of scenarios: the building blocks of the CLI's `run`,
 //! `report` and of parallel seed studies.
 
+use crate::engine::StageTimings;
 use crate::error::Result;
 use crate::metrics::{
     analyze, instantaneous_stats, scenario_interval_starts, wave_onset, Analysis, AnalyzeOptions,
@@ -8,7 +9,6 @@ use crate::metrics::{
 };
 use crate::observer::{Observer, TrajectoryRecorder};
 use crate::online::OnlineMetrics;
-use crate::engine::StageTimings;
 use crate::panel::Panel;
 use crate::{RunOutcome, Scenario, Sim, Trajectory};
 

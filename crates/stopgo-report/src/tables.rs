@@ -1,9 +1,9 @@
 //! Tables in the paper's layouts (Tables 2-5): Markdown, CSV, JSON and HTML.
 
+use stopgo_core::engine::StageTimings;
 use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
 use stopgo_core::paper::{self, PaperRow};
-use stopgo_core::engine::StageTimings;
 use stopgo_core::study::{MeanSd, Prepared, StudyInterval, StudyResult, Summary};
 use stopgo_core::RunOutcome;
 use stopgo_core::Scenario;
@@ -482,7 +482,8 @@ pub fn run_summary(sc: &Scenario, outcome: &RunOutcome, summary: &Summary) -> St
 pub fn timings_markdown(t: &StageTimings, vehicles: usize) -> String {
     let total = t.total_s().max(1e-12);
     let vs = (t.steps as f64 * vehicles as f64).max(1.0);
-    let mut s = String::from("| stage | time (s) | share | ns per vehicle-step |\n|---|---|---|---|\n");
+    let mut s =
+        String::from("| stage | time (s) | share | ns per vehicle-step |\n|---|---|---|---|\n");
     for (name, sec) in t.seconds() {
         s += &format!(
             "| {name} | {sec:.4} | {:.1} % | {:.2} |\n",

@@ -5,7 +5,7 @@
 use anyhow::{anyhow, bail, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
-use stopgo_core::controllers::replay::{replay_law, REPLAY_LAW_NAMES};
+use stopgo_core::controllers::replay::{replay_law, replay_law_names};
 use stopgo_core::controllers::FollowerStopperParams;
 use stopgo_core::lowlevel::{LowLevelSpec, PlantSpec};
 use stopgo_report::tables;
@@ -81,7 +81,10 @@ pub fn run(a: Args) -> Result<()> {
         }
         Action::Replay { law, input, out } => {
             let spec = replay_law(&law).ok_or_else(|| {
-                anyhow!("control replay: unknown law `{law}` (known: {REPLAY_LAW_NAMES})")
+                anyhow!(
+                    "control replay: unknown law `{law}` (known: {})",
+                    replay_law_names()
+                )
             })?;
             let rows = stopgo_io::replay_csv::replay_csv(&spec, &input, &out)?;
             println!("{}: {rows} rows, law {law}", out.display());

@@ -78,7 +78,11 @@ pub fn run(a: Args) -> Result<()> {
     drop(extra);
     print!("{}", tables::run_summary(&sc, &run.outcome, &run.summary));
     if let (Some(o), Some(w)) = (&a.out, &writer) {
-        println!("trajectory:        {} ({} rows)", o.display(), w.rows_written());
+        println!(
+            "trajectory:        {} ({} rows)",
+            o.display(),
+            w.rows_written()
+        );
     }
     if let (Some(dir), Some(rec)) = (&a.plots, recorder) {
         let sim_run = SimRun {

@@ -43,13 +43,20 @@ pub enum ReplayError {
     External,
 }
 
-/// Names of the laws [`replay`] runs, for messages.
-pub const REPLAY_LAW_NAMES: &str = "follower-stopper, pi-saturation, trained-human";
+/// Names of the laws [`replay`] runs (every registered law but `external`), for messages.
+pub fn replay_law_names() -> String {
+    super::CONTROLLER_NAMES
+        .iter()
+        .filter(|n| **n != "external")
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// The law of that name with default parameters, if it can be replayed
 /// (every law but `external`).
 pub fn replay_law(name: &str) -> Option<ControllerSpec> {
-    ControllerSpec::from_name(name).filter(|s| !matches!(s, ControllerSpec::External))
+    ControllerSpec::from_name(name).filter(|s| !matches!(s, ControllerSpec::External(_)))
 }
 
 /// The median time step of a series, the control period of the replayed law
@@ -64,7 +71,7 @@ pub fn median_dt_s(samples: &[ReplaySample]) -> f64 {
 /// each sample. The law ticks at the series' median time step, is activated at
 /// the first sample, and sees the velocity difference `v_lead - v_AV`.
 pub fn replay(spec: &ControllerSpec, samples: &[ReplaySample]) -> Result<Vec<f64>, ReplayError> {
-    if matches!(spec, ControllerSpec::External) {
+    if matches!(spec, ControllerSpec::External(_)) {
         return Err(ReplayError::External);
     }
     if samples.is_empty() {
@@ -184,7 +191,10 @@ mod tests {
         );
         assert!(replay_law("external").is_none() && replay_law("magic").is_none());
         assert_eq!(
-            replay(&ControllerSpec::External, &series(2, None)),
+            replay(
+                &ControllerSpec::External(Default::default()),
+                &series(2, None)
+            ),
             Err(ReplayError::External)
         );
     }
