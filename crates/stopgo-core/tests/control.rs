@@ -1,6 +1,7 @@
 //! The AV stack in the engine: the paper's experiments and AV safety.
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use stopgo_core::controllers::{ControllerSpec, PiSaturationParams, SafetyDistance};
 use stopgo_core::metrics::{is_waves_label, AnalyzeOptions, IntervalMetrics};
 use stopgo_core::noise::NoiseSpec;
@@ -177,7 +178,8 @@ fn av_gap_stays_positive(sc: &Scenario) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(40))]
+    // A fixed seed: the cases are the same on every run and machine (CI is reproducible).
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(2018), ..ProptestConfig::with_cases(40) })]
 
     #[test]
     fn follower_stopper_av_gap_stays_positive(seed in 0u64..10_000, sigma in 0.0f64..0.6, u in 4.0f64..9.0, start in 0.0f64..150.0, perturb in 0.0f64..3.0) {

@@ -2,6 +2,7 @@
 //! analysed online at once, must give the same analysis and summary.
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use stopgo_core::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging};
 use stopgo_core::observer::{Frame, Observer, RunInfo, TrajectoryRecorder};
 use stopgo_core::online::{OnlineMetrics, PeakTracker};
@@ -398,7 +399,8 @@ fn signal() -> impl Strategy<Value = Vec<f64>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(2000))]
+    // A fixed seed: the cases are the same on every run and machine (CI is reproducible).
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(2018), ..ProptestConfig::with_cases(2000) })]
 
     #[test]
     fn tracker_counts_what_count_peaks_counts(x in signal(), tau in 0.0f64..2.5) {
