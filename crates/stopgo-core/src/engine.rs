@@ -396,7 +396,7 @@ impl Sim {
                     control_dt_s: control_dt,
                     next_control_tick: 0,
                     v_cmd_mps: 0.0,
-                    history: VecDeque::new(),
+                    history: VecDeque::with_capacity(cap + 1),
                     history_cap: cap,
                 },
                 low: LowLevel {
@@ -636,7 +636,10 @@ impl Sim {
             )));
         }
         match self.avs.slots[k].law.controller.as_mut() {
-            Some(c) if c.name() == "external" => {
+            Some(c)
+                if c.name()
+                    == <crate::controllers::External as crate::controllers::ControlLaw>::NAME =>
+            {
                 c.set_external_command(v_cmd_mps);
                 Ok(())
             }
@@ -683,9 +686,7 @@ impl Sim {
             );
         }
         sw.lap(&mut self.timings, 5);
-        if !observers.is_empty() {
-            self.observe(observers, false)?;
-        }
+        self.observe(observers, false)?;
         sw.lap(&mut self.timings, 6);
         stage_integrate(&mut self.state, &mut self.noise, &self.avs, self.clock.dt_s);
         self.clock.steps += 1;
@@ -694,9 +695,7 @@ impl Sim {
             let t_end = self.time_s();
             self.state.sense(&self.road);
             stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
-            if !observers.is_empty() {
-                self.observe(observers, true)?;
-            }
+            self.observe(observers, true)?;
         }
         if self.timings_enabled {
             self.timings.steps += 1;
@@ -739,11 +738,13 @@ impl Sim {
     }
 
     /// The observe stage: hands out a frame for each output tick in [t, t + dt)
-    /// (or exactly t at the end), built in the output's scratch buffers.
+    /// (or exactly t at the end), built in the output's scratch buffers. With no
+    /// observer the ticks pass unbuilt, so a later observer gets the frames from then on.
     fn observe(&mut self, observers: &mut [&mut dyn Observer], final_state: bool) -> Result<()> {
         let t = self.time_s();
         let dt = self.clock.dt_s;
         let end = self.duration_s();
+        let frames = self.frames();
         let out = &mut self.output;
         let st = &self.state;
         loop {
@@ -755,6 +756,10 @@ impl Sim {
             };
             if !in_step || tick_t > end + 1e-9 {
                 return Ok(());
+            }
+            if observers.is_empty() {
+                out.next_tick += 1;
+                continue;
             }
             let tau = if final_state {
                 0.0
@@ -781,6 +786,7 @@ impl Sim {
             let frame = Frame {
                 t_s: tick_t,
                 index: out.next_tick,
+                last: out.next_tick + 1 >= frames,
                 road: self.road,
                 ids: &st.ids,
                 lengths_m: &st.length_m,

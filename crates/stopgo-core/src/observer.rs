@@ -71,6 +71,8 @@ pub struct Frame<'a> {
     pub t_s: f64,
     /// Index of this frame (0 for the first).
     pub index: u64,
+    /// True for the run's last frame.
+    pub last: bool,
     /// The road.
     pub road: Road,
     /// Vehicle ids.
@@ -167,7 +169,7 @@ impl<F: FnMut(&Frame) -> Result<()>> Observer for FnObserver<F> {
 pub struct TrajectoryRecorder {
     /// The rows so far.
     pub trajectory: Trajectory,
-    /// Frames are kept only every `every`-th tick (1: all).
+    /// Frames are kept only every `every`-th tick (1: all), the last always.
     every: u64,
 }
 
@@ -176,7 +178,7 @@ impl TrajectoryRecorder {
     pub fn new() -> Self {
         Self::every(1)
     }
-    /// A recorder that keeps every `every`-th frame (the first included).
+    /// A recorder that keeps every `every`-th frame (the first and the last included).
     pub fn every(every: u64) -> Self {
         Self {
             trajectory: Trajectory::default(),
@@ -198,7 +200,7 @@ impl Observer for TrajectoryRecorder {
         Ok(())
     }
     fn observe(&mut self, f: &Frame) -> Result<()> {
-        if !f.index.is_multiple_of(self.every) {
+        if !(f.index.is_multiple_of(self.every) || f.last) {
             return Ok(());
         }
         let map: Vec<u16> = f

@@ -665,7 +665,9 @@ impl Scenario {
                     .map(|j| ((j as u64 * n as u64) / m as u64) as u32)
                     .collect(),
                 Placement::Random => {
-                    let mut rng = crate::engine::stream(self.seed, 1 << 41);
+                    // One stream per group, so two random groups draw independently.
+                    let k = self.groups.iter().position(|x| x.name == name).unwrap_or(0);
+                    let mut rng = crate::engine::stream(self.seed, (1 << 41) + k as u64);
                     rand::seq::index::sample(&mut rng, n as usize, m as usize)
                         .into_iter()
                         .map(|i| i as u32 + 1)
@@ -698,15 +700,27 @@ impl Scenario {
             .fold(0.0, f64::max)
     }
 
+    /// How many of the run's output frames make one frame at `hz` (for a thinned file):
+    /// `hz` must be the output rate divided by a whole number. The error names `flag`.
+    pub fn decimation(&self, hz: f64, flag: &str) -> Result<u64> {
+        let bad = |m: String| StopgoError::Invalid(format!("{flag}: {m}"));
+        if !(hz.is_finite() && hz > 0.0) {
+            return Err(bad(format!("must be a positive number, got {hz}")));
+        }
+        let k = self.output_hz / hz;
+        let whole = k.round();
+        if whole < 1.0 || (k - whole).abs() > 1e-9 * k {
+            return Err(bad(format!(
+                "{hz} Hz is not the scenario's output rate ({} Hz) divided by a whole number",
+                self.output_hz
+            )));
+        }
+        Ok(whole as u64)
+    }
+
     /// Number of steps of the whole run.
     pub fn total_steps(&self) -> u64 {
         (self.duration_s / self.step_s).round().max(1.0) as u64
-    }
-
-    /// Number of output frames of the whole run (both ends included).
-    pub fn total_frames(&self) -> u64 {
-        let steps = self.total_steps() as f64 * self.step_s;
-        (steps * self.output_hz + 1e-9).floor() as u64 + 1
     }
 
     /// Labelled interval starts: the scenario's own, else one per labelled event.
@@ -968,6 +982,9 @@ impl Scenario {
                     ));
                 }
             }
+            if g.placement != Placement::Even && g.share.is_none() {
+                return Err(err(&f("placement"), "only goes with share".into()));
+            }
             if let Some(sh) = g.share {
                 if !(sh.is_finite() && sh > 0.0 && sh <= 1.0) {
                     return Err(err(&f("share"), format!("must be in (0, 1], got {sh}")));
@@ -1025,7 +1042,11 @@ impl Scenario {
                             self.groups.iter().map(|x| x.name.as_str()).collect();
                         return Err(err(
                             &f("group"),
-                            format!("no group `{g}` (groups: {})", known.join(", ")),
+                            if known.is_empty() {
+                                format!("no group `{g}`: the scenario defines no [[groups]]")
+                            } else {
+                                format!("no group `{g}` (groups: {})", known.join(", "))
+                            },
                         ));
                     }
                 }
@@ -1064,7 +1085,29 @@ impl Scenario {
             {
                 return Err(err(&f("controller"), "the event does nothing: give controller, human, u_mps, u_mph, u_source or label".into()));
             }
+            // A set point, U source or return to human driving acts on AVs only.
+            if e.controller.is_none()
+                && (e.human || e.set_point_mps().is_some() || e.u_source.is_some())
+            {
+                let avs = self.av_ids();
+                if let Some(id) = self
+                    .event_vehicles(e)
+                    .into_iter()
+                    .find(|id| avs.binary_search(id).is_err())
+                {
+                    let field = if e.vehicle.is_some() {
+                        "vehicle"
+                    } else {
+                        "group"
+                    };
+                    return Err(err(
+                        &f(field),
+                        format!("vehicle {id} is never put under a controller, so this event would do nothing to it (give it a `controller` event)"),
+                    ));
+                }
+            }
         }
+        let mut last_start = f64::NEG_INFINITY;
         for (k, iv) in self.intervals.iter().enumerate() {
             if !(iv.start_s.is_finite() && iv.start_s >= 0.0) {
                 return Err(err(
@@ -1072,6 +1115,22 @@ impl Scenario {
                     format!("must be >= 0, got {}", iv.start_s),
                 ));
             }
+            if iv.start_s <= last_start {
+                return Err(err(
+                    &format!("intervals[{k}].start_s"),
+                    format!(
+                        "intervals must start in increasing order ({} s after {last_start} s)",
+                        iv.start_s
+                    ),
+                ));
+            }
+            if iv.label.trim().is_empty() {
+                return Err(err(
+                    &format!("intervals[{k}].label"),
+                    "must not be empty".into(),
+                ));
+            }
+            last_start = iv.start_s;
         }
         Ok(())
     }

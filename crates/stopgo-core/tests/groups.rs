@@ -163,3 +163,91 @@ fn impossible_runs_are_refused_up_front() {
     let e = sc.validate("x").unwrap_err().to_string();
     assert!(e.contains("step_s") && e.contains("days"), "{e}");
 }
+
+#[test]
+fn an_observer_joining_mid_run_gets_the_frames_from_then_on() {
+    use stopgo_core::observer::{FnObserver, Frame};
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 2.0;
+    let mut sim = Sim::new(&sc).unwrap();
+    for _ in 0..10 {
+        sim.step(&mut []).unwrap(); // 0.5 s unwatched
+    }
+    let mut seen: Vec<(u64, f64, f64)> = Vec::new();
+    let mut obs = FnObserver(|f: &Frame| {
+        seen.push((f.index, f.t_s, f.distance_m[0]));
+        Ok(())
+    });
+    sim.step(&mut [&mut obs]).unwrap();
+    drop(obs);
+    // The step from 0.50 to 0.55 s holds the ticks at 15/30 and 16/30 s, nothing older.
+    assert_eq!(seen.iter().map(|s| s.0).collect::<Vec<_>>(), vec![15, 16]);
+    assert!((seen[0].1 - 0.5).abs() < 1e-12);
+    assert!(seen[1].2 > seen[0].2, "frames advance along the trajectory");
+}
+
+#[test]
+fn events_and_intervals_that_could_do_nothing_are_refused() {
+    // A set point for a vehicle that is never put under a controller.
+    let e = ring(44, "", "[[events]]\nt_s = 1.0\nvehicle = 5\nu_mps = 9.0\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("events[0].vehicle") && e.contains("never"),
+        "{e}"
+    );
+    // human = true for a group nobody automates.
+    let e = ring(
+        44,
+        "[[groups]]\nname = \"avs\"\nids = [3]\n",
+        "[[events]]\nt_s = 1.0\ngroup = \"avs\"\nhuman = true\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("events[0].group"), "{e}");
+    // A set point before the controller event is fine (U given ahead of activation).
+    ring(
+        44,
+        "",
+        "[[events]]\nt_s = 1.0\nvehicle = 5\nu_mps = 6.0\n[[events]]\nt_s = 2.0\nvehicle = 5\ncontroller = { kind = \"follower-stopper\" }\n",
+    )
+    .unwrap();
+    // Intervals out of order or with an empty label.
+    let e = ring(
+        44,
+        "[[intervals]]\nlabel = \"A\"\nstart_s = 10.0\n[[intervals]]\nlabel = \"B\"\nstart_s = 5.0\n",
+        "",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("intervals[1].start_s") && e.contains("g.toml"),
+        "{e}"
+    );
+    let e = ring(44, "[[intervals]]\nlabel = \" \"\nstart_s = 0.0\n", "")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("intervals[0].label"), "{e}");
+    // placement goes with share only; an unknown group says there are none.
+    let e = ring(
+        44,
+        "[[groups]]\nname = \"avs\"\nevery = 4\nplacement = \"random\"\n",
+        FS_EVENT,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("groups[0].placement"), "{e}");
+    let e = ring(44, "", FS_EVENT).unwrap_err().to_string();
+    assert!(e.contains("defines no [[groups]]"), "{e}");
+}
+
+#[test]
+fn two_random_groups_draw_independently() {
+    let sc = ring(
+        100,
+        "[[groups]]\nname = \"a\"\nshare = 0.2\nplacement = \"random\"\n[[groups]]\nname = \"b\"\nshare = 0.2\nplacement = \"random\"\n",
+        "",
+    )
+    .unwrap();
+    assert_ne!(sc.group_members("a"), sc.group_members("b"));
+}

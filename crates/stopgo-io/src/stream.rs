@@ -108,7 +108,8 @@ impl TrajectoryWriter {
     }
 
     /// Keeps only every `k`-th frame (those with `frame.index % k == 0`, the
-    /// first included), for an output rate lower than the scenario's; 0 is 1.
+    /// first included) and the run's last frame, for an output rate lower than
+    /// the scenario's; 0 is 1.
     pub fn every(mut self, k: u64) -> Self {
         self.every = k.max(1);
         self
@@ -214,7 +215,7 @@ impl Observer for TrajectoryWriter {
     }
 
     fn observe(&mut self, frame: &Frame) -> stopgo_core::Result<()> {
-        if !frame.index.is_multiple_of(self.every) {
+        if !(frame.index.is_multiple_of(self.every) || frame.last) {
             return Ok(());
         }
         self.push_frame(frame).map_err(to_core)

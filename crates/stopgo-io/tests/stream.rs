@@ -256,3 +256,24 @@ fn an_empty_table_round_trips() {
         assert_eq!(bytes(&p), bytes(&q));
     }
 }
+
+#[test]
+fn a_thinned_file_keeps_the_last_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut sc = stopgo_core::Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 10.1; // frames at k/30 s up to 10.1 s: 304, the last at 10.1 s
+    let path = dir.path().join("thin.csv");
+    let mut w = stopgo_io::TrajectoryWriter::create(&path)
+        .unwrap()
+        .every(10);
+    stopgo_core::Sim::new(&sc)
+        .unwrap()
+        .run(&mut [&mut w], &mut |_| {})
+        .unwrap();
+    let tr = stopgo_io::read_trajectory(&path).unwrap();
+    let mut times: Vec<f64> = tr.timestamp_s.clone();
+    times.dedup();
+    assert_eq!(times.len(), 32, "frames 0, 10, ..., 300 and the last, 303");
+    assert!((times[31] - 10.1).abs() < 1e-9, "{}", times[31]);
+    assert!((times[30] - 10.0).abs() < 1e-9);
+}

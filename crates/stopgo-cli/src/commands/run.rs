@@ -3,7 +3,7 @@
 //! folder, print the interval table and the engine's stage timings.
 
 use crate::progress;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use std::path::PathBuf;
 use stopgo_core::metrics::AnalyzeOptions;
 use stopgo_core::observer::{Observer, TrajectoryRecorder};
@@ -19,7 +19,8 @@ pub struct Args {
     /// Write the trajectory here (.csv or .parquet), row by row as the run goes.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Rate of the written file in Hz: the scenario's output rate divided by a whole number.
+    /// Rate of the written file in Hz: the scenario's output rate divided by a whole
+    /// number (the run's last frame is always written).
     #[arg(long, allow_hyphen_values = true, requires = "out")]
     output_hz: Option<f64>,
     /// Seed of every random stream (overrides the scenario's).
@@ -40,25 +41,12 @@ pub struct Args {
     timings: bool,
 }
 
-/// How many scenario frames make one written frame at `hz`.
-fn decimation(sc: &Scenario, hz: f64) -> Result<u64> {
-    if !(hz.is_finite() && hz > 0.0) {
-        bail!("--output-hz must be a positive number, got {hz}");
-    }
-    let k = sc.output_hz / hz;
-    let whole = k.round();
-    if whole < 1.0 || (k - whole).abs() > 1e-9 * k {
-        bail!(
-            "--output-hz {hz}: must be the scenario's output rate ({} Hz) divided by a whole number",
-            sc.output_hz
-        );
-    }
-    Ok(whole as u64)
-}
-
 pub fn run(a: Args) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
-    let every = a.output_hz.map(|hz| decimation(&sc, hz)).transpose()?;
+    let every = a
+        .output_hz
+        .map(|hz| sc.decimation(hz, "--output-hz"))
+        .transpose()?;
     // Output paths are checked (and the temporary file created) before the run.
     let mut writer = a
         .out

@@ -47,7 +47,7 @@ pub enum ReplayError {
 pub fn replay_law_names() -> String {
     super::CONTROLLER_NAMES
         .iter()
-        .filter(|n| **n != "external")
+        .filter(|n| **n != <super::External as super::ControlLaw>::NAME)
         .copied()
         .collect::<Vec<_>>()
         .join(", ")
