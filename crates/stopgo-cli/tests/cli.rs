@@ -564,3 +564,30 @@ fn study_prints_the_papers_numbers_and_refuses_bad_options() {
     fails_with(&["study", "experiment-a", "--threads", "0"], &["--threads"]);
     fails_with(&["study", "nope"], &["nope"]);
 }
+
+#[test]
+fn runs_that_cannot_fit_in_memory_are_refused_before_they_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rep");
+    common::fails_with(
+        &["report", "ring-large", "--out", out.to_str().unwrap()],
+        &["ring-large", "in memory", "--out FILE"],
+    );
+    assert!(!out.exists());
+    common::fails_with(
+        &["run", "ring-large", "--plots", out.to_str().unwrap()],
+        &["--plots", "in memory"],
+    );
+    common::fails_with(
+        &["run", "ring-human-22", "--out", "/no/such/dir/x.csv"],
+        &["/no/such/dir/x.csv"],
+    );
+    common::fails_with(
+        &["run", "ring-human-22", "--out", "x.csv", "--output-hz", "7"],
+        &["--output-hz", "whole number"],
+    );
+    common::fails_with(
+        &["run", "ring-human-22", "--duration", "1e12"],
+        &["duration_s"],
+    );
+}

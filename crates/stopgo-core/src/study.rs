@@ -21,8 +21,27 @@ pub struct SimRun {
     pub outcome: RunOutcome,
 }
 
-/// Runs a scenario to the end, recording the trajectory.
+/// Most rows (vehicles × frames) a run may keep in memory: about 2 GB of trajectory.
+pub const MAX_IN_MEMORY_ROWS: f64 = 2e7;
+
+/// Refuses, before it starts, a run whose whole trajectory would not fit in memory
+/// (report folders, figures and the viewer keep it); `what` names the request.
+pub fn check_in_memory(sc: &Scenario, what: &str) -> Result<()> {
+    let frames = (sc.duration_s * sc.output_hz).floor() + 1.0;
+    let rows = frames * sc.vehicles.count as f64;
+    if rows > MAX_IN_MEMORY_ROWS {
+        return Err(crate::StopgoError::Invalid(format!(
+            "{}: {what} keeps the whole trajectory in memory, {rows:.3e} rows ({} vehicles × {frames:.0} frames), over {MAX_IN_MEMORY_ROWS:.0e}: stream it with `stopgo run --out FILE --output-hz HZ`, or shorten the run",
+            sc.name, sc.vehicles.count
+        )));
+    }
+    Ok(())
+}
+
+/// Runs a scenario to the end, recording the trajectory in memory (refused, before
+/// it starts, above [`MAX_IN_MEMORY_ROWS`]).
 pub fn simulate(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<SimRun> {
+    check_in_memory(sc, "recording")?;
     let mut sim = Sim::new(sc)?;
     let mut rec = TrajectoryRecorder::new();
     let outcome = sim.run(&mut [&mut rec], progress)?;

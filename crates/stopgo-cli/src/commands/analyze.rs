@@ -8,6 +8,7 @@ use stopgo_core::metrics::{AnalyzeOptions, FuelAveraging, IntervalList};
 use stopgo_core::study::TrajectoryContext;
 use stopgo_report::tables;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Trajectory file (.csv or .parquet) in the Arizona data set's schema.
@@ -35,6 +36,7 @@ pub struct Args {
     fuel_model: FillModel,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let opts = AnalyzeOptions {
         wave_threshold_mps: a.wave_threshold_mps,

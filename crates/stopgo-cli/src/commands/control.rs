@@ -10,6 +10,7 @@ use stopgo_core::controllers::FollowerStopperParams;
 use stopgo_core::lowlevel::{LowLevelSpec, PlantSpec};
 use stopgo_report::tables;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -49,6 +50,7 @@ enum Action {
     StepResponse,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     match a.action {
         Action::Eval {

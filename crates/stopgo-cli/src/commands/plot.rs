@@ -9,6 +9,7 @@ use stopgo_core::controllers::FollowerStopperParams;
 use stopgo_core::fuel::FillModel;
 use stopgo_report::figures::{self, FigureInput, FigureKind, FigureSelection};
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Trajectory file (.csv or .parquet); not needed for --kind regions.
@@ -59,6 +60,7 @@ fn follower_stopper(base: FollowerStopperParams, a: &Args) -> Result<FollowerSto
     })
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let opts = a.data.options()?;
     if let Some(u) = a.u_mps {

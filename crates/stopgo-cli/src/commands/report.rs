@@ -8,6 +8,7 @@ use stopgo_core::study::prepare_run;
 use stopgo_core::Scenario;
 use stopgo_report::ReportInput;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in scenario name (e.g. experiment-a) or a TOML file.
@@ -26,6 +27,7 @@ pub struct Args {
     trajectory: bool,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
     let run = progress::simulate(&sc)?;

@@ -12,6 +12,7 @@ use stopgo_core::Scenario;
 use stopgo_io::TrajectoryWriter;
 use stopgo_report::{tables, ReportInput};
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in scenario name (see `stopgo scenario list`) or a TOML file.
@@ -41,6 +42,7 @@ pub struct Args {
     timings: bool,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
     let every = a
@@ -53,6 +55,9 @@ pub fn run(a: Args) -> Result<()> {
         .as_ref()
         .map(|o| TrajectoryWriter::create(o).map(|w| w.every(every.unwrap_or(1))))
         .transpose()?;
+    if a.plots.is_some() {
+        stopgo_core::study::check_in_memory(&sc, "--plots")?;
+    }
     let mut recorder = a.plots.as_ref().map(|_| TrajectoryRecorder::new());
     let mut extra: Vec<&mut dyn Observer> = Vec::new();
     if let Some(w) = writer.as_mut() {

@@ -5,6 +5,7 @@ use clap::Subcommand;
 use stopgo_core::scenario::BUILT_INS;
 use stopgo_core::Scenario;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     #[command(subcommand)]
@@ -22,6 +23,7 @@ enum Action {
     },
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     match a.action {
         Action::List => {

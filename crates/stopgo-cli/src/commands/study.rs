@@ -9,6 +9,7 @@ use stopgo_core::study::run_study;
 use stopgo_core::Scenario;
 use stopgo_report::tables;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in scenario name (e.g. experiment-a) or a TOML file.
@@ -30,6 +31,7 @@ pub struct Args {
     format: OutFormat,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     if a.seeds == 0 {
         bail!("--seeds must be at least 1");

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use stopgo_core::fuel::FillModel;
 use stopgo_report::viewer;
 
+/// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
     /// Trajectory file (.csv or .parquet).
@@ -17,6 +18,7 @@ pub struct Args {
     data: DataArgs,
 }
 
+/// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let opts = a.data.options()?;
     let sc = a.data.load_scenario()?;
