@@ -22,7 +22,10 @@ fn a_200k_vehicle_minute_stays_under_300_mb() {
         .replace("length_m = 11818181.8", "length_m = 2363636.36")
         .replace("duration_s = 600.0", "duration_s = 60.0")
         .replace("name = \"ring-large\"", "name = \"ring-200k\"");
-    assert!(text.contains("count = 200000") && text.contains("duration_s = 60.0"), "{text}");
+    assert!(
+        text.contains("count = 200000") && text.contains("duration_s = 60.0"),
+        "{text}"
+    );
     let path = common::write(dir.path(), "ring-200k.toml", &text);
     let csv = dir.path().join("out.csv");
     let out = common::ok(&[
@@ -36,12 +39,13 @@ fn a_200k_vehicle_minute_stays_under_300_mb() {
     assert!(out.contains("vehicles:          200000 (9090 AV)"), "{out}");
     assert!(out.contains("collisions:        0"), "{out}");
     // The thinned file holds 7 frames (0, 10, ..., 60 s) of 200,000 rows, and a header.
-    let rows = std::io::BufRead::lines(std::io::BufReader::new(
-        std::fs::File::open(&csv).unwrap(),
-    ))
-    .count();
+    let rows = std::io::BufRead::lines(std::io::BufReader::new(std::fs::File::open(&csv).unwrap()))
+        .count();
     assert_eq!(rows, 7 * 200_000 + 1);
     let peak = children_peak_rss_bytes();
-    eprintln!("peak resident memory of the children: {:.1} MB", peak as f64 / 1e6);
+    eprintln!(
+        "peak resident memory of the children: {:.1} MB",
+        peak as f64 / 1e6
+    );
     assert!(peak < 300_000_000, "peak {peak} bytes");
 }

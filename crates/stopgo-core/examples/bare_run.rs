@@ -1,6 +1,7 @@
 //! The bare engine on a scenario: no observers, no metrics, no output. The baseline that
 //! `stopgo run` is compared with in BENCHMARKS.md.
-//! `cargo run --release -p stopgo-core --example bare_run -- ring-large 60`
+//! `cargo run --release -p stopgo-core --example bare_run -- ring-large 60 [VEHICLES]`
+//! (VEHICLES scales the ring at the scenario's density, as in `online_run`)
 use std::time::Instant;
 use stopgo_core::{Scenario, Sim};
 
@@ -13,6 +14,13 @@ fn main() {
     });
     if let Some(d) = args.get(1).and_then(|d| d.parse().ok()) {
         sc.duration_s = d;
+    }
+    if let Some(n) = args.get(2).and_then(|d| d.parse::<usize>().ok()) {
+        let density = sc.vehicles.count as f64 / sc.road.length_m();
+        sc.vehicles.count = n;
+        sc.road = stopgo_core::road::Road::Ring {
+            length_m: n as f64 / density,
+        };
     }
     let t = Instant::now();
     let mut sim = Sim::new(&sc).unwrap();

@@ -1,10 +1,43 @@
 //! A scenario run with the online metrics only (what `stopgo run` does without `--out`),
-//! printing the time and how many values the metrics hold.
-//! `cargo run --release -p stopgo-core --example online_run -- ring-large 60`
-use std::time::Instant;
+//! printing the time, the time spent in the metrics' observer calls alone, and how many
+//! values the metrics hold.
+//! `cargo run --release -p stopgo-core --example online_run -- ring-large 60 [VEHICLES [WAVE_THRESHOLD]]`
+//!
+//! VEHICLES scales the ring at the scenario's density; WAVE_THRESHOLD (m/s, default the
+//! paper's 2.5; `inf` detects no onset) is the analysis' wave threshold.
+use std::time::{Duration, Instant};
 use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::observer::{Frame, Observer, RunInfo};
 use stopgo_core::online::OnlineMetrics;
-use stopgo_core::{Scenario, Sim};
+use stopgo_core::{RunOutcome, Scenario, Sim};
+
+/// The online metrics, with the time spent in their calls and the most values held.
+struct Timed {
+    online: OnlineMetrics,
+    spent: Duration,
+    most_held: usize,
+}
+
+impl Observer for Timed {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        self.online.start(info)
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        let t = Instant::now();
+        let r = self.online.observe(f);
+        self.spent += t.elapsed();
+        if f.index % 50 == 0 {
+            self.most_held = self.most_held.max(self.online.held_values());
+        }
+        r
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        let t = Instant::now();
+        let r = self.online.finish(o);
+        self.spent += t.elapsed();
+        r
+    }
+}
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -23,17 +56,32 @@ fn main() {
             length_m: n as f64 / density,
         };
     }
+    let mut opts = AnalyzeOptions::default();
+    if let Some(th) = args.get(3).and_then(|d| d.parse::<f64>().ok()) {
+        opts.wave_threshold_mps = th;
+    }
     let t = Instant::now();
     let mut sim = Sim::new(&sc).unwrap();
-    let mut online = OnlineMetrics::new(&sc, &AnalyzeOptions::default());
-    sim.run(&mut [&mut online], &mut |_| {}).unwrap();
+    let mut timed = Timed {
+        online: OnlineMetrics::new(&sc, &opts),
+        spent: Duration::ZERO,
+        most_held: 0,
+    };
+    sim.run(&mut [&mut timed], &mut |_| {}).unwrap();
     let s = t.elapsed().as_secs_f64();
+    let online = &timed.online;
     let a = online.analysis().unwrap();
+    let spent = timed.spent.as_secs_f64();
+    let vehicle_frames = sc.vehicles.count as f64 * online.frames() as f64;
     println!(
-        "{name}: {} vehicles, {} s in {s:.2} s; held values {}; tau {:.3} from {:?}",
+        "{name}: {} vehicles, {} s in {s:.2} s, of which {spent:.2} s in the metrics \
+         ({:.1} ns per vehicle-frame); held values {} at the end, {} at most (every 50 frames); \
+         tau {:.3} from {:?}",
         sc.vehicles.count,
         sc.duration_s,
+        spent / vehicle_frames * 1e9,
         online.held_values(),
+        timed.most_held,
         a.tau_mps2,
         a.tau_interval
     );

@@ -47,7 +47,11 @@ fn share_even_and_random() {
     let a = sc.group_members("avs");
     assert_eq!(a.len(), 5);
     assert!(a.windows(2).all(|w| w[0] < w[1]) && a.iter().all(|&i| (1..=100).contains(&i)));
-    assert_eq!(a, sc.group_members("avs"), "seeded: the same draw each time");
+    assert_eq!(
+        a,
+        sc.group_members("avs"),
+        "seeded: the same draw each time"
+    );
     sc.seed = 2;
     assert_ne!(a, sc.group_members("avs"), "another seed, another draw");
 }
@@ -87,15 +91,31 @@ fn bad_groups_are_refused_naming_the_field() {
             FS_EVENT,
             "groups[0].every",
         ),
-        ("[[groups]]\nname = \"avs\"\nevery = 0\n", FS_EVENT, "groups[0].every"),
-        ("[[groups]]\nname = \"avs\"\nshare = 1.5\n", FS_EVENT, "groups[0].share"),
-        ("[[groups]]\nname = \"avs\"\nids = [0]\n", FS_EVENT, "groups[0].ids"),
+        (
+            "[[groups]]\nname = \"avs\"\nevery = 0\n",
+            FS_EVENT,
+            "groups[0].every",
+        ),
+        (
+            "[[groups]]\nname = \"avs\"\nshare = 1.5\n",
+            FS_EVENT,
+            "groups[0].share",
+        ),
+        (
+            "[[groups]]\nname = \"avs\"\nids = [0]\n",
+            FS_EVENT,
+            "groups[0].ids",
+        ),
         (
             "[[groups]]\nname = \"avs\"\nids = [1]\n[[groups]]\nname = \"avs\"\nids = [2]\n",
             FS_EVENT,
             "groups[1].name",
         ),
-        ("[[groups]]\nname = \"x\"\nids = [1]\n", FS_EVENT, "events[0].group"),
+        (
+            "[[groups]]\nname = \"x\"\nids = [1]\n",
+            FS_EVENT,
+            "events[0].group",
+        ),
         (
             "[[groups]]\nname = \"avs\"\nids = [1]\n",
             "[[events]]\nt_s = 1.0\nvehicle = 1\ngroup = \"avs\"\nu_mps = 3.0\n",
