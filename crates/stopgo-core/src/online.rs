@@ -3,8 +3,8 @@
 //! [`OnlineMetrics`] is an [`Observer`] that gives, after the run, what the
 //! batch path ([`crate::study::analyze_run`] on a recorded trajectory, and
 //! [`Summary::of`] on its panel) gives for the same run, without keeping the
-//! run: its memory is a few values per vehicle, a few per interval, and the
-//! braking keys described below.
+//! run: its memory is a few hundred bytes per vehicle, a few values per
+//! interval, and the braking keys described below.
 //!
 //! How each batch quantity is reproduced:
 //!
@@ -32,9 +32,10 @@
 //!   through a [`PeakTracker`], which finalises every peak's key
 //!   min(height, prominence) as soon as it is known. A peak counts when its key
 //!   exceeds tau ([`crate::metrics::count_peaks`] with height and prominence
-//!   tau). While tau is unknown, keys above 0 are kept (tau >= 0, so others can
-//!   never count), per interval and vehicle with that vehicle's distance, and
-//!   counted when tau is known; afterwards peaks are counted at once.
+//!   tau). Once tau is known, peaks are counted at once. Until then, the keys
+//!   above 0 are kept (tau >= 0, so others can never count), per interval with
+//!   their vehicle, and counted when tau is known (at the latest when the run
+//!   ends).
 
 use crate::engine::RunOutcome;
 use crate::error::{Result, StopgoError};
@@ -43,15 +44,90 @@ use crate::observer::{Frame, Observer, RunInfo};
 use crate::scenario::Scenario;
 use crate::study::Summary;
 use crate::trajectory::Role;
-use std::collections::HashMap;
 
 /// Tolerance of interval bounds, as in [`crate::panel::Panel::range`].
 const BOUND_EPS_S: f64 = 1e-9;
 /// Padding of the data's end for the last interval, as in [`crate::metrics::analyze`].
 const END_PAD_S: f64 = 1e-6;
+/// Left entries a tracker keeps inline in its cold part (beyond its two hot ones).
+const COLD_LEFT: usize = 4;
+/// Open peaks a tracker keeps inline in its cold part (beyond its hot one).
+const COLD_OPEN: usize = 3;
+
+/// A stack whose first `N` entries are kept inline and the rest in a heap
+/// block made when needed (and dropped when the stack is back to `N / 2`).
+#[derive(Debug, Clone)]
+struct InlineStack<T, const N: usize> {
+    len: u32,
+    inline: [T; N],
+    // A pointer (8 bytes) rather than a Vec (24): most stacks never spill.
+    #[allow(clippy::box_collection)]
+    spill: Option<Box<Vec<T>>>,
+}
+
+impl<T: Copy + Default, const N: usize> Default for InlineStack<T, N> {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            inline: [T::default(); N],
+            spill: None,
+        }
+    }
+}
+
+impl<T: Copy + Default, const N: usize> InlineStack<T, N> {
+    #[inline]
+    fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    #[inline]
+    fn last(&self) -> Option<T> {
+        let n = self.len as usize;
+        if n == 0 {
+            None
+        } else if n <= N {
+            Some(self.inline[n - 1])
+        } else {
+            self.spill.as_ref().and_then(|s| s.last().copied())
+        }
+    }
+
+    #[inline]
+    fn pop(&mut self) {
+        let n = self.len as usize;
+        if n == 0 {
+            return;
+        }
+        self.len -= 1;
+        if n > N {
+            if let Some(s) = self.spill.as_mut() {
+                s.pop();
+            }
+        } else if n - 1 == N / 2 && self.spill.is_some() {
+            self.spill = None;
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, t: T) {
+        let n = self.len as usize;
+        if n < N {
+            self.inline[n] = t;
+        } else {
+            self.spill.get_or_insert_with(Default::default).push(t);
+        }
+        self.len += 1;
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+        self.spill = None;
+    }
+}
 
 /// A peak whose right side is still open.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct OpenPeak {
     /// Height.
     h: f64,
@@ -73,27 +149,293 @@ struct OpenPeak {
 ///
 /// `floor` (given with each sample) says which peaks matter: a peak whose key
 /// cannot exceed it is not kept (its key is not handed out), and the left
-/// stack forgets what only such peaks would need. Raising the floor over time
-/// is allowed; keys above the floor at every sample of the peak's life are
-/// exact. Use 0 while the threshold is unknown (a key is never above a
-/// threshold >= 0 unless it is above 0), then the threshold.
+/// stack forgets what only such peaks would need. Any floors at or below a
+/// threshold `tau` keep the count of keys `> tau` exact, rising or not: a key
+/// handed out is exact, or no higher than a floor given before. Use 0 while the
+/// threshold is unknown (a key is never above a threshold >= 0 unless it is
+/// above 0), a lower bound of it when one is known, then the threshold.
 ///
 /// Memory: two stacks, reset by [`PeakTracker::finish`]. The left stack holds
 /// samples with strictly decreasing values above the floor and strictly rising
 /// minima between them; the open peaks have non-increasing heights and rising
 /// left bases, each with its right side above its left base. Both only grow
 /// with nested swings (each swing inside the previous one's range, like a
-/// damped oscillation); one swing that leaves the range pops them.
+/// damped oscillation); one swing that leaves the range pops them. A tracker
+/// is 240 bytes: what a sample mostly needs (the previous sample, the top two
+/// left entries and the top open peak) in 72, the next entries of both stacks
+/// in the rest; it allocates only for deeper stacks.
 #[derive(Debug, Clone, Default)]
 pub struct PeakTracker {
-    /// (value, lowest sample since the entry below), values strictly decreasing.
-    left: Vec<(f64, f64)>,
-    /// Peaks whose right side is open.
-    open: Vec<OpenPeak>,
-    /// Previous finite sample.
-    prev: Option<f64>,
-    /// A flat top that began with a rise: (height, left base).
-    plateau: Option<(f64, f64)>,
+    hot: TrackerHot,
+    cold: TrackerCold,
+}
+
+/// The part of a tracker that most samples read and write.
+#[derive(Debug, Clone, Copy)]
+struct TrackerHot {
+    /// Previous finite sample (NaN before the first).
+    prev: f64,
+    /// The top entries of the left stack, top first: (value, lowest sample
+    /// since the entry below), values strictly decreasing down the stack.
+    left: [(f64, f64); 2],
+    /// The top open peak (a peak whose right side is open).
+    open: OpenPeak,
+    /// Entries of `left` and `open` in use; the rest of each stack is in the cold part.
+    n_left: u8,
+    n_open: u8,
+    /// Whether the cold part holds left entries, open peaks.
+    cold_left: bool,
+    cold_open: bool,
+    /// The samples since the last rise all equal `prev`: a flat top whose
+    /// left base is the top left entry's minimum.
+    plateau: bool,
+}
+
+impl Default for TrackerHot {
+    fn default() -> Self {
+        Self {
+            prev: f64::NAN,
+            left: [(0.0, 0.0); 2],
+            open: OpenPeak::default(),
+            n_left: 0,
+            n_open: 0,
+            cold_left: false,
+            cold_open: false,
+            plateau: false,
+        }
+    }
+}
+
+/// The entries of a tracker's stacks below the hot ones.
+#[derive(Debug, Clone, Default)]
+struct TrackerCold {
+    left: InlineStack<(f64, f64), COLD_LEFT>,
+    open: InlineStack<OpenPeak, COLD_OPEN>,
+}
+
+/// Entries in a tracker's stacks.
+fn held_by(hot: &TrackerHot, cold: &TrackerCold) -> usize {
+    hot.n_left as usize + hot.n_open as usize + cold.left.len() + cold.open.len()
+}
+
+/// A tracker's two parts, wherever they are kept.
+struct Tracker<'a> {
+    hot: &'a mut TrackerHot,
+    cold: &'a mut TrackerCold,
+}
+
+/// The smaller of two numbers that are not NaN (`f64::min` without the NaN checks).
+#[inline(always)]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+impl Tracker<'_> {
+    /// The top left entry (moved from the cold part if needed).
+    #[inline(always)]
+    fn left_last(&mut self) -> Option<(f64, f64)> {
+        if self.hot.n_left == 0 {
+            if !self.hot.cold_left {
+                return None;
+            }
+            self.left_refill();
+        }
+        Some(self.hot.left[0])
+    }
+
+    /// Moves the cold part's top left entry to the hot part.
+    #[cold]
+    #[inline(never)]
+    fn left_refill(&mut self) {
+        let h = &mut *self.hot;
+        if let Some(e) = self.cold.left.last() {
+            h.left[0] = e;
+            self.cold.left.pop();
+            h.n_left = 1;
+        }
+        h.cold_left = self.cold.left.len() > 0;
+    }
+
+    /// Pops the top left entry (after `left_last` gave it).
+    #[inline(always)]
+    fn left_pop(&mut self) {
+        let h = &mut *self.hot;
+        h.left[0] = h.left[1];
+        h.n_left -= 1;
+    }
+
+    #[inline(always)]
+    fn left_push(&mut self, e: (f64, f64)) {
+        if self.hot.n_left == 2 {
+            self.cold_left_push(self.hot.left[1]);
+        } else {
+            self.hot.n_left += 1;
+        }
+        let h = &mut *self.hot;
+        h.left[1] = h.left[0];
+        h.left[0] = e;
+    }
+
+    #[inline(never)]
+    fn cold_left_push(&mut self, e: (f64, f64)) {
+        self.cold.left.push(e);
+        self.hot.cold_left = true;
+    }
+
+    /// The top open peak (moved from the cold part if needed).
+    #[inline(always)]
+    fn open_last(&mut self) -> Option<OpenPeak> {
+        if self.hot.n_open == 0 {
+            if !self.hot.cold_open {
+                return None;
+            }
+            self.open_refill();
+        }
+        Some(self.hot.open)
+    }
+
+    /// Moves the cold part's top open peak to the hot part.
+    #[cold]
+    #[inline(never)]
+    fn open_refill(&mut self) {
+        let h = &mut *self.hot;
+        if let Some(p) = self.cold.open.last() {
+            h.open = p;
+            self.cold.open.pop();
+            h.n_open = 1;
+        }
+        h.cold_open = self.cold.open.len() > 0;
+    }
+
+    /// Pops the top open peak (after `open_last` gave it).
+    #[inline(always)]
+    fn open_pop(&mut self) {
+        self.hot.n_open = 0;
+    }
+
+    #[inline(always)]
+    fn open_push(&mut self, p: OpenPeak) {
+        if self.hot.n_open == 1 {
+            self.cold_open_push(self.hot.open);
+        }
+        let h = &mut *self.hot;
+        h.open = p;
+        h.n_open = 1;
+    }
+
+    #[inline(never)]
+    fn cold_open_push(&mut self, p: OpenPeak) {
+        self.cold.open.push(p);
+        self.hot.cold_open = true;
+    }
+
+    #[inline(always)]
+    fn push(&mut self, x: f64, floor: f64, key: &mut impl FnMut(f64)) {
+        if !x.is_finite() {
+            return;
+        }
+        let prev = self.hot.prev;
+        self.hot.prev = x;
+        if prev.is_nan() {
+            self.push_left(x, floor);
+            return;
+        }
+        let mut rises = false;
+        if !self.hot.plateau {
+            rises = x > prev;
+        } else if x < prev {
+            // A flat top at prev ends: a peak, with the top left entry's minimum as its base.
+            self.hot.plateau = false;
+            let (h, left) = (prev, self.left_last().map_or(prev, |e| e.1));
+            if lesser(h, h - left) > floor {
+                self.open_push(OpenPeak {
+                    h,
+                    left,
+                    seg: f64::INFINITY,
+                });
+            }
+        } else if x > prev {
+            self.hot.plateau = false;
+            rises = true;
+        }
+        // Peaks lower than x: their right side ends here.
+        let mut below = f64::INFINITY;
+        while let Some(p) = self.open_last() {
+            if p.h >= x {
+                break;
+            }
+            self.open_pop();
+            below = lesser(below, p.seg);
+            key(lesser(
+                p.h,
+                p.h - if p.left > below { p.left } else { below },
+            ));
+            below = lesser(below, p.h);
+        }
+        // Peaks whose right side has reached their left base: fixed.
+        while let Some(p) = self.open_last() {
+            if p.left < x {
+                break;
+            }
+            self.open_pop();
+            key(lesser(p.h, p.h - p.left));
+            below = lesser(lesser(below, p.seg), p.h);
+        }
+        if self.open_last().is_some() {
+            let p = &mut self.hot.open;
+            p.seg = lesser(lesser(p.seg, below), x);
+        }
+        self.push_left(x, floor);
+        if rises {
+            self.hot.plateau = true;
+        }
+    }
+
+    fn finish(&mut self, key: &mut impl FnMut(f64)) {
+        let mut below = f64::INFINITY;
+        while let Some(p) = self.open_last() {
+            self.open_pop();
+            below = lesser(below, p.seg);
+            key(lesser(
+                p.h,
+                p.h - if p.left > below { p.left } else { below },
+            ));
+            below = lesser(below, p.h);
+        }
+        *self.hot = TrackerHot::default();
+        self.cold.left.clear();
+        self.cold.open.clear();
+    }
+
+    /// Pushes `x` on the left stack; its minimum is the left base of a peak
+    /// starting here: the lowest sample since the last one above `x`.
+    #[inline(always)]
+    fn push_left(&mut self, x: f64, floor: f64) {
+        // A value at or below the floor never stops a walk that matters (a NaN
+        // floor, tau unknown to be NaN, clips nothing).
+        let v = if floor > x { floor } else { x };
+        let mut lo = x;
+        while let Some((u, l)) = self.left_last() {
+            if u > v {
+                break;
+            }
+            lo = lesser(lo, l);
+            self.left_pop();
+        }
+        // An entry whose segment is no lower than everything after it changes
+        // no left base: a walk past it finds the same minimum.
+        while let Some((_, l)) = self.left_last() {
+            if l < lo {
+                break;
+            }
+            self.left_pop();
+        }
+        self.left_push((v, lo));
+    }
 }
 
 impl PeakTracker {
@@ -102,107 +444,29 @@ impl PeakTracker {
         Self::default()
     }
 
+    #[inline(always)]
+    fn parts(&mut self) -> Tracker<'_> {
+        Tracker {
+            hot: &mut self.hot,
+            cold: &mut self.cold,
+        }
+    }
+
     /// Number of values held now (both stacks), for memory checks.
     pub fn held(&self) -> usize {
-        self.left.len() + self.open.len()
+        held_by(&self.hot, &self.cold)
     }
 
     /// Adds one sample; `key` gets the keys of the peaks fixed by it.
     /// Non-finite samples are skipped, as `count_peaks` skips them.
+    #[inline]
     pub fn push(&mut self, x: f64, floor: f64, key: &mut impl FnMut(f64)) {
-        if !x.is_finite() {
-            return;
-        }
-        let Some(prev) = self.prev else {
-            self.prev = Some(x);
-            self.push_left(x, floor);
-            return;
-        };
-        let mut rises = false;
-        match self.plateau {
-            Some((h, _)) if x == h => {}
-            Some((h, left)) if x < h => {
-                self.plateau = None;
-                if h.min(h - left) > floor {
-                    self.open.push(OpenPeak {
-                        h,
-                        left,
-                        seg: f64::INFINITY,
-                    });
-                }
-            }
-            Some(_) => {
-                self.plateau = None;
-                rises = true;
-            }
-            None => rises = x > prev,
-        }
-        // Peaks lower than x: their right side ends here.
-        let mut below = f64::INFINITY;
-        while let Some(p) = self.open.last().copied() {
-            if p.h >= x {
-                break;
-            }
-            self.open.pop();
-            below = below.min(p.seg);
-            key(p.h.min(p.h - p.left.max(below)));
-            below = below.min(p.h);
-        }
-        // Peaks whose right side has reached their left base: fixed.
-        while let Some(p) = self.open.last().copied() {
-            if p.left < x {
-                break;
-            }
-            self.open.pop();
-            key(p.h.min(p.h - p.left));
-            below = below.min(p.seg).min(p.h);
-        }
-        if let Some(p) = self.open.last_mut() {
-            p.seg = p.seg.min(below).min(x);
-        }
-        let base = self.push_left(x, floor);
-        if rises {
-            self.plateau = Some((x, base));
-        }
-        self.prev = Some(x);
+        self.parts().push(x, floor, key);
     }
 
     /// Ends the signal: hands out the keys of the open peaks and resets.
     pub fn finish(&mut self, key: &mut impl FnMut(f64)) {
-        let mut below = f64::INFINITY;
-        while let Some(p) = self.open.pop() {
-            below = below.min(p.seg);
-            key(p.h.min(p.h - p.left.max(below)));
-            below = below.min(p.h);
-        }
-        self.left.clear();
-        self.prev = None;
-        self.plateau = None;
-    }
-
-    /// Pushes `x` on the left stack; returns the lowest sample since the last
-    /// sample above `x` (x included): the left base of a peak starting here.
-    fn push_left(&mut self, x: f64, floor: f64) -> f64 {
-        // A value at or below the floor never stops a walk that matters.
-        let v = x.max(floor);
-        let mut lo = x;
-        while let Some(&(u, l)) = self.left.last() {
-            if u > v {
-                break;
-            }
-            lo = lo.min(l);
-            self.left.pop();
-        }
-        // An entry whose segment is no lower than everything after it changes
-        // no left base: a walk past it finds the same minimum.
-        while let Some(&(_, l)) = self.left.last() {
-            if l < lo {
-                break;
-            }
-            self.left.pop();
-        }
-        self.left.push((v, lo));
-        lo
+        self.parts().finish(key);
     }
 }
 
@@ -215,6 +479,7 @@ struct Welford {
 }
 
 impl Welford {
+    #[inline]
     fn push(&mut self, x: f64) {
         self.n += 1;
         let d = x - self.mean;
@@ -223,6 +488,76 @@ impl Welford {
     }
     fn std(&self) -> Option<f64> {
         (self.n >= 2).then(|| (self.m2.max(0.0) / (self.n - 1) as f64).sqrt())
+    }
+}
+
+/// Adds a frame's finite samples `a` (panel order) to the vehicles' accumulators.
+fn push_column(ws: &mut Vec<Welford>, a: &[f64]) {
+    if ws.len() < a.len() {
+        ws.resize(a.len(), Welford::default());
+    }
+    for (w, &x) in ws.iter_mut().zip(a) {
+        if x.is_finite() {
+            w.push(x);
+        }
+    }
+}
+
+/// Braking keys kept while tau is unknown, in the order found, each with its
+/// vehicle: 8 bytes per key and its vehicle's distance from the previous
+/// key's (wrapping), as a LEB128 varint (1 byte for most keys).
+#[derive(Debug, Clone, Default)]
+struct KeyLog {
+    keys: Vec<f64>,
+    owners: Vec<u8>,
+    last_owner: u32,
+}
+
+/// Appends `d` as a LEB128 varint.
+#[inline]
+fn put_varint(out: &mut Vec<u8>, mut d: u32) {
+    while d >= 0x80 {
+        out.push(d as u8 | 0x80);
+        d >>= 7;
+    }
+    out.push(d as u8);
+}
+
+/// Reads a LEB128 varint at `*at`, moving past it.
+#[inline]
+fn get_varint(bytes: &[u8], at: &mut usize) -> u32 {
+    let mut d = 0u32;
+    let mut shift = 0;
+    loop {
+        let b = bytes[*at];
+        *at += 1;
+        d |= ((b & 0x7f) as u32) << shift;
+        if b < 0x80 {
+            return d;
+        }
+        shift += 7;
+    }
+}
+
+impl KeyLog {
+    #[inline]
+    fn push(&mut self, owner: u32, key: f64) {
+        put_varint(&mut self.owners, owner.wrapping_sub(self.last_owner));
+        self.last_owner = owner;
+        self.keys.push(key);
+    }
+
+    fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Calls `f(vehicle, key)` for each key, in order.
+    fn for_each(&self, mut f: impl FnMut(usize, f64)) {
+        let (mut at, mut owner) = (0, 0u32);
+        for &k in &self.keys {
+            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
+            f(owner as usize, k);
+        }
     }
 }
 
@@ -317,39 +652,6 @@ enum TauSource {
     Whole,
 }
 
-/// One vehicle's state.
-#[derive(Debug, Clone, Default)]
-struct Vehicle {
-    av: bool,
-    /// Distance in the open interval, m.
-    dist_m: f64,
-    peaks: PeakTracker,
-    /// Peaks above tau in the open interval (tau known).
-    count: usize,
-    /// Keys above 0 in the open interval (tau unknown).
-    keys: Vec<f64>,
-    /// Acceleration statistics for tau: whole record, onset range, waves interval.
-    whole: Welford,
-    onset: Welford,
-    waves: Welford,
-}
-
-/// Hands a fixed peak key to the vehicle's count or kept keys.
-fn take_key(count: &mut usize, keys: &mut Vec<f64>, tau: Option<f64>, k: f64) {
-    match tau {
-        Some(tau) => {
-            if k > tau {
-                *count += 1;
-            }
-        }
-        None => {
-            if k > 0.0 {
-                keys.push(k);
-            }
-        }
-    }
-}
-
 /// A frame in the panel's vehicle order (NaN for a vehicle not in it).
 #[derive(Debug, Clone, Default)]
 struct Columns {
@@ -360,9 +662,9 @@ struct Columns {
 }
 
 impl Columns {
-    fn reset(&mut self, n: usize) {
+    /// Makes room for `n` vehicles (NaN for the new ones).
+    fn extend_to(&mut self, n: usize) {
         for c in [&mut self.v, &mut self.a, &mut self.fuel] {
-            c.clear();
             c.resize(n, f64::NAN);
         }
     }
@@ -397,14 +699,33 @@ pub struct OnlineMetrics {
     first_event_s: f64,
     slots: Vec<Slot>,
     next_slot_id: usize,
-    vehicles: Vec<Vehicle>,
-    index: HashMap<u32, usize>,
-    /// Panel index of each position of the last frame's ids.
-    order: Vec<usize>,
+    // Per vehicle, in the panel's order.
+    /// An AV in some frame.
+    av: Vec<bool>,
+    /// Distance in the open interval, m.
+    dist_m: Vec<f64>,
+    /// Peaks above tau in the open interval (tau known).
+    count: Vec<u32>,
+    /// Peak trackers, as [`PeakTracker`]'s two parts.
+    hot: Vec<TrackerHot>,
+    cold: Vec<TrackerCold>,
+    /// Acceleration statistics for tau: whole record, onset range, waves interval
+    /// (each as long as the vehicles seen while it takes samples).
+    acc_whole: Vec<Welford>,
+    acc_onset: Vec<Welford>,
+    acc_waves: Vec<Welford>,
+    /// Keys above 0 in the open interval (tau unknown).
+    keys: KeyLog,
+    /// (id, panel index), sorted by id.
+    index: Vec<(u32, u32)>,
+    /// Panel index of each position of the last frame's ids ...
+    order: Vec<u32>,
     order_ids: Vec<u32>,
-    /// The frame waiting for the next one (its dt), and the incoming one.
-    pending: Option<Columns>,
-    spare: Columns,
+    /// ... and whether that is every vehicle in the panel's order.
+    in_order: bool,
+    /// The frame waiting for the next one (its dt).
+    cols: Columns,
+    has_pending: bool,
     frames: u64,
     last_key: Option<i64>,
     first_t_s: f64,
@@ -425,6 +746,8 @@ pub struct OnlineMetrics {
     waves_slot: Option<usize>,
     waves_closed: bool,
     tau: Option<(f64, TauSource)>,
+    /// Peaks whose key is at or below this cannot count: tau once known, 0 before.
+    floor: f64,
     failure: Option<StopgoError>,
     finished: bool,
 }
@@ -469,12 +792,21 @@ impl OnlineMetrics {
             first_event_s,
             next_slot_id: slots.len(),
             slots,
-            vehicles: Vec::new(),
-            index: HashMap::new(),
+            av: Vec::new(),
+            dist_m: Vec::new(),
+            count: Vec::new(),
+            hot: Vec::new(),
+            cold: Vec::new(),
+            acc_whole: Vec::new(),
+            acc_onset: Vec::new(),
+            acc_waves: Vec::new(),
+            keys: KeyLog::default(),
+            index: Vec::new(),
             order: Vec::new(),
             order_ids: Vec::new(),
-            pending: None,
-            spare: Columns::default(),
+            in_order: false,
+            cols: Columns::default(),
+            has_pending: false,
             frames: 0,
             last_key: None,
             first_t_s: 0.0,
@@ -492,6 +824,7 @@ impl OnlineMetrics {
             waves_slot: None,
             waves_closed: false,
             tau: None,
+            floor: 0.0,
             failure: None,
             finished: false,
         }
@@ -514,14 +847,27 @@ impl OnlineMetrics {
     /// the peak trackers' stacks and the braking keys kept until tau is known
     /// (the instantaneous series, if kept, not counted).
     pub fn held_values(&self) -> usize {
-        self.vehicles
+        self.hot
             .iter()
-            .map(|v| v.peaks.held() + v.keys.len())
+            .zip(&self.cold)
+            .map(|(h, c)| held_by(h, c))
             .sum::<usize>()
+            + self.keys.len()
             + self
                 .slots
                 .iter()
                 .map(|s| s.sums.deferred_keys.len() + 2 * s.sums.deferred.len())
+                .sum::<usize>()
+    }
+
+    /// Number of braking keys kept until tau is known (part of
+    /// [`OnlineMetrics::held_values`]): what grows with the run's length.
+    pub fn kept_keys(&self) -> usize {
+        self.keys.len()
+            + self
+                .slots
+                .iter()
+                .map(|s| s.sums.deferred_keys.len())
                 .sum::<usize>()
     }
 
@@ -580,26 +926,87 @@ impl OnlineMetrics {
         keep
     }
 
-    /// Maps the frame's ids to panel indices, adding new vehicles.
+    /// Maps the frame's ids to panel indices, adding new vehicles in the order
+    /// they appear.
     fn map_ids(&mut self, f: &Frame) {
         if self.order_ids.as_slice() == f.ids {
             return;
         }
+        let find = |index: &[(u32, u32)], id: u32| {
+            index
+                .binary_search_by_key(&id, |e| e.0)
+                .ok()
+                .map(|k| index[k].1)
+        };
+        // New ids, each once, in the order of first appearance.
+        let mut new: Vec<(u32, usize)> = f
+            .ids
+            .iter()
+            .enumerate()
+            .filter(|&(_, &id)| find(&self.index, id).is_none())
+            .map(|(pos, &id)| (id, pos))
+            .collect();
+        if !new.is_empty() {
+            new.sort_unstable();
+            new.dedup_by_key(|e| e.0);
+            new.sort_unstable_by_key(|e| e.1);
+            for &(id, _) in &new {
+                let i = self.hot.len() as u32;
+                self.index.push((id, i));
+                self.av.push(false);
+                self.dist_m.push(0.0);
+                self.count.push(0);
+                self.hot.push(TrackerHot::default());
+                self.cold.push(TrackerCold::default());
+            }
+            self.index.sort_unstable();
+        }
         self.order.clear();
         for &id in f.ids {
-            let i = match self.index.get(&id) {
-                Some(&i) => i,
-                None => {
-                    let i = self.vehicles.len();
-                    self.index.insert(id, i);
-                    self.vehicles.push(Vehicle::default());
-                    i
-                }
-            };
-            self.order.push(i);
+            self.order.push(find(&self.index, id).unwrap_or(0));
         }
+        self.in_order = self.order.len() == self.hot.len()
+            && self.order.iter().enumerate().all(|(k, &i)| i as usize == k);
         self.order_ids.clear();
         self.order_ids.extend_from_slice(f.ids);
+    }
+
+    /// Copies frame `f` (its ids mapped) into the pending columns.
+    fn take_frame(&mut self, f: &Frame, t: f64) {
+        let n = self.hot.len();
+        let c = &mut self.cols;
+        c.t_s = t;
+        if self.in_order {
+            for (col, src) in [
+                (&mut c.v, f.speed_mps),
+                (&mut c.a, f.accel_mps2),
+                (&mut c.fuel, f.fuel_l_per_h),
+            ] {
+                col.clear();
+                col.extend_from_slice(src);
+            }
+        } else {
+            for col in [&mut c.v, &mut c.a, &mut c.fuel] {
+                col.clear();
+                col.resize(n, f64::NAN);
+            }
+            for (pos, &i) in self.order.iter().enumerate() {
+                let i = i as usize;
+                c.v[i] = f.speed_mps[pos];
+                c.a[i] = f.accel_mps2[pos];
+                c.fuel[i] = f.fuel_l_per_h[pos];
+            }
+        }
+        for (pos, &r) in f.roles.iter().enumerate() {
+            if r == Role::Av {
+                let i = if self.in_order {
+                    pos
+                } else {
+                    self.order[pos] as usize
+                };
+                self.av[i] = true;
+            }
+        }
     }
 
     /// Processes the pending frame as the last one and closes the open interval.
@@ -608,32 +1015,44 @@ impl OnlineMetrics {
             return;
         }
         self.finished = true;
-        if let Some(mut c) = self.pending.take() {
+        if self.has_pending {
+            self.has_pending = false;
             let dt = if self.frames >= 2 {
                 self.last_dt_s
             } else {
                 0.0
             };
-            let n = self.vehicles.len();
-            for col in [&mut c.v, &mut c.a, &mut c.fuel] {
-                col.resize(n, f64::NAN);
-            }
-            self.process(&c, dt, true);
+            self.cols.extend_to(self.hot.len());
+            self.process(dt, true);
+        }
+        // The data's end is known: so is tau's range, and tau.
+        if self.tau.is_none() && self.frames > 0 {
+            let (source, _) = self.tau_range();
+            let value = match source {
+                TauSource::Waves(id) if self.waves_slot == Some(id) => {
+                    mean_std(self.acc_waves.iter().copied())
+                }
+                TauSource::Waves(_) => f64::NAN,
+                TauSource::Onset => mean_std(self.acc_onset.iter().copied()),
+                TauSource::Whole => mean_std(self.acc_whole.iter().copied()),
+            };
+            self.set_tau(value, source);
         }
         if let Some(id) = self.open {
             self.close(id);
         }
     }
 
-    /// The current threshold for peaks: tau when known, else 0.
-    fn floor(&self) -> f64 {
-        self.tau.map(|t| t.0).unwrap_or(0.0)
+    /// Adds the pending frame with its forward dt; `last`: the data ends with it.
+    fn process(&mut self, dt: f64, last: bool) {
+        let c = std::mem::take(&mut self.cols);
+        self.process_columns(&c, dt, last);
+        self.cols = c;
     }
 
-    /// Adds one frame with its forward dt; `last`: the data ends with it.
-    fn process(&mut self, c: &Columns, dt: f64, last: bool) {
+    fn process_columns(&mut self, c: &Columns, dt: f64, last: bool) {
         let t = c.t_s;
-        let nv = self.vehicles.len();
+        let nv = self.hot.len();
         // Instantaneous statistics, as instantaneous_stats computes them.
         let (mut k, mut sum) = (0usize, 0.0);
         for &x in &c.v {
@@ -741,39 +1160,61 @@ impl OnlineMetrics {
             sums.frames += 1;
             sums.merge_frame(k, sum, mean, ss);
         }
-        let tau = self.tau.map(|t| t.0);
-        let floor = self.floor();
-        for i in 0..nv {
-            let (v, a, f) = (c.v[i], c.a[i], c.fuel[i]);
-            let veh = &mut self.vehicles[i];
-            if a.is_finite() {
-                if whole {
-                    veh.whole.push(a);
-                }
-                if onset {
-                    veh.onset.push(a);
-                }
-                if waves {
-                    veh.waves.push(a);
-                }
-            }
-            let Some(p) = pos else { continue };
-            if v.is_finite() {
-                veh.dist_m += v * dt;
-                if f.is_finite() {
-                    let sums = &mut self.slots[p].sums;
-                    sums.fuel_l += f / 3600.0 * dt;
-                    sums.fuel_dist_m += v * dt;
-                    if v >= 1.0 {
-                        sums.fuel_sum_c += f / (v * 3.6) * 100.0;
-                        sums.fuel_samples += 1;
+        if whole {
+            push_column(&mut self.acc_whole, &c.a);
+        }
+        if onset {
+            push_column(&mut self.acc_onset, &c.a);
+        }
+        if waves {
+            push_column(&mut self.acc_waves, &c.a);
+        }
+        if let Some(p) = pos {
+            let sums = &mut self.slots[p].sums;
+            let (mut fuel_l, mut fuel_dist_m) = (sums.fuel_l, sums.fuel_dist_m);
+            let (mut fuel_sum_c, mut fuel_samples) = (sums.fuel_sum_c, sums.fuel_samples);
+            for ((d, &v), &f) in self.dist_m.iter_mut().zip(&c.v).zip(&c.fuel) {
+                if v.is_finite() {
+                    *d += v * dt;
+                    if f.is_finite() {
+                        fuel_l += f / 3600.0 * dt;
+                        fuel_dist_m += v * dt;
+                        if v >= 1.0 {
+                            fuel_sum_c += f / (v * 3.6) * 100.0;
+                            fuel_samples += 1;
+                        }
                     }
                 }
             }
-            let Vehicle {
-                peaks, count, keys, ..
-            } = veh;
-            peaks.push(-a, floor, &mut |key| take_key(count, keys, tau, key));
+            sums.fuel_l = fuel_l;
+            sums.fuel_dist_m = fuel_dist_m;
+            sums.fuel_sum_c = fuel_sum_c;
+            sums.fuel_samples = fuel_samples;
+            let floor = self.floor;
+            let a = &c.a[..nv];
+            match self.tau {
+                Some((tau, _)) => {
+                    let trackers = self.hot.iter_mut().zip(&mut self.cold);
+                    for (((hot, cold), n), &x) in trackers.zip(&mut self.count).zip(a) {
+                        Tracker { hot, cold }.push(-x, floor, &mut |key| {
+                            if key > tau {
+                                *n += 1;
+                            }
+                        });
+                    }
+                }
+                None => {
+                    let log = &mut self.keys;
+                    let trackers = self.hot.iter_mut().zip(&mut self.cold);
+                    for (i, ((hot, cold), &x)) in trackers.zip(a).enumerate() {
+                        Tracker { hot, cold }.push(-x, floor, &mut |key| {
+                            if key > floor {
+                                log.push(i as u32, key);
+                            }
+                        });
+                    }
+                }
+            }
         }
         if !last && self.tau.is_none() {
             self.try_resolve_tau(t);
@@ -784,7 +1225,7 @@ impl OnlineMetrics {
     fn try_resolve_tau(&mut self, t: f64) {
         let (value, source) = if let (Some(id), true) = (self.waves_slot, self.waves_closed) {
             (
-                mean_std(self.vehicles.iter().map(|v| v.waves)),
+                mean_std(self.acc_waves.iter().copied()),
                 TauSource::Waves(id),
             )
         } else if self.waves_slot.is_none()
@@ -794,18 +1235,23 @@ impl OnlineMetrics {
                 .iter()
                 .any(|s| s.waves && t < s.start_s - BOUND_EPS_S)
         {
-            (
-                mean_std(self.vehicles.iter().map(|v| v.onset)),
-                TauSource::Onset,
-            )
+            (mean_std(self.acc_onset.iter().copied()), TauSource::Onset)
         } else {
             return;
         };
+        self.set_tau(value, source);
+    }
+
+    /// Takes tau as known: counts the kept keys and the closed intervals' braking.
+    fn set_tau(&mut self, value: f64, source: TauSource) {
         self.tau = Some((value, source));
-        for v in &mut self.vehicles {
-            v.count += v.keys.iter().filter(|&&k| k > value).count();
-            v.keys = Vec::new();
-        }
+        self.floor = value;
+        let count = &mut self.count;
+        std::mem::take(&mut self.keys).for_each(|i, k| {
+            if k > value {
+                count[i] += 1;
+            }
+        });
         for s in &mut self.slots {
             if !s.sums.deferred.is_empty() {
                 s.sums.braking = s.sums.braking_sum(value);
@@ -817,30 +1263,68 @@ impl OnlineMetrics {
 
     /// Closes the interval `id`: ends each vehicle's peak signal and banks its braking.
     fn close(&mut self, id: usize) {
-        let tau = self.tau.map(|t| t.0);
         let Some(p) = self.slot_pos(id) else { return };
-        let sums = &mut self.slots[p].sums;
-        for veh in &mut self.vehicles {
-            let Vehicle {
-                peaks, count, keys, ..
-            } = veh;
-            peaks.finish(&mut |key| take_key(count, keys, tau, key));
-            if veh.dist_m > 0.0 {
-                sums.braking_vehicles += 1;
-                match tau {
-                    Some(_) => sums.braking += veh.count as f64 / (veh.dist_m / 1000.0),
-                    None => {
-                        if !veh.keys.is_empty() {
-                            sums.deferred.push((veh.dist_m, veh.keys.len() as u32));
-                            sums.deferred_keys.append(&mut veh.keys);
+        let floor = self.floor;
+        match self.tau {
+            Some((tau, _)) => {
+                let trackers = self.hot.iter_mut().zip(&mut self.cold);
+                for ((hot, cold), n) in trackers.zip(&mut self.count) {
+                    Tracker { hot, cold }.finish(&mut |key| {
+                        if key > tau {
+                            *n += 1;
                         }
-                    }
+                    });
                 }
             }
-            veh.count = 0;
-            veh.keys.clear();
-            veh.dist_m = 0.0;
+            None => {
+                let log = &mut self.keys;
+                let trackers = self.hot.iter_mut().zip(&mut self.cold);
+                for (i, (hot, cold)) in trackers.enumerate() {
+                    Tracker { hot, cold }.finish(&mut |key| {
+                        if key > floor {
+                            log.push(i as u32, key);
+                        }
+                    });
+                }
+            }
         }
+        let sums = &mut self.slots[p].sums;
+        let known = self.tau.is_some();
+        for (&d, &n) in self.dist_m.iter().zip(&self.count) {
+            if d > 0.0 {
+                sums.braking_vehicles += 1;
+                if known {
+                    sums.braking += n as f64 / (d / 1000.0);
+                }
+            }
+        }
+        if !known {
+            // Keys by vehicle, in vehicle order (the counts are 0 while tau is
+            // unknown, so they hold each vehicle's keys, then where they go).
+            let log = std::mem::take(&mut self.keys);
+            log.for_each(|i, _| self.count[i] += 1);
+            let mut at = sums.deferred_keys.len() as u32;
+            for (&d, n) in self.dist_m.iter().zip(&mut self.count) {
+                if d > 0.0 && *n > 0 {
+                    sums.deferred.push((d, *n));
+                    let start = at;
+                    at += *n;
+                    *n = start;
+                } else {
+                    *n = u32::MAX;
+                }
+            }
+            sums.deferred_keys.resize(at as usize, 0.0);
+            let (keys, count) = (&mut sums.deferred_keys, &mut self.count);
+            log.for_each(|i, k| {
+                if count[i] != u32::MAX {
+                    keys[count[i] as usize] = k;
+                    count[i] += 1;
+                }
+            });
+        }
+        self.count.fill(0);
+        self.dist_m.fill(0.0);
         if self.waves_slot == Some(id) {
             self.waves_closed = true;
         }
@@ -851,8 +1335,8 @@ impl OnlineMetrics {
 
     fn build_summary(&self) -> Summary {
         Summary {
-            vehicles: self.vehicles.len(),
-            avs: self.vehicles.iter().filter(|v| v.av).count(),
+            vehicles: self.hot.len(),
+            avs: self.av.iter().filter(|a| **a).count(),
             duration_s: if self.frames > 0 {
                 self.last_t_s - self.first_t_s
             } else {
@@ -868,20 +1352,8 @@ impl OnlineMetrics {
         }
     }
 
-    fn build_analysis(&self) -> Result<Analysis> {
-        if let Some(e) = &self.failure {
-            return Err(e.clone());
-        }
-        if self.frames == 0 {
-            return Err(StopgoError::Invalid(format!("{}: no rows", self.name)));
-        }
-        if self.vehicles.len() < 2 {
-            return Err(StopgoError::Invalid(format!(
-                "{}: needs at least 2 vehicles, found {}",
-                self.name,
-                self.vehicles.len()
-            )));
-        }
+    /// The kept slots and where each ends (data end `t_end`).
+    fn bounds_at_end(&self) -> Vec<(&Slot, f64)> {
         let t_end = self.last_t_s;
         let keep = self.kept(t_end);
         let kept: Vec<&Slot> = self
@@ -891,37 +1363,60 @@ impl OnlineMetrics {
             .filter(|(_, k)| **k)
             .map(|(s, _)| s)
             .collect();
-        for w in kept.windows(2) {
-            if w[1].start_s < w[0].start_s {
+        let end = self.end_s.unwrap_or(t_end + END_PAD_S);
+        kept.iter()
+            .enumerate()
+            .map(|(k, s)| (*s, kept.get(k + 1).map(|n| n.start_s).unwrap_or(end)))
+            .collect()
+    }
+
+    /// tau's source and range by the batch rule, for the data so far.
+    fn tau_range(&self) -> (TauSource, (String, f64, f64)) {
+        let bounds = self.bounds_at_end();
+        let end = self.end_s.unwrap_or(self.last_t_s + END_PAD_S);
+        match bounds.iter().find(|(s, _)| s.waves) {
+            Some((s, e)) => (TauSource::Waves(s.id), (s.label.clone(), s.start_s, *e)),
+            None => match self.onset_s {
+                Some(o) => {
+                    let next = bounds
+                        .iter()
+                        .map(|(s, _)| s.start_s)
+                        .find(|&s| s > o)
+                        .unwrap_or(end);
+                    (TauSource::Onset, ("onset".to_string(), o, next))
+                }
+                None => (
+                    TauSource::Whole,
+                    ("whole record".to_string(), self.first_t_s, end),
+                ),
+            },
+        }
+    }
+
+    fn build_analysis(&self) -> Result<Analysis> {
+        if let Some(e) = &self.failure {
+            return Err(e.clone());
+        }
+        if self.frames == 0 {
+            return Err(StopgoError::Invalid(format!("{}: no rows", self.name)));
+        }
+        if self.hot.len() < 2 {
+            return Err(StopgoError::Invalid(format!(
+                "{}: needs at least 2 vehicles, found {}",
+                self.name,
+                self.hot.len()
+            )));
+        }
+        let bounds = self.bounds_at_end();
+        for w in bounds.windows(2) {
+            if w[1].0.start_s < w[0].0.start_s {
                 return Err(StopgoError::Invalid(format!(
                     "interval `{}` starts before `{}`",
-                    w[1].label, w[0].label
+                    w[1].0.label, w[0].0.label
                 )));
             }
         }
-        let end = self.end_s.unwrap_or(t_end + END_PAD_S);
-        let bounds: Vec<(&Slot, f64)> = kept
-            .iter()
-            .enumerate()
-            .map(|(k, s)| (*s, kept.get(k + 1).map(|n| n.start_s).unwrap_or(end)))
-            .collect();
-        let (tau_interval, source) = match bounds.iter().find(|(s, _)| s.waves) {
-            Some((s, e)) => ((s.label.clone(), s.start_s, *e), TauSource::Waves(s.id)),
-            None => match self.onset_s {
-                Some(o) => {
-                    let next = kept
-                        .iter()
-                        .map(|s| s.start_s)
-                        .find(|&s| s > o)
-                        .unwrap_or(end);
-                    (("onset".to_string(), o, next), TauSource::Onset)
-                }
-                None => (
-                    ("whole record".to_string(), self.first_t_s, end),
-                    TauSource::Whole,
-                ),
-            },
-        };
+        let (source, tau_interval) = self.tau_range();
         for (k, (s, e)) in bounds.iter().enumerate() {
             let frames = if k + 1 < bounds.len() {
                 s.sums.raw_frames
@@ -945,14 +1440,14 @@ impl OnlineMetrics {
             }
             None => match source {
                 TauSource::Waves(id) if self.waves_slot == Some(id) => {
-                    mean_std(self.vehicles.iter().map(|v| v.waves))
+                    mean_std(self.acc_waves.iter().copied())
                 }
                 TauSource::Waves(_) => f64::NAN,
-                TauSource::Onset => mean_std(self.vehicles.iter().map(|v| v.onset)),
-                TauSource::Whole => mean_std(self.vehicles.iter().map(|v| v.whole)),
+                TauSource::Onset => mean_std(self.acc_onset.iter().copied()),
+                TauSource::Whole => mean_std(self.acc_whole.iter().copied()),
             },
         };
-        let n_veh = self.vehicles.len() as f64;
+        let n_veh = self.hot.len() as f64;
         let intervals = bounds
             .iter()
             .map(|(s, e)| {
@@ -1049,39 +1544,30 @@ impl Observer for OnlineMetrics {
         self.last_key = Some(key);
         let t = key as f64 / 1e6;
         self.map_ids(f);
-        let n = self.vehicles.len();
-        let mut cols = std::mem::take(&mut self.spare);
-        cols.reset(n);
-        cols.t_s = t;
-        for (pos, &i) in self.order.iter().enumerate() {
+        let finite = |x: &[f64]| x.iter().all(|v| v.is_finite());
+        if !(finite(f.speed_mps) && finite(f.accel_mps2)) {
+            let pos = (0..f.len())
+                .find(|&p| !(f.speed_mps[p].is_finite() && f.accel_mps2[p].is_finite()))
+                .unwrap_or(0);
             let (v, a) = (f.speed_mps[pos], f.accel_mps2[pos]);
-            if !(v.is_finite() && a.is_finite()) {
-                // The batch path would derive such a value from its neighbours.
-                self.fail(format!(
-                    "vehicle {} at {} s has speed {v} and acceleration {a}; only finite values are supported",
-                    f.ids[pos], f.t_s
-                ));
-                return Ok(());
-            }
-            cols.v[i] = v;
-            cols.a[i] = a;
-            cols.fuel[i] = f.fuel_l_per_h[pos];
-            if f.roles[pos] == Role::Av {
-                self.vehicles[i].av = true;
-            }
+            // The batch path would derive such a value from its neighbours.
+            self.fail(format!(
+                "vehicle {} at {} s has speed {v} and acceleration {a}; only finite values are supported",
+                f.ids[pos], f.t_s
+            ));
+            return Ok(());
         }
-        if let Some(mut prev) = self.pending.take() {
-            for col in [&mut prev.v, &mut prev.a, &mut prev.fuel] {
-                col.resize(n, f64::NAN);
-            }
-            let dt = t - prev.t_s;
-            self.process(&prev, dt, false);
+        let n = self.hot.len();
+        if self.has_pending {
+            self.cols.extend_to(n);
+            let dt = t - self.cols.t_s;
+            self.process(dt, false);
             self.last_dt_s = dt;
-            self.spare = prev;
         } else {
             self.first_t_s = t;
         }
-        self.pending = Some(cols);
+        self.take_frame(f, t);
+        self.has_pending = true;
         self.last_t_s = t;
         self.frames += 1;
         Ok(())
@@ -1137,5 +1623,47 @@ mod tests {
         assert_eq!(sums.braking(0.5), (2.0 + 0.5) / 3.0);
         assert_eq!(sums.braking(1.0), 0.0);
         assert!(sums.braking(f64::NAN) == 0.0);
+    }
+
+    #[test]
+    fn key_log_keeps_vehicles() {
+        // Vehicles far apart and wrapping back (multi-byte distances).
+        let owners = [0u32, 3, 3, 200, 70_000, 5, 4_000_000_000, 1, 0, 129, 128];
+        let mut log = KeyLog::default();
+        let mut naive = Vec::new();
+        for (k, &o) in owners.iter().cycle().take(500).enumerate() {
+            let key = ((k * 7919) % 1000) as f64 / 100.0;
+            log.push(o, key);
+            naive.push((o as usize, key));
+        }
+        let mut got = Vec::new();
+        log.for_each(|i, k| got.push((i, k)));
+        assert_eq!(got, naive);
+        assert_eq!(log.len(), naive.len());
+    }
+
+    #[test]
+    fn tracker_parts_have_the_documented_sizes() {
+        assert_eq!(std::mem::size_of::<TrackerHot>(), 72);
+        assert_eq!(std::mem::size_of::<TrackerCold>(), 168);
+        assert_eq!(std::mem::size_of::<PeakTracker>(), 240);
+    }
+
+    #[test]
+    fn inline_stack_spills_and_comes_back() {
+        let mut s: InlineStack<u32, 4> = InlineStack::default();
+        for k in 0..20 {
+            s.push(k);
+            assert_eq!(s.last(), Some(k));
+        }
+        for k in (0..20).rev() {
+            assert_eq!(s.last(), Some(k));
+            s.pop();
+        }
+        assert_eq!(s.len(), 0);
+        assert!(s.spill.is_none());
+        assert_eq!(s.last(), None);
+        s.pop();
+        assert_eq!(s.len(), 0);
     }
 }
