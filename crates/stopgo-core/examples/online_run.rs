@@ -26,7 +26,7 @@ impl Observer for Timed {
         let t = Instant::now();
         let r = self.online.observe(f);
         self.spent += t.elapsed();
-        if f.index % 50 == 0 {
+        if f.index.is_multiple_of(50) {
             self.most_held = self.most_held.max(self.online.held_values());
         }
         r
