@@ -33,9 +33,28 @@
 //!   min(height, prominence) as soon as it is known. A peak counts when its key
 //!   exceeds tau ([`crate::metrics::count_peaks`] with height and prominence
 //!   tau). Once tau is known, peaks are counted at once. Until then, the keys
-//!   above 0 are kept (tau >= 0, so others can never count), per interval with
-//!   their vehicle, and counted when tau is known (at the latest when the run
-//!   ends).
+//!   above a floor are kept, per interval with their vehicle, and counted when
+//!   tau is known (at the latest when the run ends).
+//!
+//! The floor is a lower bound on tau, so a key at or below it can never count.
+//! It is 0 while tau's range is not settled or has not begun: while a waves
+//! interval may still begin, or, without one, while an onset may still be
+//! detected (an onset's range has no lower bound before it starts). Once the
+//! range is settled and has begun (the first waves interval has begun; or, with
+//! no waves interval possible, the onset was detected; or, with the wave
+//! threshold infinite, the whole record), tau's final value is bounded below by
+//! the samples so far: for each vehicle, the mean minimises the sum of squares,
+//! so the final sum of squared deviations is at least the current one `SS`, and
+//! each remaining frame adds at most one sample to the current `n`; so its final
+//! std is at least `sqrt(SS / (n + R - 1))`, with `R` the frames not processed
+//! yet ([`RunInfo::frames`]). tau averages over at most the run's vehicles
+//! ([`RunInfo::ids`]) and vehicles with fewer than 2 samples add 0, so the mean
+//! of these bounds over all vehicles, less a relative 1e-6 for rounding, is a
+//! floor. It is refreshed every few frames, passed to the trackers (which then
+//! keep no peak that cannot exceed it), and the kept keys are pruned to it
+//! whenever they have doubled since the last pruning. A run that hands out more
+//! frames or vehicles than [`RunInfo`] announced gets no floor, or an error if a
+//! floor was used already; without [`Observer::start`], the floor stays 0.
 
 use crate::engine::RunOutcome;
 use crate::error::{Result, StopgoError};
@@ -49,6 +68,13 @@ use crate::trajectory::Role;
 const BOUND_EPS_S: f64 = 1e-9;
 /// Padding of the data's end for the last interval, as in [`crate::metrics::analyze`].
 const END_PAD_S: f64 = 1e-6;
+/// Relative margin of the floor below the bound on tau: covers the rounding of
+/// both sums over vehicles (far below 1e-6 for up to 1e9 vehicles).
+const FLOOR_MARGIN: f64 = 1e-6;
+/// Frames between refreshes of the floor.
+const FLOOR_EVERY: u64 = 8;
+/// Kept keys below which no pruning is tried.
+const PRUNE_MIN: usize = 32;
 /// Left entries a tracker keeps inline in its cold part (beyond its two hot ones).
 const COLD_LEFT: usize = 4;
 /// Open peaks a tracker keeps inline in its cold part (beyond its hot one).
@@ -503,6 +529,21 @@ fn push_column(ws: &mut Vec<Welford>, a: &[f64]) {
     }
 }
 
+/// A lower bound on the mean std of `ws` once at most `remaining` more samples
+/// reach each vehicle, over at most `vehicles` vehicles (see the module docs).
+fn std_floor(ws: &[Welford], remaining: u64, vehicles: usize) -> f64 {
+    if vehicles == 0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for w in ws {
+        if w.n >= 2 {
+            sum += (w.m2.max(0.0) / (w.n as u64 + remaining - 1) as f64).sqrt();
+        }
+    }
+    sum / vehicles as f64 * (1.0 - FLOOR_MARGIN)
+}
+
 /// Braking keys kept while tau is unknown, in the order found, each with its
 /// vehicle: 8 bytes per key and its vehicle's distance from the previous
 /// key's (wrapping), as a LEB128 varint (1 byte for most keys).
@@ -558,6 +599,44 @@ impl KeyLog {
             owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
             f(owner as usize, k);
         }
+    }
+
+    /// Keeps the keys above `floor`, in place.
+    ///
+    /// A kept key's new distance sums the distances of the dropped keys before
+    /// it and its own; its varint is no longer than theirs together (a sum of
+    /// values below 128^a, 128^b, ... is below 128^(a+b+...), and wrapping
+    /// only lowers it), so the writing never overtakes the reading.
+    fn retain_above(&mut self, floor: f64) {
+        let (mut at, mut owner) = (0, 0u32);
+        let (mut kept, mut kept_owner) = (0, 0u32);
+        let mut out = 0;
+        let mut buf = Vec::with_capacity(5);
+        for r in 0..self.keys.len() {
+            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
+            let k = self.keys[r];
+            if k > floor {
+                self.keys[kept] = k;
+                kept += 1;
+                buf.clear();
+                put_varint(&mut buf, owner.wrapping_sub(kept_owner));
+                kept_owner = owner;
+                self.owners[out..out + buf.len()].copy_from_slice(&buf);
+                out += buf.len();
+            }
+        }
+        self.keys.truncate(kept);
+        self.owners.truncate(out);
+        self.last_owner = kept_owner;
+        shrink(&mut self.keys);
+        shrink(&mut self.owners);
+    }
+}
+
+/// Gives back a vector's memory when it holds less than half its capacity.
+fn shrink<T>(v: &mut Vec<T>) {
+    if v.len() < v.capacity() / 2 {
+        v.shrink_to_fit();
     }
 }
 
@@ -629,6 +708,33 @@ impl IntervalSums {
             f64::NAN
         }
     }
+
+    /// Drops the kept keys at or below `floor` (a vehicle left without keys
+    /// adds 0 to the sum, so it is dropped too).
+    fn prune_deferred(&mut self, floor: f64) {
+        let (mut at, mut out, mut vehicles) = (0, 0, 0);
+        for d in 0..self.deferred.len() {
+            let (dist, len) = self.deferred[d];
+            let mut kept = 0u32;
+            for r in at..at + len as usize {
+                let k = self.deferred_keys[r];
+                if k > floor {
+                    self.deferred_keys[out] = k;
+                    out += 1;
+                    kept += 1;
+                }
+            }
+            at += len as usize;
+            if kept > 0 {
+                self.deferred[vehicles] = (dist, kept);
+                vehicles += 1;
+            }
+        }
+        self.deferred.truncate(vehicles);
+        self.deferred_keys.truncate(out);
+        shrink(&mut self.deferred);
+        shrink(&mut self.deferred_keys);
+    }
 }
 
 /// A labelled interval start and its sums.
@@ -668,6 +774,13 @@ impl Columns {
             c.resize(n, f64::NAN);
         }
     }
+}
+
+/// What [`RunInfo`] announced: the bounds the floor relies on.
+#[derive(Debug, Clone, Copy)]
+struct RunBounds {
+    frames: u64,
+    vehicles: usize,
 }
 
 /// The paper's metrics of a run, computed frame by frame (see the module docs).
@@ -714,7 +827,7 @@ pub struct OnlineMetrics {
     acc_whole: Vec<Welford>,
     acc_onset: Vec<Welford>,
     acc_waves: Vec<Welford>,
-    /// Keys above 0 in the open interval (tau unknown).
+    /// Keys above the floor in the open interval (tau unknown).
     keys: KeyLog,
     /// (id, panel index), sorted by id.
     index: Vec<(u32, u32)>,
@@ -746,8 +859,18 @@ pub struct OnlineMetrics {
     waves_slot: Option<usize>,
     waves_closed: bool,
     tau: Option<(f64, TauSource)>,
-    /// Peaks whose key is at or below this cannot count: tau once known, 0 before.
+    /// What the run announced (None: not announced, or exceeded).
+    bounds: Option<RunBounds>,
+    /// Frames processed.
+    processed: u64,
+    /// Peaks whose key is at or below this cannot count: tau once known, before
+    /// that a lower bound of it (0 while there is none).
     floor: f64,
+    /// A positive floor was used before tau was known.
+    floor_used: bool,
+    /// The floor at the last pruning, and the keys kept after it.
+    pruned_floor: f64,
+    kept_after_prune: usize,
     failure: Option<StopgoError>,
     finished: bool,
 }
@@ -824,7 +947,12 @@ impl OnlineMetrics {
             waves_slot: None,
             waves_closed: false,
             tau: None,
+            bounds: None,
+            processed: 0,
             floor: 0.0,
+            floor_used: false,
+            pruned_floor: 0.0,
+            kept_after_prune: 0,
             failure: None,
             finished: false,
         }
@@ -861,7 +989,8 @@ impl OnlineMetrics {
     }
 
     /// Number of braking keys kept until tau is known (part of
-    /// [`OnlineMetrics::held_values`]): what grows with the run's length.
+    /// [`OnlineMetrics::held_values`]): what grows with the run's length while
+    /// the floor is 0.
     pub fn kept_keys(&self) -> usize {
         self.keys.len()
             + self
@@ -871,6 +1000,12 @@ impl OnlineMetrics {
                 .sum::<usize>()
     }
 
+    /// The current floor on braking keys (see the module docs): tau once it is
+    /// known, before that a lower bound of it, 0 while there is none.
+    pub fn braking_floor(&self) -> f64 {
+        self.floor
+    }
+
     /// The analysis, as [`crate::study::analyze_run`] gives it for the run's
     /// trajectory (with the instantaneous series only if kept). Before the run
     /// has finished, the analysis of the frames so far.
@@ -878,8 +1013,9 @@ impl OnlineMetrics {
     /// Errs where the batch path errs (no frames, fewer than 2 vehicles,
     /// intervals out of order, an interval without samples), with the same
     /// message, and where it could not be followed exactly: a non-finite speed
-    /// or acceleration (the batch path derives those from the neighbours) or
-    /// frames that do not come after each other to the microsecond.
+    /// or acceleration (the batch path derives those from the neighbours),
+    /// frames that do not come after each other to the microsecond, or more
+    /// frames or vehicles than the run announced once the floor was in use.
     pub fn analysis(&self) -> Result<Analysis> {
         if self.finished {
             self.build_analysis()
@@ -1043,11 +1179,71 @@ impl OnlineMetrics {
         }
     }
 
+    /// Whether a frame can still have an instantaneous std above the threshold.
+    fn onset_possible(&self) -> bool {
+        self.threshold_mps < f64::INFINITY
+    }
+
+    /// A lower bound on tau from the frames so far, 0 while tau's range is not
+    /// settled or has not begun (see the module docs).
+    fn bound_floor(&self) -> f64 {
+        let Some(b) = self.bounds else { return 0.0 };
+        let acc = if self.waves_slot.is_some() {
+            &self.acc_waves
+        } else if self.slots.iter().any(|s| s.waves)
+            || (!self.own_intervals
+                && self.onset_s.is_none()
+                && self.onset_possible()
+                && is_waves_label("Waves start"))
+        {
+            // A waves interval may still begin.
+            return 0.0;
+        } else if self.onset_s.is_some() {
+            &self.acc_onset
+        } else if self.onset_possible() {
+            return 0.0;
+        } else {
+            &self.acc_whole
+        };
+        let remaining = b.frames.saturating_sub(self.processed);
+        std_floor(acc, remaining, b.vehicles.max(self.hot.len()))
+    }
+
+    /// Raises the floor to the bound on tau and prunes the kept keys when
+    /// they have doubled since the last pruning.
+    fn update_floor(&mut self) {
+        if self.tau.is_some() {
+            return;
+        }
+        let f = self.bound_floor();
+        if f > self.floor {
+            self.floor = f;
+            self.floor_used = true;
+        }
+        let kept = self.kept_keys();
+        // Pruning costs the keys kept; it comes after a quarter more were
+        // added: amortised O(1) per key.
+        let due = self.kept_after_prune.max(PRUNE_MIN) / 4 * 5;
+        if self.floor > self.pruned_floor && kept >= due {
+            let floor = self.floor;
+            self.keys.retain_above(floor);
+            for s in &mut self.slots {
+                s.sums.prune_deferred(floor);
+            }
+            self.pruned_floor = floor;
+            self.kept_after_prune = self.kept_keys();
+        }
+    }
+
     /// Adds the pending frame with its forward dt; `last`: the data ends with it.
     fn process(&mut self, dt: f64, last: bool) {
         let c = std::mem::take(&mut self.cols);
         self.process_columns(&c, dt, last);
         self.cols = c;
+        self.processed += 1;
+        if !last && self.processed.is_multiple_of(FLOOR_EVERY) {
+            self.update_floor();
+        }
     }
 
     fn process_columns(&mut self, c: &Columns, dt: f64, last: bool) {
@@ -1511,13 +1707,17 @@ fn mean_std(ws: impl Iterator<Item = Welford>) -> f64 {
 }
 
 impl Observer for OnlineMetrics {
-    fn start(&mut self, _info: &RunInfo) -> Result<()> {
+    fn start(&mut self, info: &RunInfo) -> Result<()> {
         if self.frames > 0 || self.finished {
             return Err(StopgoError::Invalid(format!(
                 "{}: online metrics watch one run; make a new OnlineMetrics",
                 self.name
             )));
         }
+        self.bounds = Some(RunBounds {
+            frames: info.frames,
+            vehicles: info.ids.len(),
+        });
         Ok(())
     }
 
@@ -1556,6 +1756,19 @@ impl Observer for OnlineMetrics {
                 f.ids[pos], f.t_s
             ));
             return Ok(());
+        }
+        if let Some(b) = self.bounds {
+            if self.frames >= b.frames || self.hot.len() > b.vehicles {
+                self.bounds = None;
+                if self.floor_used {
+                    self.fail(
+                        "more frames or vehicles than the run announced, after a floor on \
+                         braking keys was used"
+                            .into(),
+                    );
+                    return Ok(());
+                }
+            }
         }
         let n = self.hot.len();
         if self.has_pending {
@@ -1626,7 +1839,7 @@ mod tests {
     }
 
     #[test]
-    fn key_log_keeps_vehicles() {
+    fn key_log_keeps_vehicles_and_prunes_in_place() {
         // Vehicles far apart and wrapping back (multi-byte distances).
         let owners = [0u32, 3, 3, 200, 70_000, 5, 4_000_000_000, 1, 0, 129, 128];
         let mut log = KeyLog::default();
@@ -1639,6 +1852,16 @@ mod tests {
         let mut got = Vec::new();
         log.for_each(|i, k| got.push((i, k)));
         assert_eq!(got, naive);
+        for floor in [0.5, 2.0, 7.5, 9.99] {
+            log.retain_above(floor);
+            naive.retain(|&(_, k)| k > floor);
+            let mut got = Vec::new();
+            log.for_each(|i, k| got.push((i, k)));
+            assert_eq!(got, naive, "floor {floor}");
+            // Pushing after pruning continues from the last kept vehicle.
+            log.push(17, 100.0);
+            naive.push((17, 100.0));
+        }
         assert_eq!(log.len(), naive.len());
     }
 
@@ -1665,5 +1888,36 @@ mod tests {
         assert_eq!(s.last(), None);
         s.pop();
         assert_eq!(s.len(), 0);
+    }
+
+    #[test]
+    fn the_floor_bounds_tau_from_below() {
+        // Samples so far, then the rest of the range: the bound from the first
+        // part, with the rest's frame count, is below the final mean std.
+        let xs: Vec<Vec<f64>> = (0..5)
+            .map(|v| {
+                (0..60)
+                    .map(|k| ((k * (v + 3) * 7919) % 97) as f64 / 40.0 - 1.2)
+                    .collect()
+            })
+            .collect();
+        for cut in [2usize, 10, 30, 59, 60] {
+            let mut ws = [Welford::default(); 5];
+            for (w, x) in ws.iter_mut().zip(&xs) {
+                x[..cut].iter().for_each(|a| w.push(*a));
+            }
+            // One vehicle more than the ones with samples, and 10 spare frames.
+            let floor = std_floor(&ws, (60 - cut) as u64 + 10, 6);
+            let mut fin = [Welford::default(); 5];
+            for (w, x) in fin.iter_mut().zip(&xs) {
+                x.iter().for_each(|a| w.push(*a));
+            }
+            let tau = mean_std(fin.iter().copied());
+            assert!(floor <= tau && floor > 0.0, "cut {cut}: {floor} vs {tau}");
+            if cut == 60 {
+                assert!(floor > 0.5 * tau, "{floor} vs {tau}");
+            }
+        }
+        assert_eq!(std_floor(&[], 10, 0), 0.0);
     }
 }
