@@ -428,6 +428,23 @@ proptest! {
             prop_assert_eq!(late, count_peaks(&x, t, t), "tau {} from the start", t);
         }
     }
+
+    #[test]
+    fn tracker_with_any_floors_at_or_below_the_threshold(
+        x in signal(),
+        tau in 0.0f64..2.5,
+        fs in prop::collection::vec(prop_oneof![0.0f64..1.0, Just(0.0), Just(1.0)], 1..40),
+    ) {
+        // The floor at each sample: any fraction of tau, rising, falling or equal to it.
+        let mut out = Vec::new();
+        let mut t = PeakTracker::new();
+        for (i, &v) in x.iter().enumerate() {
+            t.push(v, fs[i % fs.len()] * tau, &mut |k| out.push(k));
+        }
+        t.finish(&mut |k| out.push(k));
+        let online = out.iter().filter(|&&k| k > tau).count();
+        prop_assert_eq!(online, count_peaks(&x, tau, tau));
+    }
 }
 
 #[test]
@@ -460,4 +477,209 @@ fn tracker_examples() {
     let held = t.held();
     t.push(10.0, 0.0, &mut |_| n += 1);
     assert!(t.held() <= 2, "{held} then {}", t.held());
+}
+
+// ---- the floor on braking keys ----
+
+/// A probe, told the run's size or not (then its floor stays 0, so it keeps
+/// every key above 0 until tau is known), that also records the most braking
+/// keys it kept and the highest floor it used.
+struct Floored {
+    probe: Probe,
+    told: bool,
+    most_keys: usize,
+    highest_floor: f64,
+}
+
+impl Floored {
+    fn new(name: &str, sc: &Scenario, opts: &AnalyzeOptions, told: bool) -> Floored {
+        Floored {
+            probe: Probe::new(name, sc.clone(), opts.clone()),
+            told,
+            most_keys: 0,
+            highest_floor: 0.0,
+        }
+    }
+}
+
+impl Observer for Floored {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        if self.told {
+            self.probe.start(info)?;
+        }
+        Ok(())
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.probe.observe(f)?;
+        let online = &self.probe.online;
+        self.most_keys = self.most_keys.max(online.kept_keys());
+        self.highest_floor = self.highest_floor.max(online.braking_floor());
+        Ok(())
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        self.probe.finish(o)
+    }
+}
+
+fn no_onset() -> AnalyzeOptions {
+    AnalyzeOptions {
+        wave_threshold_mps: f64::INFINITY,
+        ..AnalyzeOptions::default()
+    }
+}
+
+/// The ring-large setup (one FollowerStopper AV in 22, its own "Controlled"
+/// interval) with `n` vehicles at the same density, for `duration_s`.
+fn ring_large(n: usize, duration_s: f64) -> Scenario {
+    let mut sc = Scenario::built_in("ring-large").unwrap();
+    let density = sc.vehicles.count as f64 / sc.road.length_m();
+    sc.vehicles.count = n;
+    sc.road = stopgo_core::road::Road::Ring {
+        length_m: n as f64 / density,
+    };
+    sc.duration_s = duration_s;
+    sc
+}
+
+/// Runs `sc` once with a recorder, a probe told the run's size (with a floor)
+/// and one not told (without), both with `opts`; checks both against the batch
+/// path. Returns both probes and the batch analysis.
+fn check_floor(sc: &Scenario, opts: AnalyzeOptions) -> (Floored, Floored, Analysis) {
+    let mut floored = Floored::new("with the floor", sc, &opts, true);
+    let mut unbounded = Floored::new("without the floor", sc, &opts, false);
+    let mut rec = TrajectoryRecorder::new();
+    Sim::new(sc)
+        .unwrap()
+        .run(&mut [&mut rec, &mut floored, &mut unbounded], &mut |_| {})
+        .unwrap();
+    let tr = rec.into_trajectory();
+    let batch = analyze_run(sc, &tr, &opts).unwrap();
+    let prep = prepare(
+        &tr,
+        &sc.name,
+        Some(sc.road.length_m()),
+        None,
+        Intervals::Scenario(sc),
+        &opts,
+    )
+    .unwrap();
+    for p in [&floored, &unbounded] {
+        let ctx = format!("{} / {}", sc.name, p.probe.name);
+        assert_same_analysis(&ctx, &p.probe.online.analysis().unwrap(), &batch);
+        assert_same_summary(&ctx, &p.probe.online.summary(), &prep.summary);
+        eprintln!(
+            "{ctx}: {} frames, at most {} values held, {} of them braking keys; highest floor {} (tau {})",
+            p.probe.online.frames(),
+            p.probe.most_held,
+            p.most_keys,
+            p.highest_floor,
+            batch.tau_mps2
+        );
+    }
+    (floored, unbounded, batch)
+}
+
+#[test]
+fn tau_from_the_whole_record_with_a_floor_matches_the_batch_path() {
+    // ring-human-22 for 120 s and the ring-large setup at 2,200 vehicles for
+    // 60 s, with no onset possible: tau comes from the whole record, whose
+    // bound is a floor from the start.
+    let mut human = Scenario::built_in("ring-human-22").unwrap();
+    human.duration_s = 120.0;
+    // The share of keys left: on the 22-car ring most keys kept are peaks that
+    // count in the end (tau is high there), and no floor can drop those.
+    for (sc, share) in [(human, 0.1), (ring_large(2200, 60.0), 0.05)] {
+        let (with, without, batch) = check_floor(&sc, no_onset());
+        let name = &sc.name;
+        assert_eq!(batch.tau_interval.0, "whole record", "{name}");
+        let tau = batch.tau_mps2;
+        assert!(
+            with.highest_floor > 0.5 * tau && with.highest_floor <= tau,
+            "{name}: floor {}, tau {tau}",
+            with.highest_floor
+        );
+        assert_eq!(without.highest_floor, 0.0);
+        assert!(
+            batch.intervals[0].braking_events_per_veh_km > 0.0,
+            "{name}: some braking is counted"
+        );
+        // The keys kept shrink to a few per cent; what is left of the values
+        // held is mostly the trackers' stacks, a few per vehicle.
+        let (keys, keys_without) = (with.most_keys, without.most_keys);
+        assert!(
+            (keys as f64) < share * keys_without as f64,
+            "{name}: {keys} keys kept with the floor, {keys_without} without"
+        );
+        let (held, held_without) = (with.probe.most_held, without.probe.most_held);
+        assert!(
+            held < keys + 6 * with.probe.online.summary().vehicles && held < held_without / 5,
+            "{name}: {held} values held with the floor, {held_without} without"
+        );
+    }
+}
+
+#[test]
+fn the_floor_waits_while_an_onset_may_come() {
+    // With the paper's threshold an onset may be detected any time, and an
+    // onset's range has no lower bound before it starts: no floor until then.
+    let sc = ring_large(2200, 30.0);
+    let (with, without, batch) = check_floor(&sc, AnalyzeOptions::default());
+    assert_eq!(batch.onset_s, None);
+    assert_eq!(batch.tau_interval.0, "whole record");
+    assert_eq!(with.highest_floor, 0.0);
+    assert_eq!(with.most_keys, without.most_keys);
+}
+
+/// Hands the online metrics a RunInfo announcing fewer frames than the run has.
+struct Understated(OnlineMetrics);
+
+impl Observer for Understated {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        let mut info = info.clone();
+        info.frames /= 2;
+        self.0.start(&info)
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.0.observe(f)
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        self.0.finish(o)
+    }
+}
+
+#[test]
+fn more_frames_than_announced_end_the_floor() {
+    // A floor was in use when the frames ran over: the result could be off, so it is an error.
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 60.0;
+    let mut floored = Understated(OnlineMetrics::new(&sc, &no_onset()));
+    Sim::new(&sc)
+        .unwrap()
+        .run(&mut [&mut floored], &mut |_| {})
+        .unwrap();
+    let err = floored.0.analysis().unwrap_err().to_string();
+    assert!(
+        err.contains("more frames or vehicles than the run announced"),
+        "{err}"
+    );
+    // No floor yet (an onset may still come): the floor just stays 0.
+    let sc = ring_large(220, 30.0);
+    let opts = AnalyzeOptions::default();
+    let mut waiting = Understated(OnlineMetrics::new(&sc, &opts));
+    let mut rec = TrajectoryRecorder::new();
+    Sim::new(&sc)
+        .unwrap()
+        .run(&mut [&mut rec, &mut waiting], &mut |_| {})
+        .unwrap();
+    let tr = rec.into_trajectory();
+    let mut batch = analyze_run(&sc, &tr, &opts).unwrap();
+    batch.inst_mean_mps.clear();
+    batch.inst_std_mps.clear();
+    assert_eq!(batch.tau_interval.0, "whole record");
+    assert_close(
+        "floor at the end",
+        waiting.0.braking_floor(),
+        batch.tau_mps2,
+    );
+    assert_same_analysis("understated", &waiting.0.analysis().unwrap(), &batch);
 }
