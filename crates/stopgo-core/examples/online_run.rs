@@ -16,6 +16,7 @@ struct Timed {
     online: OnlineMetrics,
     spent: Duration,
     most_held: usize,
+    most_keys: usize,
 }
 
 impl Observer for Timed {
@@ -28,6 +29,7 @@ impl Observer for Timed {
         self.spent += t.elapsed();
         if f.index.is_multiple_of(50) {
             self.most_held = self.most_held.max(self.online.held_values());
+            self.most_keys = self.most_keys.max(self.online.kept_keys());
         }
         r
     }
@@ -66,6 +68,7 @@ fn main() {
         online: OnlineMetrics::new(&sc, &opts),
         spent: Duration::ZERO,
         most_held: 0,
+        most_keys: 0,
     };
     sim.run(&mut [&mut timed], &mut |_| {}).unwrap();
     let s = t.elapsed().as_secs_f64();
@@ -75,13 +78,14 @@ fn main() {
     let vehicle_frames = sc.vehicles.count as f64 * online.frames() as f64;
     println!(
         "{name}: {} vehicles, {} s in {s:.2} s, of which {spent:.2} s in the metrics \
-         ({:.1} ns per vehicle-frame); held values {} at the end, {} at most (every 50 frames); \
-         tau {:.3} from {:?}",
+         ({:.1} ns per vehicle-frame); held values {} at the end, {} at most, {} braking keys \
+         at most (every 50 frames); tau {:.3} from {:?}",
         sc.vehicles.count,
         sc.duration_s,
         spent / vehicle_frames * 1e9,
         online.held_values(),
         timed.most_held,
+        timed.most_keys,
         a.tau_mps2,
         a.tau_interval
     );
