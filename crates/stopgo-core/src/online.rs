@@ -39,10 +39,12 @@
 //! The floor is a lower bound on tau, so a key at or below it can never count.
 //! It is 0 while tau's range is not settled or has not begun: while a waves
 //! interval may still begin, or, without one, while an onset may still be
-//! detected (an onset's range has no lower bound before it starts). Once the
-//! range is settled and has begun (the first waves interval has begun; or, with
-//! no waves interval possible, the onset was detected; or, with the wave
-//! threshold infinite, the whole record), tau's final value is bounded below by
+//! detected (tau would then come from the onset on, and nothing before the
+//! onset bounds it; so a run with its own intervals, none labelled waves, and
+//! no onset keeps every key above 0 to its end). Once the range is settled
+//! and has begun (the first waves interval has begun; or, with no waves
+//! interval possible, the onset was detected; or, with the wave threshold
+//! infinite, the whole record), tau's final value is bounded below by
 //! the samples so far: for each vehicle, the mean minimises the sum of squares,
 //! so the final sum of squared deviations is at least the current one `SS`, and
 //! each remaining frame adds at most one sample to the current `n`; so its final
@@ -52,9 +54,10 @@
 //! of these bounds over all vehicles, less a relative 1e-6 for rounding, is a
 //! floor. It is refreshed every few frames, passed to the trackers (which then
 //! keep no peak that cannot exceed it), and the kept keys are pruned to it
-//! whenever they have doubled since the last pruning. A run that hands out more
-//! frames or vehicles than [`RunInfo`] announced gets no floor, or an error if a
-//! floor was used already; without [`Observer::start`], the floor stays 0.
+//! whenever they have grown by a quarter since the last pruning (amortised
+//! O(1) per key). A run that hands out more frames or vehicles than
+//! [`RunInfo`] announced gets no floor, or an error if a floor was used
+//! already; without [`Observer::start`], the floor stays 0.
 
 use crate::engine::RunOutcome;
 use crate::error::{Result, StopgoError};
@@ -1210,7 +1213,7 @@ impl OnlineMetrics {
     }
 
     /// Raises the floor to the bound on tau and prunes the kept keys when
-    /// they have doubled since the last pruning.
+    /// they have grown by a quarter since the last pruning.
     fn update_floor(&mut self) {
         if self.tau.is_some() {
             return;
