@@ -1,5 +1,7 @@
 //! Memory grows with vehicles, not with vehicles × samples: a 200,000-vehicle, 60 s run
 //! (12 million vehicle-samples at 10 Hz) stays under 300 MB of peak resident memory.
+//! The run follows the paper's protocol on `ring-large`'s road: humans drive, the
+//! "Waves start" interval fixes the braking threshold's source, and the AVs engage at 30 s.
 //! This file holds one test only, so the child's peak is the only one the process sees.
 
 mod common;
@@ -21,7 +23,16 @@ fn a_200k_vehicle_minute_stays_under_300_mb() {
         .replace("count = 1000000", "count = 200000")
         .replace("length_m = 11818181.8", "length_m = 2363636.36")
         .replace("duration_s = 600.0", "duration_s = 60.0")
-        .replace("name = \"ring-large\"", "name = \"ring-200k\"");
+        .replace("name = \"ring-large\"", "name = \"ring-200k\"")
+        .replace(
+            "[[intervals]]\nlabel = \"Controlled\"\nstart_s = 0.0\n",
+            "[[intervals]]\nlabel = \"Exp. start\"\nstart_s = 0.0\n\n[[intervals]]\nlabel = \"Waves start\"\nstart_s = 10.0\n\n[[intervals]]\nlabel = \"Autonomy 7.00m/s\"\nstart_s = 30.0\n",
+        )
+        .replace("[[events]]\nt_s = 0.0\n", "[[events]]\nt_s = 30.0\n");
+    assert!(
+        text.contains("label = \"Waves start\"") && text.contains("t_s = 30.0"),
+        "{text}"
+    );
     assert!(
         text.contains("count = 200000") && text.contains("duration_s = 60.0"),
         "{text}"
