@@ -174,12 +174,13 @@ fn an_observer_joining_mid_run_gets_the_frames_from_then_on() {
         sim.step(&mut []).unwrap(); // 0.5 s unwatched
     }
     let mut seen: Vec<(u64, f64, f64)> = Vec::new();
-    let mut obs = FnObserver(|f: &Frame| {
-        seen.push((f.index, f.t_s, f.distance_m[0]));
-        Ok(())
-    });
-    sim.step(&mut [&mut obs]).unwrap();
-    drop(obs);
+    {
+        let mut obs = FnObserver(|f: &Frame| {
+            seen.push((f.index, f.t_s, f.distance_m[0]));
+            Ok(())
+        });
+        sim.step(&mut [&mut obs]).unwrap();
+    }
     // The step from 0.50 to 0.55 s holds the ticks at 15/30 and 16/30 s, nothing older.
     assert_eq!(seen.iter().map(|s| s.0).collect::<Vec<_>>(), vec![15, 16]);
     assert!((seen[0].1 - 0.5).abs() < 1e-12);
