@@ -369,6 +369,8 @@ pub struct AnalyzeOptions {
     pub end_s: Option<f64>,
     /// Fuel averaging.
     pub fuel: FuelAveraging,
+    /// Where the braking threshold tau comes from when no interval is labelled as waves.
+    pub tau_from: TauFrom,
 }
 
 impl Default for AnalyzeOptions {
@@ -377,8 +379,23 @@ impl Default for AnalyzeOptions {
             wave_threshold_mps: WAVE_THRESHOLD_MPS,
             end_s: None,
             fuel: FuelAveraging::default(),
+            tau_from: TauFrom::default(),
         }
     }
+}
+
+/// Where the braking threshold tau comes from (appendix: the waves interval).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TauFrom {
+    /// The interval labelled as waves; without one, the detected onset to the next start;
+    /// without an onset, the whole record (the default).
+    #[default]
+    WavesOrOnset,
+    /// The interval labelled as waves; without one, the whole record (never the onset). A
+    /// run that states this up front lets the online metrics bound tau from the start and
+    /// keep few braking peaks (docs/metrics.md).
+    WavesOrWholeRecord,
 }
 
 /// Whether a label names the uncontrolled waves interval.
@@ -428,6 +445,7 @@ pub fn analyze(p: &Panel, starts: &[IntervalStart], opts: &AnalyzeOptions) -> Re
         .find(|(l, _, _)| is_waves_label(l))
         .cloned()
         .or_else(|| {
+            let onset = onset.filter(|_| opts.tau_from == TauFrom::WavesOrOnset);
             onset.map(|o| {
                 let next = starts
                     .iter()

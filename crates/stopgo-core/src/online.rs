@@ -806,6 +806,8 @@ pub struct OnlineMetrics {
     name: String,
     ring_length_m: f64,
     threshold_mps: f64,
+    /// Whether tau may come from the onset's range (else the whole record).
+    tau_from_onset: bool,
     end_s: Option<f64>,
     fuel: FuelAveraging,
     keep_series: bool,
@@ -885,6 +887,7 @@ impl OnlineMetrics {
     /// in [`crate::metrics::analyze`]. The instantaneous series are not kept
     /// (see [`OnlineMetrics::keep_instantaneous`]).
     pub fn new(sc: &Scenario, opts: &AnalyzeOptions) -> Self {
+        let opts = &sc.analyze_options(opts);
         let own_intervals = !sc.intervals.is_empty();
         let mut starts: Vec<(String, f64)> = Vec::new();
         let mut first_event_s = f64::INFINITY;
@@ -911,6 +914,7 @@ impl OnlineMetrics {
             name: sc.name.clone(),
             ring_length_m: sc.road.length_m(),
             threshold_mps: opts.wave_threshold_mps,
+            tau_from_onset: opts.tau_from == crate::metrics::TauFrom::WavesOrOnset,
             end_s: opts.end_s,
             fuel: opts.fuel,
             keep_series: false,
@@ -1201,9 +1205,9 @@ impl OnlineMetrics {
         {
             // A waves interval may still begin.
             return 0.0;
-        } else if self.onset_s.is_some() {
+        } else if self.onset_s.is_some() && self.tau_from_onset {
             &self.acc_onset
-        } else if self.onset_possible() {
+        } else if self.onset_possible() && self.tau_from_onset {
             return 0.0;
         } else {
             &self.acc_whole
@@ -1428,6 +1432,7 @@ impl OnlineMetrics {
                 TauSource::Waves(id),
             )
         } else if self.waves_slot.is_none()
+            && self.tau_from_onset
             && self.onset_closed
             && !self
                 .slots
@@ -1575,7 +1580,7 @@ impl OnlineMetrics {
         let end = self.end_s.unwrap_or(self.last_t_s + END_PAD_S);
         match bounds.iter().find(|(s, _)| s.waves) {
             Some((s, e)) => (TauSource::Waves(s.id), (s.label.clone(), s.start_s, *e)),
-            None => match self.onset_s {
+            None => match self.onset_s.filter(|_| self.tau_from_onset) {
                 Some(o) => {
                     let next = bounds
                         .iter()

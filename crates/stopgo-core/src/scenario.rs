@@ -498,6 +498,10 @@ pub struct Scenario {
     /// What a collision does.
     #[serde(default)]
     pub on_collision: CollisionPolicy,
+    /// Where the braking threshold tau comes from when no interval is labelled as waves
+    /// (`waves-or-onset`, the paper's rule, or `waves-or-whole-record`).
+    #[serde(default)]
+    pub braking_tau_from: crate::metrics::TauFrom,
     /// The paper experiment this reproduces ("A", "B", "C"), for reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paper_experiment: Option<String>,
@@ -716,6 +720,17 @@ impl Scenario {
             )));
         }
         Ok(whole as u64)
+    }
+
+    /// `opts` with this scenario's choice of where tau comes from.
+    pub fn analyze_options(
+        &self,
+        opts: &crate::metrics::AnalyzeOptions,
+    ) -> crate::metrics::AnalyzeOptions {
+        crate::metrics::AnalyzeOptions {
+            tau_from: self.braking_tau_from,
+            ..opts.clone()
+        }
     }
 
     /// Number of steps of the whole run.

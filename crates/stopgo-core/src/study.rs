@@ -154,7 +154,7 @@ fn all_run_interval_starts(
 pub fn analyze_run(sc: &Scenario, tr: &Trajectory, opts: &AnalyzeOptions) -> Result<Analysis> {
     let panel = Panel::from_trajectory(tr, &sc.name, Some(sc.road.length_m()))?;
     let starts = run_interval_starts(sc, &panel, opts);
-    analyze(&panel, &starts, opts)
+    analyze(&panel, &starts, &sc.analyze_options(opts))
 }
 
 /// A trajectory made ready for metrics, tables and figures.
@@ -200,7 +200,11 @@ pub fn prepare(
         Intervals::Scenario(sc) => run_interval_starts(sc, &panel, opts),
         Intervals::Detected => scenario_interval_starts(&[], summary.onset_s),
     };
-    let analysis = analyze(&panel, &starts, opts)
+    let opts = match intervals {
+        Intervals::Scenario(sc) => sc.analyze_options(opts),
+        _ => opts.clone(),
+    };
+    let analysis = analyze(&panel, &starts, &opts)
         .map_err(|e| crate::StopgoError::Invalid(format!("{source}: {e}")))?;
     Ok(Prepared {
         panel,

@@ -624,12 +624,42 @@ fn tau_from_the_whole_record_with_a_floor_matches_the_batch_path() {
 fn the_floor_waits_while_an_onset_may_come() {
     // With the paper's threshold an onset may be detected any time, and an
     // onset's range has no lower bound before it starts: no floor until then.
-    let sc = ring_large(2200, 30.0);
+    let mut sc = ring_large(2200, 30.0);
+    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrOnset;
     let (with, without, batch) = check_floor(&sc, AnalyzeOptions::default());
     assert_eq!(batch.onset_s, None);
     assert_eq!(batch.tau_interval.0, "whole record");
     assert_eq!(with.highest_floor, 0.0);
     assert_eq!(with.most_keys, without.most_keys);
+}
+
+#[test]
+fn a_scenario_that_takes_tau_from_the_whole_record_gets_the_floor_from_the_start() {
+    // ring-large states `braking_tau_from = "waves-or-whole-record"`: with the paper's
+    // threshold (an onset could still be detected) the floor rises all the same, and the
+    // online result equals the batch path's, which takes tau from the whole record too.
+    let sc = ring_large(2200, 60.0);
+    assert_eq!(
+        sc.braking_tau_from,
+        stopgo_core::metrics::TauFrom::WavesOrWholeRecord
+    );
+    let (with, without, batch) = check_floor(&sc, AnalyzeOptions::default());
+    assert_eq!(batch.tau_interval.0, "whole record");
+    assert!(with.highest_floor > 0.5 * batch.tau_mps2);
+    assert!((with.most_keys as f64) < 0.05 * without.most_keys as f64);
+    // With the paper's rule and an onset, tau would come from the onset: here it does not.
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.duration_s = 120.0;
+    sc.intervals = vec![stopgo_core::scenario::IntervalSpec {
+        label: "All".into(),
+        start_s: 0.0,
+    }];
+    let paper = check_floor(&sc, AnalyzeOptions::default()).2;
+    assert_eq!(paper.tau_interval.0, "onset");
+    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrWholeRecord;
+    let whole = check_floor(&sc, AnalyzeOptions::default()).2;
+    assert_eq!(whole.tau_interval.0, "whole record");
+    assert_ne!(paper.tau_mps2, whole.tau_mps2);
 }
 
 /// Hands the online metrics a RunInfo announcing fewer frames than the run has.
@@ -665,7 +695,8 @@ fn more_frames_than_announced_end_the_floor() {
         "{err}"
     );
     // No floor yet (an onset may still come): the floor just stays 0.
-    let sc = ring_large(220, 30.0);
+    let mut sc = ring_large(220, 30.0);
+    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrOnset;
     let opts = AnalyzeOptions::default();
     let mut waiting = Understated(OnlineMetrics::new(&sc, &opts));
     let mut rec = TrajectoryRecorder::new();

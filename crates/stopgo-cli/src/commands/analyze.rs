@@ -42,6 +42,7 @@ pub fn run(a: Args) -> Result<()> {
         wave_threshold_mps: a.wave_threshold_mps,
         end_s: a.end_s,
         fuel: a.fuel_averaging,
+        ..AnalyzeOptions::default()
     };
     let ctx = TrajectoryContext {
         ring_length_m: a.ring_length_m,
