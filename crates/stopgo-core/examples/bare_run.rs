@@ -16,11 +16,7 @@ fn main() {
         sc.duration_s = d;
     }
     if let Some(n) = args.get(2).and_then(|d| d.parse::<usize>().ok()) {
-        let density = sc.vehicles.count as f64 / sc.road.length_m();
-        sc.vehicles.count = n;
-        sc.road = stopgo_core::road::Road::Ring {
-            length_m: n as f64 / density,
-        };
+        sc.set_vehicles_at_density(n);
     }
     let t = Instant::now();
     let mut sim = Sim::new(&sc).unwrap();

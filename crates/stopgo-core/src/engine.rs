@@ -267,6 +267,8 @@ struct CollisionLog {
 /// Output ticks and the scratch buffers frames are built in.
 struct Output {
     hz: f64,
+    /// Frames of the whole run ([`Scenario::total_frames`]).
+    frames: u64,
     next_tick: u64,
     fuel: Option<Vec<Box<dyn FuelModel>>>,
     controller_names: Vec<&'static str>,
@@ -477,6 +479,7 @@ impl Sim {
             },
             output: Output {
                 hz: sc.output_hz,
+                frames: sc.total_frames(),
                 next_tick: 0,
                 fuel,
                 controller_names: vec!["human"],
@@ -616,7 +619,7 @@ impl Sim {
 
     /// Number of output frames of the whole run.
     pub fn frames(&self) -> u64 {
-        (self.duration_s() * self.output.hz + 1e-9).floor() as u64 + 1
+        self.output.frames
     }
 
     /// Sets the command of an AV under the `external` controller (m/s).

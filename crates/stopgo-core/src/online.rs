@@ -253,6 +253,19 @@ struct Tracker<'a> {
     cold: &'a mut TrackerCold,
 }
 
+/// Hands out the key of open peak `p`, closed with `below` the lowest point on its right
+/// (a higher sample or the end came); returns the lowest point to the right of the
+/// peak below it on the stack.
+#[inline]
+fn emit_closed(p: OpenPeak, below: f64, key: &mut impl FnMut(f64)) -> f64 {
+    let below = lesser(below, p.seg);
+    key(lesser(
+        p.h,
+        p.h - if p.left > below { p.left } else { below },
+    ));
+    lesser(below, p.h)
+}
+
 /// The smaller of two numbers that are not NaN (`f64::min` without the NaN checks).
 #[inline(always)]
 fn lesser(a: f64, b: f64) -> f64 {
@@ -398,12 +411,7 @@ impl Tracker<'_> {
                 break;
             }
             self.open_pop();
-            below = lesser(below, p.seg);
-            key(lesser(
-                p.h,
-                p.h - if p.left > below { p.left } else { below },
-            ));
-            below = lesser(below, p.h);
+            below = emit_closed(p, below, key);
         }
         // Peaks whose right side has reached their left base: fixed.
         while let Some(p) = self.open_last() {
@@ -428,12 +436,7 @@ impl Tracker<'_> {
         let mut below = f64::INFINITY;
         while let Some(p) = self.open_last() {
             self.open_pop();
-            below = lesser(below, p.seg);
-            key(lesser(
-                p.h,
-                p.h - if p.left > below { p.left } else { below },
-            ));
-            below = lesser(below, p.h);
+            below = emit_closed(p, below, key);
         }
         *self.hot = TrackerHot::default();
         self.cold.left.clear();

@@ -733,6 +733,21 @@ impl Scenario {
         }
     }
 
+    /// The same ring at the same density with `n` vehicles (the road scaled to fit).
+    pub fn set_vehicles_at_density(&mut self, n: usize) {
+        let density = self.vehicles.count as f64 / self.road.length_m();
+        self.vehicles.count = n;
+        self.road = crate::road::Road::Ring {
+            length_m: n as f64 / density,
+        };
+    }
+
+    /// Number of output frames of the whole run (both ends included).
+    pub fn total_frames(&self) -> u64 {
+        let duration_s = self.total_steps() as f64 * self.step_s;
+        (duration_s * self.output_hz + 1e-9).floor() as u64 + 1
+    }
+
     /// Number of steps of the whole run.
     pub fn total_steps(&self) -> u64 {
         (self.duration_s / self.step_s).round().max(1.0) as u64

@@ -27,7 +27,7 @@ pub const MAX_IN_MEMORY_ROWS: f64 = 2e7;
 /// Refuses, before it starts, a run whose whole trajectory would not fit in memory
 /// (report folders, figures and the viewer keep it); `what` names the request.
 pub fn check_in_memory(sc: &Scenario, what: &str) -> Result<()> {
-    let frames = (sc.duration_s * sc.output_hz).floor() + 1.0;
+    let frames = sc.total_frames() as f64;
     let rows = frames * sc.vehicles.count as f64;
     if rows > MAX_IN_MEMORY_ROWS {
         return Err(crate::StopgoError::Invalid(format!(
@@ -51,20 +51,6 @@ pub fn simulate(sc: &Scenario, progress: &mut dyn FnMut(f64)) -> Result<SimRun> 
     })
 }
 
-/// Runs a scenario to the end and analyses it as it goes, keeping no trajectory:
-/// the analysis and summary [`analyze_run`] and [`Summary::of`] give for the
-/// run's trajectory (see [`crate::online`]), without the instantaneous series.
-/// `extra_observers` watch the same run.
-pub fn simulate_metrics(
-    sc: &Scenario,
-    opts: &AnalyzeOptions,
-    extra_observers: &mut [&mut dyn Observer],
-    progress: &mut dyn FnMut(f64),
-) -> Result<(Analysis, Summary, RunOutcome)> {
-    let r = simulate_online(sc, opts, extra_observers, false, progress)?;
-    Ok((r.analysis, r.summary, r.outcome))
-}
-
 /// A run analysed as it went (see [`simulate_online`]).
 #[derive(Debug, Clone)]
 pub struct OnlineRun {
@@ -79,8 +65,10 @@ pub struct OnlineRun {
 }
 
 /// Runs a scenario with the online metrics and `extra_observers` (file writers,
-/// a recorder, callbacks) watching, optionally timing each engine stage.
-/// Memory grows with the vehicles, not with the run's length.
+/// a recorder, callbacks) watching, optionally timing each engine stage: the
+/// analysis and summary [`analyze_run`] and [`Summary::of`] give for the run's
+/// trajectory (see [`crate::online`]), without the instantaneous series, keeping
+/// no trajectory.
 pub fn simulate_online(
     sc: &Scenario,
     opts: &AnalyzeOptions,
@@ -293,7 +281,9 @@ pub struct SeedResult {
 pub fn run_seed(sc: &Scenario, seed: u64, opts: &AnalyzeOptions) -> Result<SeedResult> {
     let mut sc = sc.clone();
     sc.seed = seed;
-    let (analysis, _, outcome) = simulate_metrics(&sc, opts, &mut [], &mut |_| {})?;
+    let OnlineRun {
+        analysis, outcome, ..
+    } = simulate_online(&sc, opts, &mut [], false, &mut |_| {})?;
     Ok(SeedResult {
         seed,
         analysis,

@@ -7,7 +7,7 @@ use stopgo_core::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging}
 use stopgo_core::observer::{Frame, Observer, RunInfo, TrajectoryRecorder};
 use stopgo_core::online::{OnlineMetrics, PeakTracker};
 use stopgo_core::scenario::IntervalSpec;
-use stopgo_core::study::{analyze_run, prepare, simulate_metrics, Intervals, Summary};
+use stopgo_core::study::{analyze_run, prepare, simulate_online, Intervals, Summary};
 use stopgo_core::{RunOutcome, Scenario, Sim};
 
 fn close(a: f64, b: f64) -> bool {
@@ -327,19 +327,20 @@ fn given_intervals_events_cut_short_and_end_times_match_the_batch_path() {
 }
 
 #[test]
-fn simulate_metrics_gives_the_online_analysis_and_feeds_extra_observers() {
+fn simulate_online_gives_the_online_analysis_and_feeds_extra_observers() {
     let mut sc = Scenario::built_in("ring-human-22").unwrap();
     sc.duration_s = 120.0;
     let opts = AnalyzeOptions::default();
     let mut rec = TrajectoryRecorder::new();
-    let (a, s, outcome) = simulate_metrics(&sc, &opts, &mut [&mut rec], &mut |_| {}).unwrap();
+    let r = simulate_online(&sc, &opts, &mut [&mut rec], false, &mut |_| {}).unwrap();
+    let (a, s, outcome) = (r.analysis, r.summary, r.outcome);
     assert!(outcome.steps > 0);
     let tr = rec.into_trajectory();
     let mut b = analyze_run(&sc, &tr, &opts).unwrap();
     assert!(a.inst_std_mps.is_empty(), "series are off by default");
     b.inst_mean_mps.clear();
     b.inst_std_mps.clear();
-    assert_same_analysis("simulate_metrics", &a, &b);
+    assert_same_analysis("simulate_online", &a, &b);
     let prep = prepare(
         &tr,
         &sc.name,
@@ -349,7 +350,7 @@ fn simulate_metrics_gives_the_online_analysis_and_feeds_extra_observers() {
         &opts,
     )
     .unwrap();
-    assert_same_summary("simulate_metrics", &s, &prep.summary);
+    assert_same_summary("simulate_online", &s, &prep.summary);
 }
 
 #[test]
@@ -534,11 +535,7 @@ fn no_onset() -> AnalyzeOptions {
 /// interval) with `n` vehicles at the same density, for `duration_s`.
 fn ring_large(n: usize, duration_s: f64) -> Scenario {
     let mut sc = Scenario::built_in("ring-large").unwrap();
-    let density = sc.vehicles.count as f64 / sc.road.length_m();
-    sc.vehicles.count = n;
-    sc.road = stopgo_core::road::Road::Ring {
-        length_m: n as f64 / density,
-    };
+    sc.set_vehicles_at_density(n);
     sc.duration_s = duration_s;
     sc
 }
