@@ -6,7 +6,7 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
-use commands::{analyze, control, plot, report, run, scenario, study, view};
+use commands::{analyze, control, plot, report, run, scenario, study, sweep, view};
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +27,8 @@ enum Command {
     Report(report::Args),
     /// Run a scenario over many seeds in parallel; print the interval table as mean ± sd.
     Study(study::Args),
+    /// Run a parameter sweep (grid × seeds) on every core or one shard of it; merge shards.
+    Sweep(sweep::Args),
     /// Draw the paper's figures (PNG and SVG) from a trajectory file.
     Plot(plot::Args),
     /// Write a self-contained HTML page that animates the ring seen from above.
@@ -48,6 +50,7 @@ fn main() {
         Command::Run(a) => run::run(a),
         Command::Report(a) => report::run(a),
         Command::Study(a) => study::run(a),
+        Command::Sweep(a) => sweep::run(a),
         Command::Plot(a) => plot::run(a),
         Command::View(a) => view::run(a),
         Command::Scenario(a) => scenario::run(a),

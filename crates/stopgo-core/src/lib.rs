@@ -21,6 +21,7 @@ pub mod scenario;
 pub mod sensing;
 pub mod stability;
 pub mod study;
+pub mod sweep;
 pub mod trajectory;
 
 pub use engine::{RunOutcome, Sim};

@@ -23,6 +23,7 @@ mod csv_format;
 mod parquet_format;
 pub mod replay_csv;
 mod stream;
+pub mod sweep;
 
 pub use stream::{TrajectoryWriter, ROW_GROUP_ROWS};
 

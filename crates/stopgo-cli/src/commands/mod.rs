@@ -9,6 +9,7 @@ pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod study;
+pub mod sweep;
 pub mod view;
 
 use anyhow::{anyhow, bail, Result};

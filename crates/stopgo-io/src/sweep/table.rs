@@ -1,0 +1,493 @@
+//! A sweep's rows in tidy long form, one per run and interval, as CSV or Parquet.
+
+use crate::{format_of, write_atomically, Format, IoError, Result};
+use arrow_array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt64Array,
+};
+use arrow_schema::{DataType, Field, Schema};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::Compression;
+use parquet::file::properties::WriterProperties;
+use std::path::Path;
+use std::sync::Arc;
+use stopgo_core::sweep::{Param, ParamKind, ParamValue, RunResult, Sweep};
+
+/// The metric columns after the parameters and the interval label, in order.
+pub const METRIC_COLUMNS: [&str; 9] = [
+    "start_s",
+    "end_s",
+    "mean_velocity_mps",
+    "velocity_std_mps",
+    "fuel_l_per_100km",
+    "braking_events_per_veh_km",
+    "throughput_veh_per_h",
+    "onset_s",
+    "collisions",
+];
+
+/// One row: one interval of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepRow {
+    /// Run number in the sweep.
+    pub run: u64,
+    /// Its seed.
+    pub seed: u64,
+    /// The swept parameters' values, in column order.
+    pub params: Vec<ParamValue>,
+    /// Interval label.
+    pub interval: String,
+    /// The interval's metrics, in the order of [`METRIC_COLUMNS`] up to `onset_s`
+    /// (NaN where there is none; the wave onset is the run's).
+    pub metrics: [f64; 8],
+    /// Collisions in the run.
+    pub collisions: u64,
+}
+
+/// A sweep's rows with their parameter columns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepTable {
+    /// The swept parameters (column names and types).
+    pub params: Vec<Param>,
+    /// The rows, in run order.
+    pub rows: Vec<SweepRow>,
+}
+
+impl SweepTable {
+    /// The rows of `results` (in run order) of `sweep`.
+    pub fn of(sweep: &Sweep, results: &[&RunResult]) -> SweepTable {
+        let mut rows = Vec::new();
+        for r in results {
+            let (point, _) = sweep.point_and_seed(r.run);
+            let cells = sweep.cells(point);
+            for m in &r.intervals {
+                rows.push(SweepRow {
+                    run: r.run,
+                    seed: r.seed,
+                    params: cells.clone(),
+                    interval: m.label.clone(),
+                    metrics: [
+                        m.start_s,
+                        m.end_s,
+                        m.mean_velocity_mps,
+                        m.velocity_std_mps,
+                        m.fuel_l_per_100km,
+                        m.braking_events_per_veh_km,
+                        m.throughput_veh_per_h,
+                        r.onset_s.unwrap_or(f64::NAN),
+                    ],
+                    collisions: r.collisions,
+                });
+            }
+        }
+        SweepTable {
+            params: sweep.params.clone(),
+            rows,
+        }
+    }
+
+    /// The column names: `run, seed`, the parameters, `interval`, the metrics.
+    pub fn columns(&self) -> Vec<String> {
+        let mut c = vec!["run".to_string(), "seed".to_string()];
+        c.extend(self.params.iter().map(|p| p.path.clone()));
+        c.push("interval".into());
+        c.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
+        c
+    }
+
+    /// The index of a column by name.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns().iter().position(|c| c == name)
+    }
+
+    /// Writes the table; the format follows the extension. The bytes depend
+    /// only on the rows.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        match format_of(path)? {
+            Format::Csv => write_atomically(path, |w| {
+                let mut c = csv::Writer::from_writer(w);
+                c.write_record(self.columns())?;
+                for r in &self.rows {
+                    c.write_record(cells(r))?;
+                }
+                c.flush()
+            }),
+            Format::Parquet => {
+                let batch = self.to_batch().map_err(|e| IoError::at(path, e))?;
+                write_atomically(path, |w| {
+                    let props = WriterProperties::builder()
+                        .set_compression(Compression::SNAPPY)
+                        .build();
+                    let mut aw = ArrowWriter::try_new(w, batch.schema(), Some(props))
+                        .map_err(std::io::Error::other)?;
+                    aw.write(&batch).map_err(std::io::Error::other)?;
+                    aw.close().map_err(std::io::Error::other)?;
+                    Ok(())
+                })
+            }
+        }
+    }
+
+    fn to_batch(&self) -> std::result::Result<RecordBatch, String> {
+        let mut fields = vec![
+            Field::new("run", DataType::UInt64, false),
+            Field::new("seed", DataType::UInt64, false),
+        ];
+        let mut cols: Vec<ArrayRef> = vec![
+            Arc::new(UInt64Array::from_iter_values(
+                self.rows.iter().map(|r| r.run),
+            )),
+            Arc::new(UInt64Array::from_iter_values(
+                self.rows.iter().map(|r| r.seed),
+            )),
+        ];
+        for (k, p) in self.params.iter().enumerate() {
+            let vals = self.rows.iter().map(|r| &r.params[k]);
+            let (ty, col): (DataType, ArrayRef) = match p.kind {
+                ParamKind::Integer => (
+                    DataType::Int64,
+                    Arc::new(Int64Array::from_iter(vals.map(|v| match v {
+                        ParamValue::Integer(i) => Some(*i),
+                        _ => None,
+                    }))),
+                ),
+                ParamKind::Float => (
+                    DataType::Float64,
+                    Arc::new(Float64Array::from_iter(vals.map(|v| match v {
+                        ParamValue::Float(x) => Some(*x),
+                        ParamValue::Integer(i) => Some(*i as f64),
+                        _ => None,
+                    }))),
+                ),
+                ParamKind::Bool => (
+                    DataType::Boolean,
+                    Arc::new(BooleanArray::from_iter(vals.map(|v| match v {
+                        ParamValue::Bool(b) => Some(*b),
+                        _ => None,
+                    }))),
+                ),
+                ParamKind::Text => (
+                    DataType::Utf8,
+                    Arc::new(StringArray::from_iter_values(vals.map(|v| v.to_string()))),
+                ),
+            };
+            fields.push(Field::new(&p.path, ty, true));
+            cols.push(col);
+        }
+        fields.push(Field::new("interval", DataType::Utf8, false));
+        cols.push(Arc::new(StringArray::from_iter_values(
+            self.rows.iter().map(|r| r.interval.as_str()),
+        )));
+        for (k, name) in METRIC_COLUMNS[..8].iter().enumerate() {
+            fields.push(Field::new(*name, DataType::Float64, true));
+            cols.push(Arc::new(Float64Array::from_iter(
+                self.rows
+                    .iter()
+                    .map(|r| (!r.metrics[k].is_nan()).then_some(r.metrics[k])),
+            )));
+        }
+        fields.push(Field::new("collisions", DataType::UInt64, false));
+        cols.push(Arc::new(UInt64Array::from_iter_values(
+            self.rows.iter().map(|r| r.collisions),
+        )));
+        RecordBatch::try_new(Arc::new(Schema::new(fields)), cols).map_err(|e| e.to_string())
+    }
+
+    /// Reads a sweep file (CSV or Parquet, by extension). Parameter columns
+    /// are typed: from the Parquet schema, or for CSV as [`SweepTable::infer_kinds`] finds.
+    pub fn read(path: &Path) -> Result<SweepTable> {
+        let fmt = format_of(path)?;
+        if path.is_dir() {
+            return Err(IoError::at(path, "is a folder, not a sweep file"));
+        }
+        if !path.is_file() {
+            return Err(IoError::at(path, "no such file"));
+        }
+        let mut t = match fmt {
+            Format::Csv => read_csv(path)?,
+            Format::Parquet => read_parquet(path)?,
+        };
+        if fmt == Format::Csv {
+            t.infer_kinds();
+        }
+        Ok(t)
+    }
+
+    /// Types every text parameter column whose cells all read back unchanged
+    /// as integers, numbers or booleans (as stopgo writes them), so that a
+    /// table read from CSV writes the same bytes again.
+    pub fn infer_kinds(&mut self) {
+        for k in 0..self.params.len() {
+            if self.params[k].kind != ParamKind::Text {
+                continue;
+            }
+            let texts: Vec<String> = self.rows.iter().map(|r| r.params[k].to_string()).collect();
+            let ints: Option<Vec<i64>> = texts
+                .iter()
+                .map(|s| s.parse::<i64>().ok().filter(|i| i.to_string() == *s))
+                .collect();
+            let floats: Option<Vec<f64>> = texts
+                .iter()
+                .map(|s| s.parse::<f64>().ok().filter(|x| x.to_string() == *s))
+                .collect();
+            let bools: Option<Vec<bool>> = texts
+                .iter()
+                .map(|s| match s.as_str() {
+                    "true" => Some(true),
+                    "false" => Some(false),
+                    _ => None,
+                })
+                .collect();
+            let (kind, cells): (ParamKind, Vec<ParamValue>) = if texts.is_empty() {
+                continue;
+            } else if let Some(v) = ints {
+                (
+                    ParamKind::Integer,
+                    v.into_iter().map(ParamValue::Integer).collect(),
+                )
+            } else if let Some(v) = floats {
+                (
+                    ParamKind::Float,
+                    v.into_iter().map(ParamValue::Float).collect(),
+                )
+            } else if let Some(v) = bools {
+                (
+                    ParamKind::Bool,
+                    v.into_iter().map(ParamValue::Bool).collect(),
+                )
+            } else {
+                continue;
+            };
+            self.params[k].kind = kind;
+            for (r, c) in self.rows.iter_mut().zip(cells) {
+                r.params[k] = c;
+            }
+        }
+    }
+
+    /// Every parameter column made text (as written), for joining tables read
+    /// from different formats before [`SweepTable::infer_kinds`].
+    pub fn as_text(mut self) -> SweepTable {
+        for p in &mut self.params {
+            p.kind = ParamKind::Text;
+        }
+        for r in &mut self.rows {
+            for c in &mut r.params {
+                *c = ParamValue::Text(c.to_string());
+            }
+        }
+        self
+    }
+}
+
+/// A row's CSV cells (NaN as an empty cell).
+fn cells(r: &SweepRow) -> Vec<String> {
+    let mut c = vec![r.run.to_string(), r.seed.to_string()];
+    c.extend(r.params.iter().map(|p| p.to_string()));
+    c.push(r.interval.clone());
+    c.extend(r.metrics.iter().map(|x| {
+        if x.is_nan() {
+            String::new()
+        } else {
+            x.to_string()
+        }
+    }));
+    c.push(r.collisions.to_string());
+    c
+}
+
+/// The layout of a sweep file's header: the parameter names between `seed` and `interval`.
+fn params_of(path: &Path, header: &[String]) -> Result<Vec<String>> {
+    let n = header.len();
+    let fixed = 2 + 1 + METRIC_COLUMNS.len();
+    let ok = n >= fixed
+        && header[0] == "run"
+        && header[1] == "seed"
+        && header[n - METRIC_COLUMNS.len() - 1] == "interval"
+        && header[n - METRIC_COLUMNS.len()..]
+            .iter()
+            .zip(METRIC_COLUMNS)
+            .all(|(a, b)| a == b);
+    if !ok {
+        return Err(IoError::at(
+            path,
+            format!(
+                "not a sweep file: the columns are run, seed, the parameters, interval, {}",
+                METRIC_COLUMNS.join(", ")
+            ),
+        ));
+    }
+    Ok(header[2..n - METRIC_COLUMNS.len() - 1].to_vec())
+}
+
+fn read_csv(path: &Path) -> Result<SweepTable> {
+    let mut rd = csv::Reader::from_path(path).map_err(|e| IoError::at(path, e.to_string()))?;
+    let header: Vec<String> = rd
+        .headers()
+        .map_err(|e| IoError::at(path, e.to_string()))?
+        .iter()
+        .map(String::from)
+        .collect();
+    let names = params_of(path, &header)?;
+    let np = names.len();
+    let mut rows = Vec::new();
+    for (i, rec) in rd.records().enumerate() {
+        let line = i + 2;
+        let rec = rec.map_err(|e| IoError::at(path, format!("line {line}: {e}")))?;
+        let whole = |k: usize, name: &str| -> Result<u64> {
+            rec[k].parse::<u64>().map_err(|_| {
+                IoError::at(
+                    path,
+                    format!(
+                        "line {line}, column `{name}`: `{}` is not a whole number",
+                        &rec[k]
+                    ),
+                )
+            })
+        };
+        let mut metrics = [f64::NAN; 8];
+        for (k, m) in metrics.iter_mut().enumerate() {
+            let s = &rec[2 + np + 1 + k];
+            if !s.is_empty() {
+                *m = s.parse::<f64>().map_err(|_| {
+                    IoError::at(
+                        path,
+                        format!(
+                            "line {line}, column `{}`: `{s}` is not a number",
+                            METRIC_COLUMNS[k]
+                        ),
+                    )
+                })?;
+            }
+        }
+        rows.push(SweepRow {
+            run: whole(0, "run")?,
+            seed: whole(1, "seed")?,
+            params: (0..np)
+                .map(|k| ParamValue::Text(rec[2 + k].to_string()))
+                .collect(),
+            interval: rec[2 + np].to_string(),
+            metrics,
+            collisions: whole(header.len() - 1, "collisions")?,
+        });
+    }
+    Ok(SweepTable {
+        params: names
+            .into_iter()
+            .map(|path| Param {
+                path,
+                kind: ParamKind::Text,
+            })
+            .collect(),
+        rows,
+    })
+}
+
+fn read_parquet(path: &Path) -> Result<SweepTable> {
+    let bad = |m: String| IoError::at(path, m);
+    let f = std::fs::File::open(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(f)
+        .map_err(|e| bad(format!("not a Parquet file: {e}")))?;
+    let schema = builder.schema().clone();
+    let reader = builder
+        .build()
+        .map_err(|e| bad(format!("not a Parquet file: {e}")))?;
+    let header: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
+    let names = params_of(path, &header)?;
+    let np = names.len();
+    let mut params: Vec<Param> = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let kind = match schema.field(2 + k).data_type() {
+            DataType::Int64 => ParamKind::Integer,
+            DataType::Float64 => ParamKind::Float,
+            DataType::Boolean => ParamKind::Bool,
+            DataType::Utf8 => ParamKind::Text,
+            other => return Err(bad(format!("column `{name}` has type {other}"))),
+        };
+        params.push(Param {
+            path: name.clone(),
+            kind,
+        });
+    }
+    let mut rows = Vec::new();
+    for batch in reader {
+        let b = batch.map_err(|e| bad(e.to_string()))?;
+        let col = |k: usize| b.column(k).as_ref();
+        let u64s = |k: usize| -> Result<&UInt64Array> {
+            col(k)
+                .as_any()
+                .downcast_ref::<UInt64Array>()
+                .ok_or_else(|| bad(format!("column `{}` is not UInt64", header[k])))
+        };
+        let f64s = |k: usize| -> Result<&Float64Array> {
+            col(k)
+                .as_any()
+                .downcast_ref::<Float64Array>()
+                .ok_or_else(|| bad(format!("column `{}` is not Float64", header[k])))
+        };
+        let strs = |k: usize| -> Result<&StringArray> {
+            col(k)
+                .as_any()
+                .downcast_ref::<StringArray>()
+                .ok_or_else(|| bad(format!("column `{}` is not text", header[k])))
+        };
+        let (run, seed) = (u64s(0)?, u64s(1)?);
+        let interval = strs(2 + np)?;
+        let metrics: Vec<&Float64Array> = (0..8)
+            .map(|k| f64s(2 + np + 1 + k))
+            .collect::<Result<_>>()?;
+        let collisions = u64s(header.len() - 1)?;
+        for i in 0..b.num_rows() {
+            let mut cells = Vec::with_capacity(np);
+            for (k, p) in params.iter().enumerate() {
+                let a = col(2 + k);
+                let missing = || bad(format!("row {}, column `{}`: empty", i + 1, p.path));
+                if a.is_null(i) {
+                    return Err(missing());
+                }
+                cells.push(match p.kind {
+                    ParamKind::Integer => ParamValue::Integer(
+                        a.as_any()
+                            .downcast_ref::<Int64Array>()
+                            .ok_or_else(missing)?
+                            .value(i),
+                    ),
+                    ParamKind::Float => ParamValue::Float(
+                        a.as_any()
+                            .downcast_ref::<Float64Array>()
+                            .ok_or_else(missing)?
+                            .value(i),
+                    ),
+                    ParamKind::Bool => ParamValue::Bool(
+                        a.as_any()
+                            .downcast_ref::<BooleanArray>()
+                            .ok_or_else(missing)?
+                            .value(i),
+                    ),
+                    ParamKind::Text => ParamValue::Text(
+                        a.as_any()
+                            .downcast_ref::<StringArray>()
+                            .ok_or_else(missing)?
+                            .value(i)
+                            .to_string(),
+                    ),
+                });
+            }
+            let mut m = [f64::NAN; 8];
+            for (k, x) in m.iter_mut().enumerate() {
+                if !metrics[k].is_null(i) {
+                    *x = metrics[k].value(i);
+                }
+            }
+            rows.push(SweepRow {
+                run: run.value(i),
+                seed: seed.value(i),
+                params: cells,
+                interval: interval.value(i).to_string(),
+                metrics: m,
+                collisions: collisions.value(i),
+            });
+        }
+    }
+    Ok(SweepTable { params, rows })
+}
