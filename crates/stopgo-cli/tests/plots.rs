@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{fails_with, ok};
+use common::{fails_with, ok, write};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -47,6 +47,11 @@ impl Png {
             .collect();
         let m = g.iter().sum::<f64>() / g.len() as f64;
         g.iter().map(|x| (x - m).powi(2)).sum::<f64>() / g.len() as f64
+    }
+
+    /// Pixels of exactly this colour.
+    fn pixels_of(&self, rgb: [u8; 3]) -> usize {
+        self.rgb.chunks(3).filter(|c| *c == rgb).count()
     }
 
     /// Pixels of the AV's red.
@@ -428,4 +433,309 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         ],
         &["--av", "no vehicle 99"],
     );
+}
+
+/// The figures' first series colour (BAND_BLUE).
+const SERIES_BLUE: [u8; 3] = [30, 80, 220];
+
+/// The centres (cx, cy) of the SVG's markers in the first series colour.
+fn markers(svg: &str) -> Vec<(f64, f64)> {
+    stopgo_report::figures::sweep::svg_markers(svg, SERIES_BLUE)
+}
+
+/// Mean of `velocity_std_mps` per `human.model.vm_mps`, from a sweep CSV, by increasing vm.
+fn std_means(csv_path: &Path) -> Vec<(f64, f64, usize)> {
+    let mut rd = csv::Reader::from_path(csv_path).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (vm, sd) = (col("human.model.vm_mps"), col("velocity_std_mps"));
+    let mut by: Vec<(f64, f64, usize)> = Vec::new();
+    for r in rd.records() {
+        let r = r.unwrap();
+        let (x, y): (f64, f64) = (r[vm].parse().unwrap(), r[sd].parse().unwrap());
+        match by.iter_mut().find(|p| p.0 == x) {
+            Some(p) => {
+                p.1 += y;
+                p.2 += 1;
+            }
+            None => by.push((x, y, 1)),
+        }
+    }
+    by.sort_by(|a, b| a.0.total_cmp(&b.0));
+    by.into_iter()
+        .map(|(x, s, n)| (x, s / n as f64, n))
+        .collect()
+}
+
+#[test]
+fn plot_sweep_draws_the_metric_against_the_parameter() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = write(
+        dir.path(),
+        "spec.toml",
+        "scenario = \"ring-human-22\"\nseeds = [1, 2, 3]\n[set]\nduration_s = 30.0\n\
+         [grid]\n\"human.model.vm_mps\" = [9.0, 10.0]\n",
+    );
+    let runs = dir.path().join("runs.csv");
+    let runs_pq = dir.path().join("runs.parquet");
+    for out in [&runs, &runs_pq] {
+        ok(&[
+            "sweep",
+            &spec,
+            "--threads",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+    }
+    let draw = |file: &Path, sub: &str, extra: &[&str]| {
+        let out = dir.path().join(sub);
+        let mut args = vec![
+            "plot",
+            file.to_str().unwrap(),
+            "--kind",
+            "sweep",
+            "--x",
+            "human.model.vm_mps",
+            "--y",
+            "velocity_std_mps",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        (ok(&args), out)
+    };
+    // 30 s form no waves: the only interval is "Exp. start", taken without --interval.
+    let (printed, out) = draw(&runs, "figs", &[]);
+    let stem = "sweep-velocity_std_mps-vs-human.model.vm_mps";
+    let png_path = out.join(format!("{stem}.png"));
+    assert!(
+        printed.contains(&png_path.display().to_string()),
+        "{printed}"
+    );
+    let img = png(&png_path);
+    assert_eq!((img.width, img.height), (1000, 650));
+    assert!(img.variance() > 100.0, "blank: {}", img.variance());
+    assert!(
+        img.pixels_of(SERIES_BLUE) > 300,
+        "no line in the series colour"
+    );
+    let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
+    for t in [
+        "aria-label=\"human.model.vm (m/s)\"",
+        "aria-label=\"velocity_std (m/s)\"",
+        "mean over 3 seeds",
+        "interval Exp. start",
+    ] {
+        assert!(svg.contains(t), "{t} not in the SVG");
+    }
+    // One marker per x, left to right, the higher mean higher on the page.
+    let means = std_means(&runs);
+    assert_eq!(
+        means.iter().map(|m| (m.0, m.2)).collect::<Vec<_>>(),
+        [(9.0, 3), (10.0, 3)]
+    );
+    let m = markers(&svg);
+    assert_eq!(m.len(), 2, "{m:?}");
+    assert!(m[0].0 < m[1].0);
+    assert_eq!(
+        m[1].1 < m[0].1,
+        means[1].1 > means[0].1,
+        "{m:?} for {means:?}"
+    );
+    // The same rows from Parquet draw the same figure; naming the interval puts it in the name.
+    let (_, out_pq) = draw(&runs_pq, "figs-pq", &["--interval", "Exp. start"]);
+    let named = out_pq.join(format!("{stem}-exp-start.png"));
+    assert_eq!(png(&named).rgb, img.rgb);
+    assert!(out_pq.join(format!("{stem}-exp-start.svg")).is_file());
+}
+
+#[test]
+fn plot_sweep_errors_name_the_file_the_option_and_the_choices() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("o");
+    let o = o.to_str().unwrap();
+    // A hand-written sweep file: a text parameter, and two intervals per run.
+    let metrics = "0,10,6,1.5,20,3,1600,,0";
+    let mut body = String::from(
+        "run,seed,human.model.vm_mps,label,interval,start_s,end_s,mean_velocity_mps,\
+         velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h,\
+         onset_s,collisions\n",
+    );
+    for (run, vm, label) in [(0, 9, "a"), (1, 10, "b")] {
+        for interval in ["A", "B"] {
+            body += &format!("{run},1,{vm},{label},{interval},{metrics}\n");
+        }
+    }
+    let file = write(dir.path(), "runs.csv", &body);
+    let sweep = |extra: &[&str], needles: &[&str]| {
+        let mut args = vec!["plot", file.as_str(), "--kind", "sweep", "--out", o];
+        args.extend_from_slice(extra);
+        let mut needles = needles.to_vec();
+        needles.push("runs.csv");
+        fails_with(&args, &needles);
+    };
+    let y = ["--y", "velocity_std_mps", "--interval", "A"];
+    sweep(
+        &[&["--x", "bogus"], &y[..]].concat(),
+        &[
+            "--x",
+            "unknown parameter `bogus`",
+            "`human.model.vm_mps`, `label`",
+        ],
+    );
+    sweep(
+        &[&["--x", "label"], &y[..]].concat(),
+        &["--x", "`label` is not numeric", "`human.model.vm_mps`"],
+    );
+    sweep(&y, &["--x", "name the parameter"]);
+    sweep(
+        &["--x", "human.model.vm_mps", "--y", "speed"],
+        &["--y", "unknown metric `speed`", "`velocity_std_mps`"],
+    );
+    sweep(
+        &["--x", "human.model.vm_mps", "--interval", "A"],
+        &["--y", "name the metric"],
+    );
+    sweep(
+        &["--x", "human.model.vm_mps", "--y", "velocity_std_mps"],
+        &["--interval", "2 intervals", "`A`, `B`"],
+    );
+    sweep(
+        &[
+            "--x",
+            "human.model.vm_mps",
+            "--y",
+            "velocity_std_mps",
+            "--interval",
+            "C",
+        ],
+        &["--interval", "no rows for interval `C`", "`A`, `B`"],
+    );
+    sweep(
+        &[
+            "--x",
+            "human.model.vm_mps",
+            "--y",
+            "onset_s",
+            "--interval",
+            "A",
+        ],
+        &["--y", "no value"],
+    );
+    fails_with(
+        &[
+            "plot",
+            file.as_str(),
+            "--kind",
+            "sweep",
+            "--x",
+            "human.model.vm_mps",
+            "--y",
+            "velocity_std_mps",
+            "--scenario",
+            "experiment-a",
+            "--out",
+            o,
+        ],
+        &["--kind sweep", "--scenario"],
+    );
+    fails_with(
+        &[
+            "plot", "--kind", "sweep", "--x", "a", "--y", "b", "--out", o,
+        ],
+        &["--kind sweep", "sweep file"],
+    );
+    // A sweep file is not a trajectory, nor a trajectory a sweep file.
+    fails_with(
+        &["plot", file.as_str(), "--kind", "std", "--out", o],
+        &["runs.csv", "is a sweep file", "--kind sweep"],
+    );
+    let traj = dir.path().join("t.csv");
+    ok(&[
+        "run",
+        "ring-human-22",
+        "--duration",
+        "5",
+        "--out",
+        traj.to_str().unwrap(),
+    ]);
+    fails_with(
+        &[
+            "plot",
+            traj.to_str().unwrap(),
+            "--kind",
+            "sweep",
+            "--x",
+            "a",
+            "--y",
+            "b",
+            "--out",
+            o,
+        ],
+        &["--kind sweep", "t.csv", "not a sweep file"],
+    );
+    fails_with(
+        &[
+            "plot",
+            traj.to_str().unwrap(),
+            "--kind",
+            "std",
+            "--x",
+            "a",
+            "--out",
+            o,
+        ],
+        &["--x", "--kind sweep"],
+    );
+}
+
+#[test]
+fn study_plots_one_figure_per_metric_over_the_intervals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("figs");
+    let printed = ok(&[
+        "study",
+        "ring-human-22",
+        "--seeds",
+        "3",
+        "--duration",
+        "120",
+        "--threads",
+        "2",
+        "--format",
+        "json",
+        "--plots",
+        out.to_str().unwrap(),
+    ]);
+    // The table still prints as it is: the figures say nothing on stdout.
+    let json: serde_json::Value = serde_json::from_str(&printed).unwrap();
+    let intervals = json["intervals"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{json}"));
+    for metric in [
+        "velocity_std_mps",
+        "mean_velocity_mps",
+        "fuel_l_per_100km",
+        "braking_events_per_veh_km",
+        "throughput_veh_per_h",
+    ] {
+        let img = png(&out.join(format!("study-{metric}.png")));
+        assert_eq!((img.width, img.height), (1200, 650), "{metric}");
+        assert!(img.variance() > 100.0, "{metric} looks blank");
+        let svg = std::fs::read_to_string(out.join(format!("study-{metric}.svg"))).unwrap();
+        assert!(
+            svg.contains("aria-label=\"Interval (mean start)\""),
+            "{metric}"
+        );
+        assert!(svg.contains("over 3 seeds"), "{metric}");
+        assert!(svg.contains("Exp. start (0 s)"), "{metric}");
+        assert_eq!(
+            markers(&svg).len(),
+            intervals.len(),
+            "{metric}: one marker per interval"
+        );
+    }
+    let svg = std::fs::read_to_string(out.join("study-velocity_std_mps.svg")).unwrap();
+    assert!(svg.contains("aria-label=\"velocity_std (m/s)\""));
 }

@@ -64,6 +64,15 @@ pub const INDEX: &str = "index.html";
 /// The viewer's file name.
 pub const VIEWER: &str = "ring.html";
 
+/// Creates `dir` and its parents where missing; the error names the folder.
+pub fn create_folder(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| stopgo_io::IoError::File {
+        path: dir.display().to_string(),
+        message: format!("cannot create the folder: {e}"),
+    })?;
+    Ok(())
+}
+
 /// Writes the report into `dir` (created if missing); `progress` hears the
 /// name of each file as it is about to be written. Returns the files written.
 pub fn write_report_folder(
@@ -71,10 +80,7 @@ pub fn write_report_folder(
     r: &ReportInput,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|e| stopgo_io::IoError::File {
-        path: dir.display().to_string(),
-        message: format!("cannot create the folder: {e}"),
-    })?;
+    create_folder(dir)?;
     let mut written: Vec<String> = Vec::new();
     // tables, each figure, the viewer, the index and "done", plus the optional files.
     let steps = 4

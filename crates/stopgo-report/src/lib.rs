@@ -2,10 +2,13 @@
 //! tables 2-5 from any simulated run or recorded file in the data set's schema.
 //!
 //! - [`figures`]: PNG and SVG figures (space-time diagram, velocities, the
-//!   instantaneous std, FollowerStopper's regions, interval bars);
+//!   instantaneous std, FollowerStopper's regions, interval bars; a metric
+//!   over seeds against a swept parameter or a study's intervals);
 //! - [`viewer`]: a self-contained HTML animation of the ring seen from above;
 //! - [`tables`]: the interval tables in Markdown, CSV, JSON and HTML;
-//! - [`folder`]: a report folder with all of these and an index.html.
+//! - [`folder`]: a report folder with all of these and an index.html;
+//! - [`seed_stats`]: a metric's mean ± sd over seeds, from a sweep's rows or a
+//!   seed study, which [`figures::sweep`] draws.
 #![warn(missing_docs)]
 
 use thiserror::Error;
@@ -13,6 +16,7 @@ use thiserror::Error;
 pub mod figures;
 pub mod folder;
 mod font;
+pub mod seed_stats;
 pub mod tables;
 pub mod viewer;
 

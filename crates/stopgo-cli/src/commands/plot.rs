@@ -1,5 +1,6 @@
 //! `stopgo plot`: the paper's figures (PNG and SVG) from a trajectory file,
-//! or FollowerStopper's regions alone.
+//! FollowerStopper's regions alone, or (`--kind sweep`) a metric against a
+//! swept parameter from a sweep file.
 
 use super::{file_title, one_of, read_prepared, DataArgs};
 use crate::progress::Progress;
@@ -7,12 +8,17 @@ use anyhow::{anyhow, bail, Result};
 use std::path::PathBuf;
 use stopgo_core::controllers::FollowerStopperParams;
 use stopgo_core::fuel::FillModel;
+use stopgo_io::sweep::SweepTable;
+use stopgo_report::figures::sweep::SweepFigure;
 use stopgo_report::figures::{self, FigureInput, FigureKind, FigureSelection};
+use stopgo_report::folder::create_folder;
+use stopgo_report::seed_stats::{sweep_stats, SweepQuery};
 
 /// The arguments of this command.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Trajectory file (.csv or .parquet); not needed for --kind regions.
+    /// Trajectory file (.csv or .parquet); not needed for --kind regions. For
+    /// --kind sweep, the file `stopgo sweep` wrote.
     traj: Option<PathBuf>,
     /// Which figure.
     #[arg(long, default_value = "all", value_parser = one_of::<FigureSelection>(&FigureSelection::NAMES))]
@@ -31,6 +37,70 @@ pub struct Args {
     /// Desired velocity U the regions figure is shaded for, m/s.
     #[arg(long, allow_hyphen_values = true)]
     u_mps: Option<f64>,
+    /// --kind sweep: the numeric parameter column on x (its dotted path).
+    #[arg(long)]
+    x: Option<String>,
+    /// --kind sweep: the metric column on y, e.g. velocity_std_mps.
+    #[arg(long)]
+    y: Option<String>,
+    /// --kind sweep: the interval label whose rows are drawn (LABEL#2: the
+    /// label's second interval in a run); default: the file's only interval.
+    #[arg(long)]
+    interval: Option<String>,
+}
+
+/// The first of `flags` given.
+fn first_given(flags: &[(&'static str, bool)]) -> Option<&'static str> {
+    flags
+        .iter()
+        .find(|(_, given)| *given)
+        .map(|(flag, _)| *flag)
+}
+
+/// The first option given that only `--kind sweep` reads.
+fn sweep_option(a: &Args) -> Option<&'static str> {
+    first_given(&[
+        ("--x", a.x.is_some()),
+        ("--y", a.y.is_some()),
+        ("--interval", a.interval.is_some()),
+    ])
+}
+
+/// The first option given that only the figures of a trajectory read.
+fn trajectory_option(a: &Args) -> Option<&'static str> {
+    first_given(&[
+        ("--scenario", a.data.scenario.is_some()),
+        ("--intervals", a.data.intervals.is_some()),
+        ("--ring-length-m", a.data.ring_length_m.is_some()),
+        ("--av", !a.data.av_ids.is_empty()),
+        ("--fs-dx0-m", a.fs_dx0_m.is_some()),
+        ("--fs-d-mps2", a.fs_d_mps2.is_some()),
+        ("--u-mps", a.u_mps.is_some()),
+    ])
+}
+
+/// `--kind sweep`: the metric against the parameter, mean ± sd over the seeds.
+fn plot_sweep(a: &Args) -> Result<()> {
+    if let Some(flag) = trajectory_option(a) {
+        bail!("plot --kind sweep: {flag} is for the figures of a trajectory");
+    }
+    let Some(file) = &a.traj else {
+        bail!("plot --kind sweep needs a sweep file (one `stopgo sweep` wrote)");
+    };
+    let table = SweepTable::read(file).map_err(|e| anyhow!("--kind sweep: {e}"))?;
+    let query = SweepQuery {
+        x: a.x.as_deref(),
+        y: a.y.as_deref(),
+        interval: a.interval.as_deref(),
+    };
+    let stats = sweep_stats(&table, &query)
+        .map_err(|e| anyhow!("{}: --{}: {e}", file.display(), e.field.name()))?;
+    let title = a.data.title.clone().unwrap_or_else(|| file_title(file));
+    let fig = SweepFigure::of_sweep(&title, stats, a.interval.is_some());
+    create_folder(&a.out)?;
+    let [png, svg] = fig.write(&a.out)?;
+    println!("{}\n{}", png.display(), svg.display());
+    Ok(())
 }
 
 /// Three numbers of a comma-separated option, where given.
@@ -62,6 +132,12 @@ fn follower_stopper(base: FollowerStopperParams, a: &Args) -> Result<FollowerSto
 
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
+    if a.kind == FigureSelection::Sweep {
+        return plot_sweep(&a);
+    }
+    if let Some(flag) = sweep_option(&a) {
+        bail!("plot: {flag} is for --kind sweep, not --kind {}", a.kind);
+    }
     let opts = a.data.options()?;
     if let Some(u) = a.u_mps {
         if !(u.is_finite() && u > 0.0) {
@@ -79,7 +155,15 @@ pub fn run(a: Args) -> Result<()> {
     let prepared = match &a.traj {
         Some(t) => {
             let ctx = a.data.context(sc.as_ref(), FillModel::VtMicro);
-            Some(read_prepared(t, &ctx, &opts, &a.data.av_ids)?.1)
+            let read = read_prepared(t, &ctx, &opts, &a.data.av_ids);
+            if read.is_err() && SweepTable::read(t).is_ok() {
+                bail!(
+                    "plot --kind {}: {} is a sweep file, not a trajectory; draw it with --kind sweep --x PARAM --y METRIC",
+                    a.kind,
+                    t.display()
+                );
+            }
+            Some(read?.1)
         }
         None if kinds.iter().any(FigureKind::needs_trajectory) => bail!(
             "plot: --kind {} needs a trajectory file (only --kind regions draws without one)",
@@ -105,8 +189,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     input.follower_stopper = fs;
     input.regions_u_mps = u;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow!("{}: cannot create the folder: {e}", a.out.display()))?;
+    create_folder(&a.out)?;
     let mut p = Progress::new("{bar:40} {pos}/{len} drawing {msg}");
     for (k, kind) in kinds.iter().enumerate() {
         p.set(k as u64, kinds.len() as u64, kind.name());

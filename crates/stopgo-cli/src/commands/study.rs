@@ -1,12 +1,15 @@
 //! `stopgo study`: a scenario over many seeds in parallel, the intervals as
-//! mean ± sd over the seeds.
+//! mean ± sd over the seeds; with `--plots`, one figure per metric.
 
 use super::OutFormat;
 use crate::progress;
 use anyhow::{anyhow, bail, Result};
+use std::path::PathBuf;
 use stopgo_core::metrics::AnalyzeOptions;
 use stopgo_core::study::run_study;
 use stopgo_core::Scenario;
+use stopgo_report::figures::sweep::write_study_figures;
+use stopgo_report::seed_stats::STUDY_METRICS;
 use stopgo_report::tables;
 
 /// The arguments of this command.
@@ -29,6 +32,10 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t = OutFormat::Markdown)]
     format: OutFormat,
+    /// Also write study-METRIC.png and .svg here (created if missing): each
+    /// metric's mean ± sd per interval.
+    #[arg(long)]
+    plots: Option<PathBuf>,
 }
 
 /// Runs this command.
@@ -61,6 +68,14 @@ pub fn run(a: Args) -> Result<()> {
         b.finish_and_clear();
     }
     let r = result?;
+    if let Some(dir) = &a.plots {
+        write_study_figures(&sc.name, &r, dir).map_err(|e| anyhow!("--plots: {e}"))?;
+        eprintln!(
+            "figures: {} (study-METRIC.png and .svg of {})",
+            dir.display(),
+            STUDY_METRICS.join(", ")
+        );
+    }
     match a.format {
         OutFormat::Markdown => print!("{}", tables::study_markdown(&r, &sc)),
         OutFormat::Csv => print!("{}", tables::study_csv(&r.intervals)),

@@ -1,6 +1,8 @@
 //! The paper's figures as PNG and SVG, drawn with plotters from a [`Panel`]
 //! and its [`Analysis`]: every figure is one module with one `draw` function
 //! generic over the drawing backend, so the PNG and the SVG are the same drawing.
+//! [`sweep`] draws a metric's mean ± sd over seeds from a sweep file or a
+//! seed study instead ([`crate::seed_stats`]), through the same frame and files.
 
 use crate::{font, ReportError, Result};
 use plotters::coord::types::RangedCoordf64;
@@ -17,6 +19,7 @@ use stopgo_core::trajectory::Role;
 mod intervals;
 mod regions;
 mod std_dev;
+pub mod sweep;
 mod trajectories;
 mod velocity;
 
@@ -87,7 +90,9 @@ impl FigureKind {
     }
 }
 
-/// One figure or all of them, as `stopgo plot --kind` names them.
+/// One figure or all of them, as `stopgo plot --kind` names them; or the
+/// sweep figure, drawn from a sweep file rather than a trajectory, and not
+/// part of `all` ([`sweep`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FigureSelection {
     /// One figure.
@@ -95,33 +100,39 @@ pub enum FigureSelection {
     /// Every figure, in the paper's order ([`FigureKind::ALL`]).
     #[default]
     All,
+    /// A metric against a swept parameter, from a sweep file ([`sweep::SweepFigure`]).
+    Sweep,
 }
 
 impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
-    /// each figure's name, in the order of [`FigureKind`]'s variants, then `all`.
-    pub const NAMES: [&'static str; 6] = [
+    /// each figure's name, in the order of [`FigureKind`]'s variants, then
+    /// `all`, then `sweep`.
+    pub const NAMES: [&'static str; 7] = [
         "trajectories",
         "velocity",
         "std",
         "regions",
         "intervals",
         "all",
+        "sweep",
     ];
 
-    /// The figures selected.
+    /// The figures of a trajectory selected (none for [`FigureSelection::Sweep`]).
     pub fn kinds(&self) -> Vec<FigureKind> {
         match self {
             FigureSelection::One(k) => vec![*k],
             FigureSelection::All => FigureKind::ALL.to_vec(),
+            FigureSelection::Sweep => vec![],
         }
     }
 
-    /// The name: the figure's, or `all`.
+    /// The name: the figure's, `all` or `sweep`.
     pub fn name(&self) -> &'static str {
         match self {
             FigureSelection::One(k) => k.name(),
             FigureSelection::All => "all",
+            FigureSelection::Sweep => "sweep",
         }
     }
 }
@@ -130,8 +141,10 @@ impl std::str::FromStr for FigureSelection {
     type Err = ReportError;
 
     fn from_str(s: &str) -> Result<Self> {
-        if s == "all" {
-            return Ok(FigureSelection::All);
+        match s {
+            "all" => return Ok(FigureSelection::All),
+            "sweep" => return Ok(FigureSelection::Sweep),
+            _ => {}
         }
         FigureKind::parse(s)
             .map(FigureSelection::One)
@@ -226,10 +239,61 @@ impl RgbImage {
 
 use image::ImageEncoder;
 
+/// Something drawn as a figure: its file stem, its size and its drawing,
+/// generic over the backend, so that the PNG and the SVG are the same drawing.
+pub(crate) trait Drawing {
+    /// The file stem, also the figure's name in errors.
+    fn stem(&self) -> String;
+    /// Size in pixels (width, height).
+    fn size_px(&self) -> (u32, u32);
+    /// Draws onto a white root.
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult;
+}
+
+/// A figure of a run or recording.
+struct RunFigure<'i, 'a> {
+    kind: FigureKind,
+    input: &'i FigureInput<'a>,
+}
+
+impl Drawing for RunFigure<'_, '_> {
+    fn stem(&self) -> String {
+        self.kind.name().into()
+    }
+    fn size_px(&self) -> (u32, u32) {
+        self.kind.size_px()
+    }
+    fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
+        let input = self.input;
+        match self.kind {
+            FigureKind::Trajectories => trajectories::draw(root, input),
+            FigureKind::Velocity => velocity::draw(root, input),
+            FigureKind::Std => std_dev::draw(root, input),
+            FigureKind::Regions => regions::draw(root, input),
+            FigureKind::Intervals => intervals::draw(root, input),
+        }
+    }
+}
+
 /// Draws a figure into a bitmap.
 pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> {
+    bitmap_of(&RunFigure { kind, input })
+}
+
+/// Draws a figure as an SVG document; its text is the shipped font's outlines, so it needs no font.
+pub fn render_svg(kind: FigureKind, input: &FigureInput) -> Result<String> {
+    svg_of(&RunFigure { kind, input })
+}
+
+/// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
+pub fn write_figure(kind: FigureKind, input: &FigureInput, dir: &Path) -> Result<[PathBuf; 2]> {
+    write_drawing(&RunFigure { kind, input }, dir)
+}
+
+/// Draws `d` into a bitmap.
+pub(crate) fn bitmap_of(d: &impl Drawing) -> Result<RgbImage> {
     font::ensure_registered();
-    let (w, h) = kind.size_px();
+    let (w, h) = d.size_px();
     let mut pixels = vec![255u8; (w * h * 3) as usize];
     {
         let root = font::TextFix {
@@ -237,8 +301,8 @@ pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> 
             mode: font::TextMode::Raster,
         }
         .into_drawing_area();
-        draw(kind, &root, input)?;
-        root.present().map_err(|e| fig_err(kind, e))?;
+        draw(d, &root)?;
+        root.present().map_err(|e| fig_err(d, e))?;
     }
     Ok(RgbImage {
         width: w,
@@ -247,58 +311,47 @@ pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> 
     })
 }
 
-/// Draws a figure as an SVG document; its text is the shipped font's outlines, so it needs no font.
-pub fn render_svg(kind: FigureKind, input: &FigureInput) -> Result<String> {
+/// Draws `d` as an SVG document with its text as the shipped font's outlines.
+pub(crate) fn svg_of(d: &impl Drawing) -> Result<String> {
     font::ensure_registered();
     let mut svg = String::new();
     let text = std::cell::RefCell::new(Vec::new());
     {
         let root = font::TextFix {
-            inner: SVGBackend::with_string(&mut svg, kind.size_px()),
+            inner: SVGBackend::with_string(&mut svg, d.size_px()),
             mode: font::TextMode::Paths(&text),
         }
         .into_drawing_area();
-        draw(kind, &root, input)?;
-        root.present().map_err(|e| fig_err(kind, e))?;
+        draw(d, &root)?;
+        root.present().map_err(|e| fig_err(d, e))?;
     }
     // Text outlines go last, on top of the drawing.
     let end = svg
         .rfind("</svg>")
-        .ok_or_else(|| fig_err(kind, "SVG without an end tag"))?;
+        .ok_or_else(|| fig_err(d, "SVG without an end tag"))?;
     let mut paths = text.into_inner().join("\n");
     paths.push('\n');
     svg.insert_str(end, &paths);
     Ok(svg)
 }
 
-/// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
-pub fn write_figure(kind: FigureKind, input: &FigureInput, dir: &Path) -> Result<[PathBuf; 2]> {
-    let png = render_bitmap(kind, input)?.to_png()?;
-    let svg = render_svg(kind, input)?;
-    let p_png = dir.join(format!("{}.png", kind.name()));
-    let p_svg = dir.join(format!("{}.svg", kind.name()));
+/// Writes `DIR/STEM.png` and `DIR/STEM.svg` of `d`; returns both paths.
+pub(crate) fn write_drawing(d: &impl Drawing, dir: &Path) -> Result<[PathBuf; 2]> {
+    let png = bitmap_of(d)?.to_png()?;
+    let svg = svg_of(d)?;
+    let p_png = dir.join(format!("{}.png", d.stem()));
+    let p_svg = dir.join(format!("{}.svg", d.stem()));
     stopgo_io::write_atomically(&p_png, |w| w.write_all(&png))?;
     stopgo_io::write_atomically(&p_svg, |w| w.write_all(svg.as_bytes()))?;
     Ok([p_png, p_svg])
 }
 
-fn draw<DB: DrawingBackend>(
-    kind: FigureKind,
-    root: &DrawingArea<DB, Shift>,
-    input: &FigureInput,
-) -> Result<()> {
-    root.fill(&WHITE).map_err(|e| fig_err(kind, e))?;
-    let r = match kind {
-        FigureKind::Trajectories => trajectories::draw(root, input),
-        FigureKind::Velocity => velocity::draw(root, input),
-        FigureKind::Std => std_dev::draw(root, input),
-        FigureKind::Regions => regions::draw(root, input),
-        FigureKind::Intervals => intervals::draw(root, input),
-    };
-    r.map_err(|e| match e {
+fn draw<DB: DrawingBackend>(d: &impl Drawing, root: &DrawingArea<DB, Shift>) -> Result<()> {
+    root.fill(&WHITE).map_err(|e| fig_err(d, e))?;
+    d.draw_on(root).map_err(|e| match e {
         Failure::Report(r) => r,
         Failure::Draw(m) => ReportError::Figure {
-            figure: kind.name().into(),
+            figure: d.stem(),
             message: m,
         },
     })
@@ -324,9 +377,9 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for Failu
 
 pub(crate) type DrawResult = std::result::Result<(), Failure>;
 
-fn fig_err<E: std::fmt::Display>(kind: FigureKind, e: E) -> ReportError {
+fn fig_err<E: std::fmt::Display>(d: &impl Drawing, e: E) -> ReportError {
     ReportError::Figure {
-        figure: kind.name().into(),
+        figure: d.stem(),
         message: e.to_string(),
     }
 }
@@ -337,6 +390,21 @@ pub(crate) const HUMAN_GREY: RGBColor = RGBColor(165, 165, 165);
 pub(crate) const AV_RED: RGBColor = RGBColor(220, 0, 0);
 /// Blue of the std bands and simulated bars.
 pub(crate) const BAND_BLUE: RGBColor = RGBColor(30, 80, 220);
+/// Green of the wave onset.
+pub(crate) const ONSET_GREEN: RGBColor = RGBColor(0, 130, 60);
+/// Colours of series told apart by colour alone, in order (then again from
+/// the first): the figures' blue, red and green, then orange, purple, brown,
+/// teal and black.
+pub(crate) const SERIES_COLORS: [RGBColor; 8] = [
+    BAND_BLUE,
+    AV_RED,
+    ONSET_GREEN,
+    RGBColor(230, 130, 0),
+    RGBColor(130, 50, 170),
+    RGBColor(140, 85, 40),
+    RGBColor(0, 150, 160),
+    BLACK,
+];
 
 /// Text style in the shipped font.
 pub(crate) fn text(size: f64) -> TextStyle<'static> {
@@ -346,33 +414,84 @@ pub(crate) fn text(size: f64) -> TextStyle<'static> {
 /// A chart with the data's coordinates in f64 on both axes.
 pub(crate) type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// The frame of a chart: axis titles with units, tick labels, room for them.
+pub(crate) struct Frame<'f> {
+    /// The x axis title.
+    pub x_desc: &'f str,
+    /// The y axis title.
+    pub y_desc: &'f str,
+    /// Tick labels of x (None: plotters' own).
+    pub x_fmt: Option<&'f dyn Fn(&f64) -> String>,
+    /// Tick labels of y (None: plotters' own).
+    pub y_fmt: Option<&'f dyn Fn(&f64) -> String>,
+    /// Whether x has ticks and labels of its own (false: the caller labels it, a categorical axis).
+    pub x_ticks: bool,
+    /// Height of the area under the plot for the x tick labels and title, px.
+    pub x_label_area_px: u32,
+}
+
+/// A chart over `x` and `y` with the figures' common frame: title (where
+/// given), axis titles, tick labels, no minor grid.
+pub(crate) fn framed_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: Option<String>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    frame: &Frame,
+) -> std::result::Result<Chart<'a, DB>, Failure> {
+    let mut builder = ChartBuilder::on(root);
+    if let Some(title) = title {
+        builder.caption(title, text(24.0));
+    }
+    let mut chart = builder
+        .margin(15)
+        .x_label_area_size(frame.x_label_area_px)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(frame.x_desc)
+        .y_desc(frame.y_desc)
+        .axis_desc_style(text(18.0))
+        .label_style(text(15.0))
+        .light_line_style(WHITE.mix(0.0));
+    if let Some(f) = frame.x_fmt {
+        mesh.x_label_formatter(f);
+    }
+    if let Some(f) = frame.y_fmt {
+        mesh.y_label_formatter(f);
+    }
+    if !frame.x_ticks {
+        mesh.disable_x_mesh().x_labels(0);
+    }
+    mesh.draw()?;
+    Ok(chart)
+}
+
 /// A chart over time (x, s) from 0 to `y_max` with the figures' common frame:
 /// title, axis labels with units, tick labels with `y_digits` decimals.
 pub(crate) fn time_chart<'a, DB: DrawingBackend>(
     root: &'a DrawingArea<DB, Shift>,
     title: String,
-    (t0, t1): (f64, f64),
+    t: (f64, f64),
     y_max: f64,
     y_desc: &str,
     y_digits: usize,
 ) -> std::result::Result<Chart<'a, DB>, Failure> {
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, text(24.0))
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(t0..t1, 0.0..y_max)?;
-    chart
-        .configure_mesh()
-        .x_desc("Time (s)")
-        .y_desc(y_desc)
-        .axis_desc_style(text(18.0))
-        .label_style(text(15.0))
-        .light_line_style(WHITE.mix(0.0))
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .y_label_formatter(&|y| format!("{y:.y_digits$}"))
-        .draw()?;
-    Ok(chart)
+    let y_fmt = |y: &f64| format!("{y:.y_digits$}");
+    framed_chart(
+        root,
+        Some(title),
+        t,
+        (0.0, y_max),
+        &Frame {
+            x_desc: "Time (s)",
+            y_desc,
+            x_fmt: Some(&|x| format!("{x:.0}")),
+            y_fmt: Some(&y_fmt),
+            x_ticks: true,
+            x_label_area_px: 50,
+        },
+    )
 }
 
 /// The series labels in a framed box at the upper right.
@@ -564,8 +683,13 @@ mod tests {
             "std".parse::<FigureSelection>().unwrap().kinds(),
             vec![FigureKind::Std]
         );
-        // Every figure is listed once, besides `all`.
-        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 1);
+        assert!("sweep"
+            .parse::<FigureSelection>()
+            .unwrap()
+            .kinds()
+            .is_empty());
+        // Every figure is listed once, besides `all` and `sweep`.
+        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 2);
         let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }

@@ -3,7 +3,7 @@
 
 use super::{
     draw_legend, finite_max, segments, time_chart, time_range, DrawResult, FigureInput, FigureKind,
-    AV_RED,
+    AV_RED, ONSET_GREEN,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -43,7 +43,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         ))?
         .label(format!("wave threshold {thr} m/s"))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], AV_RED.stroke_width(2)));
-    let onset_color = RGBColor(0, 130, 60);
+    let onset_color = ONSET_GREEN;
     let onset_label = match a.onset_s {
         Some(o) => {
             chart.draw_series(std::iter::once(PathElement::new(
