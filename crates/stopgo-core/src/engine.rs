@@ -59,8 +59,8 @@ pub struct RunOutcome {
     pub collisions: Vec<CollisionRecord>,
 }
 
-/// Time constant of the ideal actuation, s.
-const IDEAL_LAG_S: f64 = 0.5;
+/// The first-order lag of ideal actuation (`av.ideal_actuation`), s: the speed follows the command as dv/dt = (v_cmd - v) / lag.
+pub const IDEAL_LAG_S: f64 = 0.5;
 
 /// The named stages of a step, in order.
 pub const STAGES: [&str; 8] = [
@@ -205,6 +205,8 @@ struct Law {
     control_dt_s: f64,
     next_control_tick: u64,
     v_cmd_mps: f64,
+    /// Emergency braking is on (time to collision under `av.aeb_ttc_s`), as of the last control tick.
+    emergency: bool,
     /// Own speeds at past control ticks (for laws that average).
     history: VecDeque<f64>,
     history_cap: usize,
@@ -398,6 +400,7 @@ impl Sim {
                     control_dt_s: control_dt,
                     next_control_tick: 0,
                     v_cmd_mps: 0.0,
+                    emergency: false,
                     history: VecDeque::with_capacity(cap + 1),
                     history_cap: cap,
                 },
@@ -712,6 +715,18 @@ impl Sim {
         observers: &mut [&mut dyn Observer],
         progress: &mut dyn FnMut(f64),
     ) -> Result<RunOutcome> {
+        self.run_controlled(observers, progress, &mut |_| Ok(()))
+    }
+
+    /// [`Sim::run`] with `control` called before every step, to set the
+    /// commands of AVs under the `external` controller ([`Sim::set_external_command`])
+    /// from outside: a Python policy, a learned controller.
+    pub fn run_controlled(
+        &mut self,
+        observers: &mut [&mut dyn Observer],
+        progress: &mut dyn FnMut(f64),
+        control: &mut dyn FnMut(&mut Sim) -> Result<()>,
+    ) -> Result<RunOutcome> {
         {
             let info = self.run_info();
             for o in observers.iter_mut() {
@@ -720,6 +735,7 @@ impl Sim {
         }
         let every = (self.clock.total_steps / 200).max(1);
         while !self.finished() {
+            control(self)?;
             self.step(observers)?;
             if self.clock.steps.is_multiple_of(every) {
                 progress(self.clock.steps as f64 / self.clock.total_steps as f64);
@@ -1008,11 +1024,12 @@ fn stage_av(
             };
             if let Some(c) = law.controller.as_mut() {
                 law.v_cmd_mps = c.command(&input).max(0.0);
+                // Emergency braking under the law: time to collision too short.
+                let closing = -dv;
+                law.emergency = avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s;
                 if c.actuation() == Actuation::Vehicle && !avs.ideal_actuation {
                     low.pedal = low.pid.update(v, law.v_cmd_mps, law.control_dt_s);
-                    // Emergency braking under the law: time to collision too short.
-                    let closing = -dv;
-                    if avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s {
+                    if law.emergency {
                         low.pedal = -100.0;
                     }
                 }
@@ -1020,6 +1037,7 @@ fn stage_av(
         }
         if let Some(c) = law.controller.as_ref() {
             st.a_mps2[i] = match c.actuation() {
+                Actuation::Vehicle if avs.ideal_actuation && law.emergency => -avs.plant_limits.0,
                 Actuation::Vehicle if avs.ideal_actuation => ((law.v_cmd_mps - v) / IDEAL_LAG_S)
                     .clamp(-avs.plant_limits.0, avs.plant_limits.1),
                 Actuation::Vehicle => low.plant.step(low.pedal, v, dt),

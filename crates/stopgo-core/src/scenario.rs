@@ -400,7 +400,7 @@ pub struct AvSpec {
     pub ideal_actuation: bool,
     /// Automatic emergency braking below the velocity law: full brake while the
     /// time to collision (sensed gap over closing speed) is under this many
-    /// seconds. 0 disables it.
+    /// seconds, with the vehicle's plant or with ideal actuation. 0 disables it.
     pub aeb_ttc_s: f64,
 }
 

@@ -226,3 +226,46 @@ fn external_controller_is_driven_step_by_step() {
     );
     assert!(sim.set_external_command(5, 1.0).is_err());
 }
+
+/// An AV under the external law commanded far too fast for its gap: emergency
+/// braking (`av.aeb_ttc_s`) acts with ideal actuation as with the plant.
+#[test]
+fn emergency_braking_acts_under_ideal_actuation() {
+    let collisions = |aeb_ttc_s: f64| {
+        let mut sc = Scenario::built_in("ring-human-22").unwrap();
+        sc.duration_s = 120.0;
+        sc.on_collision = stopgo_core::scenario::CollisionPolicy::Continue;
+        sc.av.ideal_actuation = true;
+        sc.av.aeb_ttc_s = aeb_ttc_s;
+        sc.events = vec![EventSpec {
+            t_s: 30.0,
+            vehicle: Some(1),
+            group: None,
+            controller: Some(ControllerSpec::from_name("external").unwrap()),
+            human: false,
+            u_mps: None,
+            u_mph: None,
+            u_source: None,
+            label: None,
+        }];
+        sc.validate("t").unwrap();
+        let mut sim = Sim::new(&sc).unwrap();
+        while !sim.finished() {
+            if sim.controller_of(1) == "external" {
+                sim.set_external_command(1, 20.0).unwrap();
+            }
+            sim.step(&mut []).unwrap();
+        }
+        sim.collisions()
+            .iter()
+            .filter(|c| c.follower_id == 1)
+            .count()
+    };
+    // Humans in the waves brake harder than the plant's 8 m/s² (see the research
+    // issue on human decelerations), so emergency braking cannot avert every one.
+    let (without, with) = (collisions(0.0), collisions(1.5));
+    assert!(
+        with * 3 <= without,
+        "emergency braking: {with} collisions, without: {without}"
+    );
+}

@@ -60,7 +60,7 @@ pub enum Actuation {
 }
 
 /// A velocity control law.
-pub trait Controller: Send {
+pub trait Controller: Send + Sync {
     /// Name as written in scenarios and trajectory files.
     fn name(&self) -> &'static str;
     /// Called once when the law takes over; `speed_history_mps` are the AV's
