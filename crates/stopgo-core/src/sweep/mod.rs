@@ -481,6 +481,27 @@ impl Sweep {
     }
 }
 
+/// `sc` with `values` set at dotted paths (as a spec's `[set]`: `events.0.u_mps`),
+/// validated; errors name `source` and the path.
+pub fn with_paths(sc: &Scenario, values: &[(String, Value)], source: &str) -> Result<Scenario> {
+    let mut v = Value::try_from(sc).map_err(|e| {
+        StopgoError::Invalid(format!(
+            "{source}: cannot represent the scenario as TOML: {e}"
+        ))
+    })?;
+    for (k, x) in values {
+        path::set(&mut v, k, x.clone())
+            .map_err(|m| StopgoError::Invalid(format!("{source}: `{k}`: {m}")))?;
+    }
+    let paths: Vec<String> = values.iter().map(|(k, _)| k.clone()).collect();
+    to_scenario(&v, source, &paths).map_err(|m| StopgoError::Invalid(format!("{source}: {m}")))
+}
+
+/// A scenario from a TOML value (a table, e.g. a Python dict), validated; errors name `source`.
+pub fn scenario_from_value(v: &Value, source: &str) -> Result<Scenario> {
+    to_scenario(v, source, &[]).map_err(|m| StopgoError::Invalid(format!("{source}: {m}")))
+}
+
 /// The seeds as a short text.
 fn seeds_text(s: &[u64]) -> String {
     let contiguous = s.windows(2).all(|w| w[1] == w[0] + 1);

@@ -210,3 +210,32 @@ fn shards_split_the_runs_round_robin() {
     all.sort();
     assert_eq!(all, (0..6).collect::<Vec<_>>());
 }
+
+#[test]
+fn paths_override_one_scenario_and_name_the_path() {
+    let sc = Scenario::built_in("experiment-a").unwrap();
+    let o = with_paths(
+        &sc,
+        &[
+            ("events.0.u_mps".into(), Value::Float(7.25)),
+            ("seed".into(), Value::Integer(9)),
+        ],
+        "py",
+    )
+    .unwrap();
+    assert_eq!((o.events[0].u_mps, o.seed), (Some(7.25), 9));
+    let e = with_paths(&sc, &[("events.0.u_mps".into(), Value::Float(-1.0))], "py")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("py: parameter `events.0.u_mps`"), "{e}");
+    let e = with_paths(&sc, &[("nope.x".into(), Value::Float(1.0))], "py")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`nope.x`") && e.contains("no `nope`"), "{e}");
+    let v = Value::try_from(&sc).unwrap();
+    assert_eq!(scenario_from_value(&v, "d").unwrap(), sc);
+    let e = scenario_from_value(&Value::Integer(1), "d")
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("d: "), "{e}");
+}

@@ -175,23 +175,75 @@ pub fn merge(
     spec: Option<&Sweep>,
 ) -> Result<MergeReport, SweepError> {
     format_of(out)?;
+    if inputs.is_empty() {
+        return Err(StopgoError::Invalid("merge: no shard file given".into()).into());
+    }
+    let mut tables = Vec::with_capacity(inputs.len());
+    for p in inputs {
+        tables.push((p.display().to_string(), SweepTable::read(p)?));
+    }
+    let (table, runs) = merge_tables(tables, spec)?;
+    table.write(out)?;
+    Ok(MergeReport {
+        runs,
+        rows: table.rows.len(),
+    })
+}
+
+/// Runs shard `opts.shard` of `sweep` in memory, without a journal (for
+/// callers that keep the result themselves, such as a Python executor).
+pub fn run_table(
+    sweep: &Sweep,
+    opts: &RunOptions,
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Result<SweepTable, SweepError> {
+    use rayon::prelude::*;
+    if opts.threads == Some(0) {
+        return Err(StopgoError::Invalid("a sweep needs at least one thread".into()).into());
+    }
+    let runs = sweep.shard_runs(opts.shard);
+    let total = runs.len() as u64;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| StopgoError::Invalid(format!("cannot start the worker threads: {e}")))?;
+    let finished = AtomicU64::new(0);
+    let results: Vec<RunResult> = pool.install(|| {
+        runs.par_iter()
+            .map(|&r| {
+                let x = sweep.run(r);
+                progress(finished.fetch_add(1, Ordering::Relaxed) + 1, total);
+                x
+            })
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+    let refs: Vec<&RunResult> = results.iter().collect();
+    Ok(SweepTable::of(sweep, &refs))
+}
+
+/// Merges shard tables (each named for errors) into one table in run order,
+/// with the checks of [`merge`]; also gives the number of runs.
+pub fn merge_tables(
+    inputs: Vec<(String, SweepTable)>,
+    spec: Option<&Sweep>,
+) -> Result<(SweepTable, u64), SweepError> {
     let invalid = |m: String| SweepError::Core(StopgoError::Invalid(m));
     if inputs.is_empty() {
-        return Err(invalid("merge: no shard file given".into()));
+        return Err(invalid("merge: no shard given".into()));
     }
+    let names_of: Vec<String> = inputs.iter().map(|(n, _)| n.clone()).collect();
+    let inputs_display = |k: usize| names_of[k].clone();
     let mut owner: BTreeMap<u64, usize> = BTreeMap::new();
     let mut tables: Vec<SweepTable> = Vec::new();
-    for (k, p) in inputs.iter().enumerate() {
-        let t = SweepTable::read(p)?;
+    for (k, (name, t)) in inputs.into_iter().enumerate() {
         if let Some(first) = tables.first() {
             let names =
                 |t: &SweepTable| t.params.iter().map(|p| p.path.clone()).collect::<Vec<_>>();
             if names(first) != names(&t) {
                 return Err(invalid(format!(
-                    "{}: its parameter columns ({}) are not those of {} ({}): shards of different sweeps",
-                    p.display(),
+                    "{name}: its parameter columns ({}) are not those of {} ({}): shards of different sweeps",
                     names(&t).join(", "),
-                    inputs[0].display(),
+                    inputs_display(0),
                     names(first).join(", ")
                 )));
             }
@@ -204,10 +256,9 @@ pub fn merge(
             last = Some(r.run);
             if let Some(&j) = owner.get(&r.run) {
                 return Err(invalid(format!(
-                    "run {} is in both {} and {}",
+                    "run {} is in both {} and {name}",
                     r.run,
-                    inputs[j].display(),
-                    p.display()
+                    inputs_display(j)
                 )));
             }
             owner.insert(r.run, k);
@@ -291,11 +342,7 @@ pub fn merge(
             }
         }
     }
-    table.write(out)?;
-    Ok(MergeReport {
-        runs: runs.len() as u64,
-        rows: table.rows.len(),
-    })
+    Ok((table, runs.len() as u64))
 }
 
 #[cfg(test)]

@@ -100,18 +100,35 @@ impl SweepTable {
         self.columns().iter().position(|c| c == name)
     }
 
+    /// The table as CSV, the bytes [`SweepTable::write`] writes to a `.csv` file.
+    pub fn to_csv(&self) -> String {
+        let mut out = Vec::new();
+        self.write_csv(&mut out)
+            .expect("writing to memory does not fail");
+        String::from_utf8(out).expect("the cells are UTF-8")
+    }
+
+    fn write_csv(&self, w: impl std::io::Write) -> std::io::Result<()> {
+        let mut c = csv::Writer::from_writer(w);
+        c.write_record(self.columns())?;
+        for r in &self.rows {
+            c.write_record(cells(r))?;
+        }
+        c.flush()
+    }
+
+    /// Reads a table from CSV text (as [`SweepTable::to_csv`] writes it); `name` names it in errors.
+    pub fn from_csv(text: &str, name: &str) -> Result<SweepTable> {
+        let mut t = read_csv_from(csv::Reader::from_reader(text.as_bytes()), Path::new(name))?;
+        t.infer_kinds();
+        Ok(t)
+    }
+
     /// Writes the table; the format follows the extension. The bytes depend
     /// only on the rows.
     pub fn write(&self, path: &Path) -> Result<()> {
         match format_of(path)? {
-            Format::Csv => write_atomically(path, |w| {
-                let mut c = csv::Writer::from_writer(w);
-                c.write_record(self.columns())?;
-                for r in &self.rows {
-                    c.write_record(cells(r))?;
-                }
-                c.flush()
-            }),
+            Format::Csv => write_atomically(path, |w| self.write_csv(w)),
             Format::Parquet => {
                 let batch = self.to_batch().map_err(|e| IoError::at(path, e))?;
                 write_atomically(path, |w| {
@@ -321,7 +338,11 @@ fn params_of(path: &Path, header: &[String]) -> Result<Vec<String>> {
 }
 
 fn read_csv(path: &Path) -> Result<SweepTable> {
-    let mut rd = csv::Reader::from_path(path).map_err(|e| IoError::at(path, e.to_string()))?;
+    let rd = csv::Reader::from_path(path).map_err(|e| IoError::at(path, e.to_string()))?;
+    read_csv_from(rd, path)
+}
+
+fn read_csv_from<R: std::io::Read>(mut rd: csv::Reader<R>, path: &Path) -> Result<SweepTable> {
     let header: Vec<String> = rd
         .headers()
         .map_err(|e| IoError::at(path, e.to_string()))?

@@ -221,3 +221,29 @@ fn bad_outputs_are_refused_before_any_run() {
     assert!(e.contains("thread"), "{e}");
     assert_eq!(calls.into_inner(), 0);
 }
+
+#[test]
+fn in_memory_shards_merge_to_the_file() {
+    let sw = sweep();
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("runs.csv");
+    run(&sw, &out, 2, Shard::WHOLE);
+    let shards: Vec<(String, SweepTable)> = (1..=3)
+        .map(|i| {
+            let opts = RunOptions {
+                threads: Some(1),
+                shard: Shard { index: i, count: 3 },
+            };
+            let t = run_table(&sw, &opts, &|_, _| {}).unwrap();
+            // Through text, as a worker process hands it back.
+            let name = format!("shard {i}");
+            (
+                name.clone(),
+                SweepTable::from_csv(&t.to_csv(), &name).unwrap(),
+            )
+        })
+        .collect();
+    let (t, runs) = merge_tables(shards, Some(&sw)).unwrap();
+    assert_eq!(runs, 24);
+    assert_eq!(t.to_csv().as_bytes(), std::fs::read(&out).unwrap());
+}
