@@ -1,0 +1,56 @@
+"""stopgo: simulate, control and analyse stop-and-go traffic waves.
+
+A Python front end to stopgo's Rust engine (Stern et al. 2018): the paper's
+ring experiments, their metrics, step-by-step simulation, a Gymnasium
+environment for learning ring controllers (``stopgo/Ring-v0``), and sweeps on
+any ``concurrent.futures``-style executor (Dask, Ray, a process pool).
+
+>>> import stopgo
+>>> r = stopgo.run("experiment-a", seed=1)
+>>> r["speed_mps"].shape            # (frames, vehicles)
+>>> r["intervals"][0]["velocity_std_mps"]
+"""
+
+from __future__ import annotations
+
+from . import _stopgo
+from ._api import Sim, analyze, run, scenario_toml
+from ._stopgo import Controller, RingBatch, StopgoError, built_in_scenarios
+from .policies import FollowerStopperPolicy, PiSaturationPolicy, Policy
+from .sweep import sweep, sweep_plan
+
+__version__ = _stopgo.__version__
+
+__all__ = [
+    "Controller",
+    "FollowerStopperPolicy",
+    "PiSaturationPolicy",
+    "Policy",
+    "RingBatch",
+    "Sim",
+    "StopgoError",
+    "analyze",
+    "built_in_scenarios",
+    "run",
+    "scenario_toml",
+    "sweep",
+    "sweep_plan",
+]
+
+
+def _register() -> None:
+    """Registers ``stopgo/Ring-v0`` (and its vector form) with Gymnasium."""
+    try:
+        import gymnasium
+    except ImportError:  # pragma: no cover - gymnasium is a dependency
+        return
+    if "stopgo/Ring-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="stopgo/Ring-v0",
+            entry_point="stopgo.env:RingEnv",
+            vector_entry_point="stopgo.env:RingVectorEnv",
+            max_episode_steps=None,
+        )
+
+
+_register()

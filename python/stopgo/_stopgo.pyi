@@ -1,0 +1,170 @@
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any, Callable
+
+import numpy as np
+import numpy.typing as npt
+from typing_extensions import Self, TypeAlias
+
+__version__: str
+
+class StopgoError(ValueError): ...
+
+ScenarioLike: TypeAlias = str | os.PathLike[str] | Mapping[str, Any]
+
+def run(
+    scenario_: ScenarioLike,
+    seed: int | None = None,
+    *,
+    controller: Callable[[npt.NDArray[np.float64]], float] | None = None,
+    output_hz: float | None = None,
+    record: bool = True,
+    overrides: Mapping[str, Any] | None = None,
+) -> dict[str, Any]: ...
+def scenario_toml(scenario_: ScenarioLike, overrides: Mapping[str, Any] | None = None) -> str: ...
+def built_in_scenarios() -> list[str]: ...
+def analyze(
+    source: str | os.PathLike[str] | Mapping[str, Any],
+    *,
+    intervals: Mapping[str, float] | Sequence[tuple[str, float]] | None = None,
+    ring_length_m: float | None = None,
+    end_s: float | None = None,
+    wave_threshold_mps: float = 2.5,
+    fuel_averaging: str = "total",
+    fuel_model: str = "vt-micro",
+    av_ids: Sequence[int] | None = None,
+) -> dict[str, Any]: ...
+def sweep_plan(text: str, source: str = "spec", dir: str | None = None) -> dict[str, Any]: ...
+def sweep_shard(
+    text: str,
+    index: int,
+    count: int,
+    *,
+    source: str = "spec",
+    dir: str | None = None,
+    threads: int = 1,
+) -> str: ...
+def sweep_merge(
+    shards: Sequence[str], text: str, *, source: str = "spec", dir: str | None = None
+) -> str: ...
+def sweep_run(
+    spec: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    threads: int | None = None,
+    shard: tuple[int, int] | None = None,
+) -> dict[str, Any]: ...
+
+class Sim:
+    def __new__(
+        cls,
+        scenario_: ScenarioLike,
+        seed: int | None = None,
+        *,
+        metrics: bool = True,
+        overrides: Mapping[str, Any] | None = None,
+    ) -> Self: ...
+    def step(self, n: int = 1) -> float: ...
+    def run(self) -> float: ...
+    def add_observer(self, f: Callable[[dict[str, Any]], Any], every: int = 1) -> None: ...
+    def set_command(self, vehicle_id: int, v_cmd_mps: float) -> None: ...
+    def controller_of(self, vehicle_id: int) -> str: ...
+    def set_point(self, vehicle_id: int) -> float | None: ...
+    def analysis(self) -> dict[str, Any]: ...
+    def scenario_toml(self) -> str: ...
+    @property
+    def time_s(self) -> float: ...
+    @property
+    def step_s(self) -> float: ...
+    @property
+    def duration_s(self) -> float: ...
+    @property
+    def finished(self) -> bool: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def ring_length_m(self) -> float: ...
+    @property
+    def collisions(self) -> int: ...
+    @property
+    def vehicle_ids(self) -> npt.NDArray[np.uint32]: ...
+    @property
+    def av_ids(self) -> list[int]: ...
+    @property
+    def lengths_m(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def distances_m(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def positions_m(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def speeds_mps(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def accels_mps2(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def gaps_m(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def leader_speeds_mps(self) -> npt.NDArray[np.float64]: ...
+
+class Controller:
+    def __new__(
+        cls, kind: str, *, control_dt_s: float = 0.05, params: Mapping[str, Any] | None = None
+    ) -> Self: ...
+    def command(
+        self, v_av_mps: float, gap_m: float, v_lead_mps: float, u_mps: float | None = None
+    ) -> float: ...
+    def reset(self) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def params(self) -> dict[str, Any]: ...
+
+class RingBatch:
+    def __new__(
+        cls,
+        num_rings: int = 1,
+        *,
+        scenario_: ScenarioLike | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        n_avs: int = 1,
+        warmup_s: float = 75.0,
+        horizon_s: float = 300.0,
+        ring_length_m: tuple[float, float] = (220.0, 270.0),
+        vehicles: tuple[int, int] = (22, 22),
+        step_s: float = 0.1,
+        action_mode: str = "velocity",
+        v_max_mps: float = 30.0,
+        a_max_mps2: float = 3.0,
+        history: int = 1,
+        observe_all_speeds: bool = False,
+        reward_speed: float = 1.0,
+        reward_accel: float = 0.0,
+        reward_fuel: float = 0.0,
+        collision_penalty: float = 100.0,
+        ideal_actuation: bool = True,
+        safe_speed: bool = True,
+        threads: int = 1,
+    ) -> Self: ...
+    @property
+    def num_rings(self) -> int: ...
+    @property
+    def n_avs(self) -> int: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    def reset(self, ring: int, seed: int | None = None) -> npt.NDArray[np.float64]: ...
+    def reset_all(self, seed: int) -> npt.NDArray[np.float64]: ...
+    def step(
+        self, ring: int, actions: Sequence[float]
+    ) -> tuple[npt.NDArray[np.float64], float, bool, bool]: ...
+    def step_all(
+        self, actions: npt.NDArray[np.float64]
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.float64],
+    ]: ...
+    def speeds_mps(self, ring: int) -> npt.NDArray[np.float64]: ...
+    def episode_info(self, ring: int) -> tuple[float, int, list[int]]: ...

@@ -1,0 +1,141 @@
+"""Sweeps from Python: a sweep spec (the CLI's ``stopgo sweep`` format) run
+locally or as shards on any ``concurrent.futures``-style executor (a Dask
+``Client.get_executor()``, Ray's ``ray.util.multiprocessing``-backed pools, a
+``ProcessPoolExecutor``), merged into exactly the CLI's rows."""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Union
+
+from . import _stopgo
+
+SpecLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
+
+
+def _dump_toml(d: Mapping[str, Any]) -> str:
+    """A spec dict as TOML (scalars, lists, and tables of those)."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v) if not isinstance(v, float) or v == v else "nan"
+        if isinstance(v, str):
+            return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        if isinstance(v, Mapping):
+            return "{ " + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + " }"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if hasattr(v, "tolist"):
+            return value(v.tolist())
+        raise TypeError(f"spec: cannot write a {type(v).__name__} as TOML")
+
+    def key(k: str) -> str:
+        return k if k.replace("_", "").replace("-", "").isalnum() else value(k)
+
+    top = [
+        f"{key(k)} = {value(v)}" for k, v in d.items() if not isinstance(v, Mapping) or k == "seeds"
+    ]
+    tables = [
+        f"[{key(k)}]\n" + "\n".join(f"{key(p)} = {value(x)}" for p, x in v.items())
+        for k, v in d.items()
+        if isinstance(v, Mapping) and k != "seeds"
+    ]
+    return "\n".join(top + tables) + "\n"
+
+
+def _spec(spec: SpecLike) -> tuple[str, str, str | None]:
+    """(TOML text, name for errors, folder of relative scenario files)."""
+    if isinstance(spec, Mapping):
+        return _dump_toml(spec), "spec", os.getcwd()
+    s = os.fspath(spec)
+    if "\n" in s or "=" in s:
+        return s, "spec", os.getcwd()
+    p = Path(s)
+    if p.is_dir():
+        raise _stopgo.StopgoError(f"{s}: is a folder, not a sweep spec")
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise _stopgo.StopgoError(f"{s}: cannot read: {e.strerror or e}") from None
+    return text, s, str(p.parent.resolve())
+
+
+def sweep_plan(spec: SpecLike) -> dict:
+    """The plan of a spec: ``runs``, ``points``, ``seeds``, ``params``, ``scenario``."""
+    text, source, folder = _spec(spec)
+    return _stopgo.sweep_plan(text, source, folder)
+
+
+def _run_shard(
+    text: str, index: int, count: int, source: str, folder: str | None, threads: int
+) -> str:
+    """One shard's rows as CSV text (what an executor's worker runs)."""
+    return _stopgo.sweep_shard(text, index, count, source=source, dir=folder, threads=threads)
+
+
+def sweep(
+    spec: SpecLike,
+    *,
+    executor: Any = None,
+    shards: int | None = None,
+    threads: int = 1,
+    output: str = "pandas",
+) -> Any:
+    """Runs a sweep spec and returns its rows, one per run and interval.
+
+    ``spec`` is a spec file, its TOML text, or a dict shaped like it
+    (``{"scenario": "ring-human-22", "seeds": [1, 2], "grid": {...}}``).
+    Without ``executor`` the sweep runs here on ``threads`` threads. With one
+    (anything with ``submit(fn, *args) -> future``), it is cut into ``shards``
+    shards (default: 4 × the executor's workers where it says, else 16), each
+    run by a worker on ``threads`` threads, and merged in run order: the rows
+    are exactly those of ``stopgo sweep SPEC --out RUNS.csv``.
+
+    ``output``: ``"pandas"`` (a DataFrame), ``"polars"``, or ``"csv"`` (the
+    CSV text, byte for byte the CLI's file).
+    """
+    if output not in ("pandas", "polars", "csv"):
+        raise ValueError(f"output: `{output}` is not pandas, polars or csv")
+    if threads < 1:
+        raise ValueError(f"threads must be at least 1, got {threads}")
+    text, source, folder = _spec(spec)
+    plan = _stopgo.sweep_plan(text, source, folder)
+    if executor is None:
+        csv = _stopgo.sweep_shard(text, 1, 1, source=source, dir=folder, threads=threads)
+    else:
+        n = shards or _default_shards(executor)
+        n = max(1, min(int(n), plan["runs"]))
+        futures = [
+            executor.submit(_run_shard, text, i, n, source, folder, threads)
+            for i in range(1, n + 1)
+        ]
+        parts = [f.result() for f in futures]
+        csv = _stopgo.sweep_merge(parts, text, source=source, dir=folder)
+    if output == "csv":
+        return csv
+    if output == "polars":
+        import polars
+
+        return polars.read_csv(io.StringIO(csv))
+    import pandas
+
+    return pandas.read_csv(io.StringIO(csv))
+
+
+def _default_shards(executor: Any) -> int:
+    for attr in ("_max_workers", "max_workers"):
+        w = getattr(executor, attr, None)
+        if isinstance(w, int) and w > 0:
+            return 4 * w
+    client = getattr(executor, "_client", None)
+    if client is not None:
+        try:
+            return 4 * max(1, sum(client.nthreads().values()))
+        except Exception:  # pragma: no cover - a client without workers yet
+            pass
+    return 16
