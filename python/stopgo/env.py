@@ -66,6 +66,25 @@ def _spaces(batch: RingBatch, action_mode: str, v_max_mps: float, a_max_mps2: fl
     return obs, act
 
 
+def ring_image(positions_m, speeds_mps, length_m, av_index, size=256, v_max_mps=12.0):
+    """A top view of the ring as an RGB array ``(size, size, 3)``: cars as squares
+    coloured by speed (red stopped, yellow, green at ``v_max_mps``), AVs in blue."""
+    img = np.full((size, size, 3), 255, dtype=np.uint8)
+    c, r = (size - 1) / 2.0, size * 0.4
+    t = np.linspace(0.0, 2.0 * np.pi, 4 * size, endpoint=False)
+    img[np.round(c + r * np.sin(t)).astype(int), np.round(c + r * np.cos(t)).astype(int)] = 200
+    ang = 2.0 * np.pi * np.asarray(positions_m) / length_m
+    f = np.clip(np.asarray(speeds_mps) / v_max_mps, 0.0, 1.0)
+    colours = np.stack([255 * np.minimum(1.0, 2.0 - 2.0 * f), 255 * np.minimum(1.0, 2.0 * f), 0 * f], 1)
+    h = max(2, size // 64)
+    for k, (a, col) in enumerate(zip(ang, colours)):
+        y, x = int(round(c + r * np.sin(a))), int(round(c + r * np.cos(a)))
+        img[max(0, y - h) : y + h + 1, max(0, x - h) : x + h + 1] = (
+            (30, 60, 220) if k in av_index else col.astype(np.uint8)
+        )
+    return img
+
+
 class RingEnv(gym.Env):
     """The ring with AVs for reinforcement learning (``gym.make("stopgo/Ring-v0")``).
 
@@ -93,7 +112,7 @@ class RingEnv(gym.Env):
     Stepping after an episode ended raises: call ``reset()``.
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -117,10 +136,9 @@ class RingEnv(gym.Env):
         safe_speed: bool = True,
         render_mode: str | None = None,
     ):
-        if render_mode is not None:
-            raise ValueError(
-                "RingEnv draws nothing: use stopgo.run(...) and `stopgo view` to watch a ring"
-            )
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: `{render_mode}` is not None or rgb_array")
+        self.render_mode = render_mode
         self._batch = _batch(
             1,
             1,
@@ -174,6 +192,14 @@ class RingEnv(gym.Env):
         if self._multi:
             obs = obs.reshape(self._shape)
         return obs, reward, terminated, truncated, {}
+
+    def render(self):
+        """With ``render_mode="rgb_array"``: the ring seen from above (:func:`ring_image`)."""
+        if self.render_mode != "rgb_array":
+            return None
+        length, _, _ = self._batch.episode_info(0)
+        av_index = set(self._batch.av_indices(0))
+        return ring_image(self._batch.positions_m(0), self.speeds_mps(), length, av_index)
 
     def speeds_mps(self) -> np.ndarray:
         """Every vehicle's speed now, m/s (a copy): for logging and non-local baselines."""

@@ -129,3 +129,17 @@ def test_bad_settings_are_refused():
     env.reset(seed=0)
     with pytest.raises(stopgo.StopgoError, match="finite"):
         env.step(np.array([np.nan]))
+
+
+def test_rgb_array_render_draws_the_ring():
+    env = RingEnv(render_mode="rgb_array", **SMALL)
+    env.reset(seed=2)
+    img = env.render()
+    assert img.shape == (256, 256, 3) and img.dtype == np.uint8
+    blue = np.all(img == (30, 60, 220), axis=-1)
+    assert blue.any(), "the AV is drawn"
+    coloured = (img[..., 2] == 0) & (img[..., 0] + img[..., 1].astype(int) > 0)
+    assert coloured.sum() > 21 * 9, "every human car is drawn"
+    assert RingEnv(**SMALL).render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        RingEnv(render_mode="human")

@@ -683,6 +683,28 @@ impl RingBatch {
         Ok(PyArray1::from_slice(py, &r.sim.state().v_mps))
     }
 
+    /// Ring `ring`'s vehicle positions on the ring now, m (a copy).
+    fn positions_m<'py>(&self, py: Python<'py>, ring: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let r = self
+            .rings
+            .get(ring)
+            .and_then(Option::as_ref)
+            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        let road = r.sim.road();
+        let x: Vec<f64> = r.sim.state().x_m.iter().map(|x| road.wrap(*x)).collect();
+        Ok(PyArray1::from_vec(py, x))
+    }
+
+    /// Ring `ring`'s AVs as indices into its vehicles (driving order).
+    fn av_indices(&self, ring: usize) -> PyResult<Vec<usize>> {
+        let r = self
+            .rings
+            .get(ring)
+            .and_then(Option::as_ref)
+            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        Ok(r.avs.iter().map(|a| a.0).collect())
+    }
+
     /// Ring `ring`'s length (m), vehicle count and AV ids this episode.
     fn episode_info(&self, ring: usize) -> PyResult<(f64, usize, Vec<u32>)> {
         let r = self
