@@ -75,7 +75,9 @@ def ring_image(positions_m, speeds_mps, length_m, av_index, size=256, v_max_mps=
     img[np.round(c + r * np.sin(t)).astype(int), np.round(c + r * np.cos(t)).astype(int)] = 200
     ang = 2.0 * np.pi * np.asarray(positions_m) / length_m
     f = np.clip(np.asarray(speeds_mps) / v_max_mps, 0.0, 1.0)
-    colours = np.stack([255 * np.minimum(1.0, 2.0 - 2.0 * f), 255 * np.minimum(1.0, 2.0 * f), 0 * f], 1)
+    colours = np.stack(
+        [255 * np.minimum(1.0, 2.0 - 2.0 * f), 255 * np.minimum(1.0, 2.0 * f), 0 * f], 1
+    )
     h = max(2, size // 64)
     for k, (a, col) in enumerate(zip(ang, colours)):
         y, x = int(round(c + r * np.sin(a))), int(round(c + r * np.cos(a)))
