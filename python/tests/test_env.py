@@ -143,3 +143,16 @@ def test_rgb_array_render_draws_the_ring():
     assert RingEnv(**SMALL).render() is None
     with pytest.raises(ValueError, match="render_mode"):
         RingEnv(render_mode="human")
+
+
+def test_gymnasiums_vector_wrappers_take_the_vector_env():
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    v = RecordEpisodeStatistics(RingVectorEnv(3, warmup_s=5.0, horizon_s=2.0))
+    v.reset(seed=0)
+    episodes = 0
+    for _ in range(45):
+        _, _, te, tr, info = v.step(np.full((3, 1), 6.0))
+        if "episode" in info:
+            episodes += int(info["_episode"].sum())
+    assert episodes >= 6
