@@ -684,7 +684,11 @@ impl RingBatch {
     }
 
     /// Ring `ring`'s vehicle positions on the ring now, m (a copy).
-    fn positions_m<'py>(&self, py: Python<'py>, ring: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn positions_m<'py>(
+        &self,
+        py: Python<'py>,
+        ring: usize,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let r = self
             .rings
             .get(ring)
