@@ -74,13 +74,13 @@ export SPEC OUTDIR OUT STOPGO SHARDS
 mkdir -p "$OUTDIR" "$(dirname "$OUT")"
 
 array=$(sbatch --parsable --array="${only:-1-$TASKS}" --output="$OUTDIR/slurm-%A_%a.out" \
-  --export=ALL,SPEC,OUTDIR,STOPGO,SHARDS "${extra[@]}" "$here/sweep.sbatch")
+  --export=ALL,SPEC,OUTDIR,STOPGO,SHARDS ${extra[@]+"${extra[@]}"} "$here/sweep.sbatch")
 array=${array%%;*} # --parsable prints ID or ID;CLUSTER
 echo "array_job=$array"
 
 # shellcheck disable=SC2054 # the commas belong to --export
 merge_args=(--parsable --dependency="afterok:$array" --kill-on-invalid-dep=yes
-  --output="$OUTDIR/slurm-%j-merge.out" --export=ALL,SPEC,OUTDIR,OUT,STOPGO,SHARDS "${extra[@]}")
+  --output="$OUTDIR/slurm-%j-merge.out" --export=ALL,SPEC,OUTDIR,OUT,STOPGO,SHARDS ${extra[@]+"${extra[@]}"})
 
 if [ "$wait_for_merge" -eq 0 ]; then
   merge=$(sbatch "${merge_args[@]}" "$here/merge.sbatch")

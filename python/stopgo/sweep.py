@@ -1,7 +1,7 @@
 """Sweeps from Python: a sweep spec (the CLI's ``stopgo sweep`` format) run
 locally or as shards on any ``concurrent.futures``-style executor (a Dask
-``Client.get_executor()``, Ray's ``ray.util.multiprocessing``-backed pools, a
-``ProcessPoolExecutor``), merged into exactly the CLI's rows."""
+``Client.get_executor()``, a ``ProcessPoolExecutor``, a small Ray wrapper; see
+docs/python.md), merged into exactly the CLI's rows."""
 
 from __future__ import annotations
 
@@ -20,6 +20,12 @@ def _dump_toml(d: Mapping[str, Any]) -> str:
     """A spec dict as TOML (scalars, lists, and tables of those)."""
 
     def value(v: Any) -> str:
+        if (
+            hasattr(v, "item")
+            and not isinstance(v, (list, tuple, Mapping))
+            and getattr(v, "ndim", 1) == 0
+        ):
+            v = v.item()  # numpy scalars as Python ones
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, (int, float)):
@@ -53,9 +59,9 @@ def _spec(spec: SpecLike) -> tuple[str, str, str | None]:
     if isinstance(spec, Mapping):
         return _dump_toml(spec), "spec", os.getcwd()
     s = os.fspath(spec)
-    if "\n" in s or "=" in s:
-        return s, "spec", os.getcwd()
     p = Path(s)
+    if not p.is_file() and ("\n" in s or "=" in s):
+        return s, "spec", os.getcwd()
     if p.is_dir():
         raise _stopgo.StopgoError(f"{s}: is a folder, not a sweep spec")
     try:
@@ -83,35 +89,37 @@ def sweep(
     *,
     executor: Any = None,
     shards: int | None = None,
-    threads: int = 1,
+    threads: int | None = None,
     output: str = "pandas",
 ) -> Any:
     """Runs a sweep spec and returns its rows, one per run and interval.
 
     ``spec`` is a spec file, its TOML text, or a dict shaped like it
     (``{"scenario": "ring-human-22", "seeds": [1, 2], "grid": {...}}``).
-    Without ``executor`` the sweep runs here on ``threads`` threads. With one
-    (anything with ``submit(fn, *args) -> future``), it is cut into ``shards``
-    shards (default: 4 × the executor's workers where it says, else 16), each
-    run by a worker on ``threads`` threads, and merged in run order: the rows
-    are exactly those of ``stopgo sweep SPEC --out RUNS.csv``.
+    Without ``executor`` the sweep runs here on ``threads`` threads (default:
+    every core). With one (anything with ``submit(fn, *args) -> future``), it
+    is cut into ``shards`` shards (default: 4 × the executor's workers where it
+    says, else 16), each run by a worker on ``threads`` threads (default 1), and
+    merged in run order: the rows are exactly those of
+    ``stopgo sweep SPEC --out RUNS.csv``.
 
     ``output``: ``"pandas"`` (a DataFrame), ``"polars"``, or ``"csv"`` (the
     CSV text, byte for byte the CLI's file).
     """
     if output not in ("pandas", "polars", "csv"):
         raise ValueError(f"output: `{output}` is not pandas, polars or csv")
-    if threads < 1:
+    if threads is not None and threads < 1:
         raise ValueError(f"threads must be at least 1, got {threads}")
     text, source, folder = _spec(spec)
     plan = _stopgo.sweep_plan(text, source, folder)
     if executor is None:
-        csv = _stopgo.sweep_shard(text, 1, 1, source=source, dir=folder, threads=threads)
+        n = threads or os.cpu_count() or 1
+        csv = _stopgo.sweep_shard(text, 1, 1, source=source, dir=folder, threads=n)
     else:
         n = shards or _default_shards(executor)
         n = max(1, min(int(n), plan["runs"]))
         futures = [
-            executor.submit(_run_shard, text, i, n, source, folder, threads)
+            executor.submit(_run_shard, text, i, n, source, folder, threads or 1)
             for i in range(1, n + 1)
         ]
         parts = [f.result() for f in futures]

@@ -156,3 +156,10 @@ def test_gymnasiums_vector_wrappers_take_the_vector_env():
         if "episode" in info:
             episodes += int(info["_episode"].sum())
     assert episodes >= 6
+
+
+def test_settings_that_cannot_mean_what_they_say_are_refused():
+    with pytest.raises(stopgo.StopgoError, match="ideal_actuation"):
+        RingEnv(action_mode="accel", ideal_actuation=False)
+    with pytest.raises(stopgo.StopgoError, match="fuel model"):
+        RingEnv(reward="fuel", overrides={"fuel": {"kind": "none"}})

@@ -162,3 +162,30 @@ def test_sim_steps_with_views_commands_and_observers():
     assert a["intervals"] and a["summary"]["avs"] == 1
     with pytest.raises(stopgo.StopgoError, match="metrics=False"):
         stopgo.Sim("ring-human-22", metrics=False).analysis()
+
+
+def test_policies_start_afresh_and_bad_commands_are_errors():
+    pi = stopgo.PiSaturationPolicy()
+    a = stopgo.run("experiment-c", seed=1, duration_s=250.0, controller=pi, record=False)
+    b = stopgo.run("experiment-c", seed=1, duration_s=250.0, controller=pi, record=False)
+    assert a["intervals"] == b["intervals"], "a reused policy gives the same run"
+    with pytest.raises(stopgo.StopgoError, match=r"policy gave NaN for vehicle 21 at t = "):
+        stopgo.run("experiment-a", duration_s=200.0, controller=lambda o: float("nan"))
+    assert stopgo.Controller("follower-stopper").params["kind"] == "follower-stopper"
+    assert isinstance(stopgo.Controller("pi-saturation").params["window_s"], float)
+
+
+def test_numpy_values_and_array_lengths():
+    r = stopgo.run(
+        "ring-human-22",
+        duration_s=10.0,
+        av__ideal_actuation=np.True_,
+        noise__sigma_mps2=np.float64(0.2),
+    )
+    assert "ideal_actuation = true" in stopgo.scenario_toml(
+        "ring-human-22", av__ideal_actuation=np.True_
+    )
+    bad = dict(r)
+    bad["length_m"] = r["length_m"][:3]
+    with pytest.raises(stopgo.StopgoError, match="`length_m` has 3 values for 22 vehicles"):
+        stopgo.analyze(bad)

@@ -80,3 +80,31 @@ def test_bad_specs_raise_with_the_spec_and_parameter():
         stopgo.sweep("/nonexistent/spec.toml")
     with pytest.raises(ValueError, match="output"):
         stopgo.sweep(SPEC, output="excel")
+
+
+def test_a_spec_path_with_an_equals_sign_and_numpy_values(tmp_path):
+    import numpy as np
+
+    d = tmp_path / "u=7"
+    d.mkdir()
+    spec = d / "spec.toml"
+    spec.write_text('scenario = "ring-human-22"\nseeds = [1]\n[set]\nduration_s = 10.0\n')
+    assert stopgo.sweep_plan(spec)["runs"] == 1
+    assert stopgo.sweep_plan(str(spec))["runs"] == 1
+    plan = stopgo.sweep_plan(
+        {
+            "scenario": "ring-human-22",
+            "seeds": [1, 2],
+            "grid": {"human.model.vm_mps": np.array([9.0, 10.0])},
+        }
+    )
+    assert plan["runs"] == 4
+    df = stopgo.sweep(
+        {
+            "scenario": "ring-human-22",
+            "seeds": [1],
+            "set": {"duration_s": 10.0},
+            "grid": {"human.model.vm_mps": [9.0, 10.0]},
+        }
+    )
+    assert df["human.model.vm_mps"].dtype == np.float64 and df["start_s"].dtype == np.float64

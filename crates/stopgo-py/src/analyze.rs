@@ -57,6 +57,19 @@ fn from_arrays(d: &Bound<'_, PyDict>) -> PyResult<Trajectory> {
     let fuel = wide(d, "fuel_l_per_h", shape)?;
     let lengths: Option<Vec<f64>> = d.get_item("length_m")?.map(|v| v.extract()).transpose()?;
     let roles: Option<Vec<String>> = d.get_item("role")?.map(|v| v.extract()).transpose()?;
+    for (key, len) in [
+        ("length_m", lengths.as_ref().map(Vec::len)),
+        ("role", roles.as_ref().map(Vec::len)),
+    ] {
+        if let Some(len) = len {
+            if len != ids.len() {
+                return Err(crate::StopgoError::new_err(format!(
+                    "arrays: `{key}` has {len} values for {} vehicles",
+                    ids.len()
+                )));
+            }
+        }
+    }
     let ring: Option<f64> = match d.get_item("ring_length_m")? {
         Some(v) if !v.is_none() => Some(v.extract()?),
         _ => None,
@@ -73,7 +86,7 @@ fn from_arrays(d: &Bound<'_, PyDict>) -> PyResult<Trajectory> {
     let c = tr.intern_controller("human");
     for f in 0..shape.0 {
         for (i, id) in ids.iter().enumerate() {
-            let role = match roles.as_ref().map(|r| r[i % r.len().max(1)].as_str()) {
+            let role = match roles.as_ref().map(|r| r[i].as_str()) {
                 Some("av") => Role::Av,
                 _ => Role::Human,
             };

@@ -115,9 +115,8 @@ impl Controller {
 
     /// The law's parameters as a dict (the scenario's `controller` table).
     #[getter]
-    fn params(&self, py: Python<'_>) -> PyResult<Py<PyAny>> {
-        let text = toml::to_string(&self.spec).map_err(py_err)?;
-        let toml = py.import("tomllib").or_else(|_| py.import("tomli"))?;
-        Ok(toml.call_method1("loads", (text,))?.unbind())
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let v = toml::Value::try_from(self.spec).map_err(py_err)?;
+        crate::convert::to_py(py, &v)
     }
 }

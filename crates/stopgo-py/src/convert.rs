@@ -42,7 +42,12 @@ pub fn to_toml(v: &Bound<'_, PyAny>, where_: &str) -> PyResult<Value> {
         }
         return Ok(Value::Array(a));
     }
-    // numpy scalars and other numbers.
+    // numpy scalars (booleans first: they also convert to numbers) and other numbers.
+    if let Ok(kind) = v.getattr("dtype").and_then(|d| d.getattr("kind")) {
+        if kind.extract::<String>().is_ok_and(|k| k == "b") {
+            return Ok(Value::Boolean(v.is_truthy()?));
+        }
+    }
     if let Ok(i) = v.call_method0("__index__").and_then(|i| i.extract::<i64>()) {
         return Ok(Value::Integer(i));
     }
@@ -148,4 +153,30 @@ pub fn analysis_dict<'py>(
     sm.set_item("onset_s", s.onset_s)?;
     d.set_item("summary", sm)?;
     Ok(d)
+}
+
+/// A TOML value as a Python object (tables as dicts, arrays as lists).
+pub fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    use pyo3::IntoPyObjectExt;
+    Ok(match v {
+        Value::String(s) => s.into_bound_py_any(py)?,
+        Value::Integer(i) => i.into_bound_py_any(py)?,
+        Value::Float(x) => x.into_bound_py_any(py)?,
+        Value::Boolean(b) => b.into_bound_py_any(py)?,
+        Value::Datetime(d) => d.to_string().into_bound_py_any(py)?,
+        Value::Array(a) => {
+            let l = PyList::empty(py);
+            for x in a {
+                l.append(to_py(py, x)?)?;
+            }
+            l.into_any()
+        }
+        Value::Table(t) => {
+            let d = PyDict::new(py);
+            for (k, x) in t {
+                d.set_item(k, to_py(py, x)?)?;
+            }
+            d.into_any()
+        }
+    })
 }

@@ -403,6 +403,14 @@ impl RingBatch {
         }
         base.step_s = step_s;
         base.av.ideal_actuation = ideal_actuation;
+        let action = parse_action(action_mode)?;
+        check(action != ActionMode::Accel || ideal_actuation, || {
+            "action_mode=\"accel\" needs ideal_actuation=True: through the low-level controller and plant a commanded acceleration is not what the AV does".into()
+        })?;
+        check(
+            reward_fuel == 0.0 || base.fuel.build(&[1], false).is_some(),
+            || "reward: a fuel weight needs a fuel model, and the scenario's fuel is `none`".into(),
+        )?;
         let cfg = Config {
             base,
             n_avs,
@@ -410,7 +418,7 @@ impl RingBatch {
             horizon_steps: ((horizon_s / step_s).round() as u64).max(1),
             ring_length_m,
             vehicles,
-            action: parse_action(action_mode)?,
+            action,
             v_max_mps,
             a_max_mps2,
             history,

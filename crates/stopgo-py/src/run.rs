@@ -175,6 +175,12 @@ pub fn run<'py>(
         }
         Some(policy) => {
             let sc = externalised(&sc);
+            // A policy with state starts afresh, at the scenario's step.
+            if policy.hasattr("prepare")? {
+                policy.call_method1("prepare", (sc.step_s,))?;
+            } else if policy.hasattr("reset")? {
+                policy.call_method0("reset")?;
+            }
             let mut sim = Sim::new(&sc).map_err(py_err)?;
             let mut online = OnlineMetrics::new(&sc, &opts);
             let avs: Vec<(usize, u32)> = sim
@@ -199,6 +205,15 @@ pub fn run<'py>(
                             failure = Some(e);
                             stopgo_core::StopgoError::Invalid("the policy failed".into())
                         })?;
+                    if !v.is_finite() {
+                        failure = Some(crate::StopgoError::new_err(format!(
+                            "controller: the policy gave {v} for vehicle {id} at t = {:.3} s: commands must be finite (negative ones are taken as 0)",
+                            sim.time_s()
+                        )));
+                        return Err(stopgo_core::StopgoError::Invalid(
+                            "the policy failed".into(),
+                        ));
+                    }
                     sim.set_external_command(id, v.max(0.0)).map_err(|e| {
                         stopgo_core::StopgoError::Invalid(format!(
                             "policy command for vehicle {id}: {e}"

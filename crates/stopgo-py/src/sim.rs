@@ -80,9 +80,9 @@ fn view<'py>(owner: &Bound<'py, Sim>, data: &[f64]) -> PyResult<Bound<'py, PyArr
     let v = ArrayView1::from(data);
     // SAFETY: the slice lives in the engine's state, allocated once in
     // `Sim::new` and never resized; `owner` (the Python object holding the
-    // engine) is the array's base, so the memory outlives the view. Steps
-    // write it while holding the interpreter lock, so Python never reads it
-    // mid-write.
+    // engine) is the array's base, so the memory outlives the view. Every
+    // step (`step`, `run`) writes it holding the interpreter lock, so Python
+    // never reads it mid-write.
     let a = unsafe { PyArray1::borrow_from_array(&v, owner.clone().into_any()) };
     a.call_method(
         "setflags",
@@ -155,25 +155,10 @@ impl Sim {
         Ok(self.sim.time_s())
     }
 
-    /// Runs to the end (the interpreter lock released when no Python observer watches); returns the time, s.
+    /// Runs to the end; returns the time, s. The interpreter lock is kept: the
+    /// state views may be read from other threads (for a run without Python in
+    /// the loop that releases it, use `stopgo.run`).
     fn run(&mut self, py: Python<'_>) -> PyResult<f64> {
-        if self.observers.is_empty() {
-            let (sim, online) = (&mut self.sim, &mut self.online);
-            py.detach(|| -> stopgo_core::Result<()> {
-                while !sim.finished() {
-                    match online.as_mut() {
-                        Some(o) => sim.step(&mut [o])?,
-                        None => sim.step(&mut [])?,
-                    }
-                }
-                Ok(())
-            })
-            .map_err(py_err)?;
-            if let Some(o) = &mut self.online {
-                o.finish(&self.sim.outcome()).map_err(py_err)?;
-            }
-            return Ok(self.sim.time_s());
-        }
         let steps = self.scenario.total_steps().saturating_sub(self.sim.steps());
         self.step(py, steps)
     }

@@ -73,7 +73,9 @@ impl std::fmt::Display for ParamValue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ParamValue::Integer(i) => write!(f, "{i}"),
-            ParamValue::Float(x) => write!(f, "{x}"),
+            // Debug keeps a decimal point on whole numbers ("9.0"), so a float
+            // column reads back as floats; both forms are the shortest exact ones.
+            ParamValue::Float(x) => write!(f, "{x:?}"),
             ParamValue::Bool(b) => write!(f, "{b}"),
             ParamValue::Text(s) => f.write_str(s),
         }
@@ -195,8 +197,8 @@ impl Sweep {
             Some(Value::String(s)) => s.clone(),
             Some(v) => {
                 return Err(bad(format!(
-                    "`scenario` must be a built-in name or a file, got a {}",
-                    v.type_str()
+                    "`scenario` must be a built-in name or a file, got {}",
+                    path::article(v.type_str())
                 )))
             }
             None => {
@@ -211,8 +213,8 @@ impl Sweep {
                 None => Ok(toml::Table::new()),
                 Some(Value::Table(t)) => Ok(t.clone()),
                 Some(v) => Err(bad(format!(
-                    "`{key}` must be a table of \"path\" = value, got a {}",
-                    v.type_str()
+                    "`{key}` must be a table of \"path\" = value, got {}",
+                    path::article(v.type_str())
                 ))),
             }
         };
@@ -237,7 +239,8 @@ impl Sweep {
                 }
             }
         }
-        let base_sc = load_base(&scenario_name, dir)?;
+        let base_sc =
+            load_base(&scenario_name, dir).map_err(|e| bad(format!("`scenario`: {e}")))?;
         let mut base_value = Value::try_from(&base_sc)
             .map_err(|e| bad(format!("cannot represent the scenario as TOML: {e}")))?;
         for (k, v) in &set {
@@ -458,9 +461,10 @@ impl Sweep {
         ];
         for (k, p) in self.params.iter().enumerate() {
             let mut seen: Vec<String> = Vec::new();
+            let mut known = std::collections::HashSet::new();
             for pt in &self.points {
                 let s = pt[k].to_string();
-                if !seen.contains(&s) {
+                if known.insert(s.clone()) {
                     seen.push(s);
                 }
             }
@@ -586,8 +590,8 @@ fn seeds(v: Option<&Value>) -> std::result::Result<Vec<u64>, String> {
         }
         Some(other) => {
             return Err(format!(
-                "give a list such as [1, 2, 3] or {{ first = 1, count = 20 }}, not a {}",
-                other.type_str()
+                "give a list such as [1, 2, 3] or {{ first = 1, count = 20 }}, not {}",
+                path::article(other.type_str())
             ))
         }
     };

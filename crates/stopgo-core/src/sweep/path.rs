@@ -31,8 +31,8 @@ pub fn set(root: &mut Value, path: &str, value: Value) -> Result<(), String> {
             Ok(())
         }
         other => Err(format!(
-            "`{here}` is a {}, not a table or an array",
-            other.type_str()
+            "`{here}` is {}, not a table or an array",
+            article(other.type_str())
         )),
     }
 }
@@ -53,9 +53,18 @@ fn step<'a>(at: &'a mut Value, seg: &str, here: &str) -> Result<&'a mut Value, S
             Ok(&mut a[i])
         }
         other => Err(format!(
-            "`{here}` is a {}, not a table or an array",
-            other.type_str()
+            "`{here}` is {}, not a table or an array",
+            article(other.type_str())
         )),
+    }
+}
+
+/// A type name with its article ("an integer", "a string").
+pub(crate) fn article(t: &str) -> String {
+    if t.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        format!("an {t}")
+    } else {
+        format!("a {t}")
     }
 }
 
@@ -124,7 +133,7 @@ mod tests {
             "{}",
             err("e.u")
         );
-        assert!(err("a.b").contains("`a` is a integer"), "{}", err("a.b"));
+        assert!(err("a.b").contains("`a` is an integer"), "{}", err("a.b"));
         assert!(err("b..c").contains("none empty"));
         assert!(err("").contains("none empty"));
     }

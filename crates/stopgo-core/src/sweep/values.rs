@@ -13,8 +13,8 @@ pub fn values(v: &Value) -> Result<Vec<Value>, String> {
         Value::Array(a) => Ok(a.clone()),
         Value::Table(t) => range(t),
         other => Err(format!(
-            "give a list of values or a range {{ start, stop, step }}, not a {}",
-            other.type_str()
+            "give a list of values or a range {{ start, stop, step }}, not {}",
+            super::path::article(other.type_str())
         )),
     }
 }
@@ -27,8 +27,8 @@ fn number(t: &toml::Table, key: &str) -> Result<Option<(f64, bool)>, String> {
         Some(Value::Float(x)) if x.is_finite() => Ok(Some((*x, false))),
         Some(Value::Float(x)) => Err(format!("range `{key}` must be finite, got {x}")),
         Some(other) => Err(format!(
-            "range `{key}` must be a number, got a {}",
-            other.type_str()
+            "range `{key}` must be a number, got {}",
+            super::path::article(other.type_str())
         )),
     }
 }
@@ -98,13 +98,19 @@ fn range(t: &toml::Table) -> Result<Vec<Value>, String> {
                     Value::Float(start)
                 }]);
             }
-            let h = (stop - start) / (n - 1) as f64;
+            let span = stop - start;
+            if start_int && stop_int && (span as i64) % (n as i64 - 1) == 0 {
+                let (a, h) = (start as i64, span as i64 / (n as i64 - 1));
+                return Ok((0..n as i64).map(|k| Value::Integer(a + k * h)).collect());
+            }
+            let h = span / (n - 1) as f64;
+            let d = decimals(start).max(decimals(stop)).max(decimals(h));
             Ok((0..n)
                 .map(|k| {
                     let x = if k == n - 1 {
                         stop
                     } else {
-                        start + k as f64 * h
+                        round_to(start + k as f64 * h, d)
                     };
                     Value::Float(x)
                 })
@@ -148,6 +154,18 @@ mod tests {
         assert_eq!(
             floats("{ start = 0.0, stop = 1.0, count = 3 }"),
             vec![0.0, 0.5, 1.0]
+        );
+        assert_eq!(floats("{ start = 0.0, stop = 1.0, count = 11 }")[3], 0.3);
+        assert_eq!(
+            parse("{ start = 20, stop = 22, count = 3 }").unwrap(),
+            vec![20, 21, 22]
+                .into_iter()
+                .map(Value::Integer)
+                .collect::<Vec<_>>()
+        );
+        assert_eq!(
+            floats("{ start = 20, stop = 21, count = 3 }"),
+            vec![20.0, 20.5, 21.0]
         );
         let ints = parse("{ start = 10, stop = 40, step = 10 }").unwrap();
         assert_eq!(

@@ -10,7 +10,7 @@ use crate::{IoError, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
-use std::io::{Seek, SeekFrom, Write};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use stopgo_core::metrics::IntervalMetrics;
 use stopgo_core::sweep::{fnv1a64, RunResult};
@@ -107,20 +107,25 @@ impl Journal {
         if path.is_dir() {
             return Err(err("is a folder".into()));
         }
-        if !path.exists() {
-            let mut file = File::create(path).map_err(|e| err(format!("cannot write: {e}")))?;
-            file.write_all(format!("{header}\n").as_bytes())
-                .and_then(|()| file.sync_all())
-                .map_err(|e| err(format!("cannot write: {e}")))?;
-            return Ok((
-                Journal {
-                    path: path.to_path_buf(),
-                    file,
-                },
-                done,
-            ));
+        // Open (or create) and lock first, so that two sweeps never share a journal.
+        let mut file = OpenOptions::new()
+            .read(true)
+            .append(true)
+            .create(true)
+            .open(path)
+            .map_err(|e| err(format!("cannot write: {e}")))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(err(
+                    "another sweep is writing this output now (its journal is locked): wait for it, or write to another --out".into(),
+                ))
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(err(format!("cannot lock: {e}"))),
         }
-        let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes)
+            .map_err(|e| err(format!("cannot read: {e}")))?;
         let first_end = bytes.iter().position(|b| *b == b'\n');
         let keep = match first_end {
             Some(n) if bytes[..n] == *header.as_bytes() => {
@@ -147,7 +152,7 @@ impl Journal {
                 }
                 good
             }
-            // A header torn by a kill before its first record: start again.
+            // New, or a header torn by a kill before its first record: start again.
             None => 0,
             Some(_) => {
                 return Err(err(
@@ -155,13 +160,10 @@ impl Journal {
                 ))
             }
         };
-        let mut file = OpenOptions::new()
-            .write(true)
-            .open(path)
-            .map_err(|e| err(format!("cannot write: {e}")))?;
         let reset = (|| -> std::io::Result<()> {
-            file.set_len(keep as u64)?;
-            file.seek(SeekFrom::End(0))?;
+            if keep < bytes.len() {
+                file.set_len(keep as u64)?;
+            }
             if keep == 0 {
                 file.write_all(format!("{header}\n").as_bytes())?;
             }
@@ -286,6 +288,20 @@ mod tests {
         let (_, done) = Journal::open(&p, "h 1").unwrap();
         assert!(done.is_empty());
         assert_eq!(std::fs::read(&p).unwrap(), b"h 1\n");
+    }
+
+    #[test]
+    fn a_second_sweep_on_the_same_journal_is_refused_while_the_first_runs() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("x.csv.partial");
+        let (j, _) = Journal::open(&p, "h 1").unwrap();
+        let e = Journal::open(&p, "h 1").err().unwrap().to_string();
+        assert!(e.contains("another sweep is writing"), "{e}");
+        drop(j);
+        assert!(
+            Journal::open(&p, "h 1").is_ok(),
+            "free again once the first is done"
+        );
     }
 
     #[test]

@@ -245,7 +245,7 @@ impl SweepTable {
                 .collect();
             let floats: Option<Vec<f64>> = texts
                 .iter()
-                .map(|s| s.parse::<f64>().ok().filter(|x| x.to_string() == *s))
+                .map(|s| s.parse::<f64>().ok().filter(|x| format!("{x:?}") == *s))
                 .collect();
             let bools: Option<Vec<bool>> = texts
                 .iter()
@@ -306,7 +306,8 @@ fn cells(r: &SweepRow) -> Vec<String> {
         if x.is_nan() {
             String::new()
         } else {
-            x.to_string()
+            // "0.0", not "0": a float column reads back as floats.
+            format!("{x:?}")
         }
     }));
     c.push(r.collisions.to_string());
