@@ -493,6 +493,14 @@ pub struct StudyResult {
     pub collisions: usize,
 }
 
+/// A pool of `threads` worker threads (`None`: one per core), for runs in parallel.
+pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| crate::StopgoError::Invalid(format!("cannot start the worker threads: {e}")))
+}
+
 /// Runs `sc` with every seed of `seeds` in parallel on `threads` worker
 /// threads (`None`: one per core) and averages the runs. `on_seed_done` is
 /// called (from the workers) as each seed finishes. The result does not depend
@@ -515,12 +523,7 @@ pub fn run_study(
             "a study needs at least one thread".into(),
         ));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| {
-            crate::StopgoError::Invalid(format!("cannot start the worker threads: {e}"))
-        })?;
+    let pool = worker_pool(threads)?;
     let results: Vec<Result<SeedResult>> = pool.install(|| {
         seeds
             .into_par_iter()

@@ -320,6 +320,16 @@ fn check(ok: bool, msg: impl FnOnce() -> String) -> PyResult<()> {
     }
 }
 
+impl RingBatch {
+    /// Ring `ring`, once it has been reset.
+    fn ring(&self, ring: usize) -> PyResult<&Ring> {
+        self.rings
+            .get(ring)
+            .and_then(Option::as_ref)
+            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))
+    }
+}
+
 #[pymethods]
 impl RingBatch {
     /// A batch of `num_rings` rings of `scenario` (its human model, noise,
@@ -683,11 +693,7 @@ impl RingBatch {
 
     /// Ring `ring`'s vehicle speeds now, m/s (a copy).
     fn speeds_mps<'py>(&self, py: Python<'py>, ring: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let r = self
-            .rings
-            .get(ring)
-            .and_then(Option::as_ref)
-            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        let r = self.ring(ring)?;
         Ok(PyArray1::from_slice(py, &r.sim.state().v_mps))
     }
 
@@ -697,11 +703,7 @@ impl RingBatch {
         py: Python<'py>,
         ring: usize,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let r = self
-            .rings
-            .get(ring)
-            .and_then(Option::as_ref)
-            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        let r = self.ring(ring)?;
         let road = r.sim.road();
         let x: Vec<f64> = r.sim.state().x_m.iter().map(|x| road.wrap(*x)).collect();
         Ok(PyArray1::from_vec(py, x))
@@ -709,21 +711,13 @@ impl RingBatch {
 
     /// Ring `ring`'s AVs as indices into its vehicles (driving order).
     fn av_indices(&self, ring: usize) -> PyResult<Vec<usize>> {
-        let r = self
-            .rings
-            .get(ring)
-            .and_then(Option::as_ref)
-            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        let r = self.ring(ring)?;
         Ok(r.avs.iter().map(|a| a.0).collect())
     }
 
     /// Ring `ring`'s length (m), vehicle count and AV ids this episode.
     fn episode_info(&self, ring: usize) -> PyResult<(f64, usize, Vec<u32>)> {
-        let r = self
-            .rings
-            .get(ring)
-            .and_then(Option::as_ref)
-            .ok_or_else(|| crate::StopgoError::new_err(format!("ring {ring} is not reset")))?;
+        let r = self.ring(ring)?;
         Ok((
             r.sim.road().length_m(),
             r.sim.len(),

@@ -115,10 +115,7 @@ pub fn run_sweep(
         .copied()
         .filter(|r| !done.contains_key(r))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| StopgoError::Invalid(format!("cannot start the worker threads: {e}")))?;
+    let pool = stopgo_core::study::worker_pool(opts.threads)?;
     let journal = Mutex::new(journal);
     let results = Mutex::new(done);
     let finished = AtomicU64::new(resumed);
@@ -203,10 +200,7 @@ pub fn run_table(
     }
     let runs = sweep.shard_runs(opts.shard);
     let total = runs.len() as u64;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads.unwrap_or(0))
-        .build()
-        .map_err(|e| StopgoError::Invalid(format!("cannot start the worker threads: {e}")))?;
+    let pool = stopgo_core::study::worker_pool(opts.threads)?;
     let finished = AtomicU64::new(0);
     let results: Vec<RunResult> = pool.install(|| {
         runs.par_iter()
