@@ -245,7 +245,19 @@ struct AvStack {
     slot_of: Vec<usize>,
     ideal_actuation: bool,
     aeb_ttc_s: f64,
+    /// Reaction time and standstill gap of the safe-speed layer (0 s: off).
+    safe_reaction_s: f64,
+    safe_gap_m: f64,
     plant_limits: (f64, f64),
+}
+
+/// The highest speed from which a vehicle that reacts after `reaction_s` and then
+/// brakes at `brake_mps2` stops `min_gap_m` behind a leader now `gap_m` ahead at
+/// `v_lead_mps` that brakes as hard (Gipps 1981, eq. 5 with equal decelerations).
+pub fn safe_speed_mps(gap_m: f64, v_lead_mps: f64, reaction_s: f64, brake_mps2: f64, min_gap_m: f64) -> f64 {
+    let b = brake_mps2;
+    let room = (gap_m - min_gap_m).max(0.0) + v_lead_mps.max(0.0).powi(2) / (2.0 * b);
+    b * (-reaction_s + (reaction_s * reaction_s + 2.0 * room / b).sqrt())
 }
 
 /// An event resolved to the vehicles it addresses.
@@ -473,6 +485,8 @@ impl Sim {
                 slot_of,
                 ideal_actuation: sc.av.ideal_actuation,
                 aeb_ttc_s: sc.av.aeb_ttc_s,
+                safe_reaction_s: sc.av.safe_reaction_s,
+                safe_gap_m: sc.av.safe_gap_m,
                 plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
             },
             timeline: Timeline { events, next: 0 },
@@ -1024,9 +1038,24 @@ fn stage_av(
             };
             if let Some(c) = law.controller.as_mut() {
                 law.v_cmd_mps = c.command(&input).max(0.0);
+                // Safe-speed layer under the law: the command never exceeds the safe
+                // speed, and a vehicle already faster than it brakes fully.
+                let mut unsafe_speed = false;
+                if avs.safe_reaction_s > 0.0 {
+                    let cap = safe_speed_mps(
+                        g,
+                        v + dv,
+                        avs.safe_reaction_s,
+                        avs.plant_limits.0,
+                        avs.safe_gap_m,
+                    );
+                    law.v_cmd_mps = law.v_cmd_mps.min(cap);
+                    unsafe_speed = v > cap;
+                }
                 // Emergency braking under the law: time to collision too short.
                 let closing = -dv;
-                law.emergency = avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s;
+                law.emergency = unsafe_speed
+                    || (avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s);
                 if c.actuation() == Actuation::Vehicle && !avs.ideal_actuation {
                     low.pedal = low.pid.update(v, law.v_cmd_mps, law.control_dt_s);
                     if law.emergency {

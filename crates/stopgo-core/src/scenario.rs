@@ -17,6 +17,11 @@ use serde::{Deserialize, Serialize};
 /// Vehicle length when none is given, m.
 pub const DEFAULT_LENGTH_M: f64 = 4.5;
 
+/// Default reaction time of the AV's safe-speed layer (`av.safe_reaction_s`), s.
+pub const DEFAULT_SAFE_REACTION_S: f64 = 0.5;
+/// Default standstill gap of the AV's safe-speed layer (`av.safe_gap_m`), m.
+pub const DEFAULT_SAFE_GAP_M: f64 = 0.2;
+
 /// Most steps a run may take (a step so small the run would never end is refused).
 pub const MAX_STEPS: f64 = 1e9;
 /// Most vehicle-steps a run may take: about a day of one core at 1 ns each.
@@ -402,6 +407,13 @@ pub struct AvSpec {
     /// time to collision (sensed gap over closing speed) is under this many
     /// seconds, with the vehicle's plant or with ideal actuation. 0 disables it.
     pub aeb_ttc_s: f64,
+    /// Safe-speed layer under every law: the commanded velocity is capped at the
+    /// highest speed from which the AV, reacting after this many seconds and then
+    /// braking at its plant's full brake, stops at least `safe_gap_m` behind a leader
+    /// that brakes as hard from its present speed (Gipps 1981). 0 disables it.
+    pub safe_reaction_s: f64,
+    /// The gap the safe-speed layer keeps when both have stopped, m.
+    pub safe_gap_m: f64,
 }
 
 impl Default for AvSpec {
@@ -412,6 +424,8 @@ impl Default for AvSpec {
             plant: PlantSpec::default(),
             ideal_actuation: false,
             aeb_ttc_s: 1.5,
+            safe_reaction_s: DEFAULT_SAFE_REACTION_S,
+            safe_gap_m: DEFAULT_SAFE_GAP_M,
         }
     }
 }
@@ -974,6 +988,18 @@ impl Scenario {
         self.fuel
             .validate()
             .map_err(|(f, m)| err(&format!("fuel.{f}"), m))?;
+        for (field, x, unit) in [
+            ("av.aeb_ttc_s", self.av.aeb_ttc_s, "s"),
+            ("av.safe_reaction_s", self.av.safe_reaction_s, "s"),
+            ("av.safe_gap_m", self.av.safe_gap_m, "m"),
+        ] {
+            if !(x.is_finite() && (0.0..=60.0).contains(&x)) {
+                return Err(err(
+                    field,
+                    format!("must be in [0, 60] {unit} (0 turns it off), got {x}"),
+                ));
+            }
+        }
         let ids = self.vehicle_ids();
         for (k, g) in self.groups.iter().enumerate() {
             let f = |name: &str| format!("groups[{k}].{name}");

@@ -157,17 +157,27 @@ fn av_scenario(
     sc
 }
 
-/// Runs `sc` to the end: the AV (vehicle 21, index 20) keeps a positive gap and never collides.
+/// The AV's (vehicle 21, index 20) bumper-to-bumper gap from the positions after
+/// the last step, before the engine's collision stage could resolve an overlap
+/// (`sim.gaps_m()` is as of the step's start and reset to 0.01 m by
+/// `on_collision = "continue"`, so it cannot show a collision).
+fn av_true_gap_m(sim: &Sim) -> f64 {
+    let (x, len) = (sim.positions_m(), sim.lengths_m());
+    let n = x.len();
+    let (i, l) = (20, 21 % n);
+    let ring = sim.road().length_m();
+    let wrap = if l < i { ring } else { 0.0 };
+    x[l] + wrap - len[l] - x[i]
+}
+
+/// Runs `sc` to the end: the AV keeps a positive gap after every step and no
+/// collision names it as the follower.
 fn av_gap_stays_positive(sc: &Scenario) -> Result<(), TestCaseError> {
     let mut sim = Sim::new(sc).unwrap();
     while !sim.finished() {
         prop_assert!(sim.step(&mut []).is_ok());
-        prop_assert!(
-            sim.gaps_m()[20] > 0.0,
-            "AV gap {} at {} s",
-            sim.gaps_m()[20],
-            sim.time_s()
-        );
+        let g = av_true_gap_m(&sim);
+        prop_assert!(g > 0.0, "AV gap {} m at {} s", g, sim.time_s());
     }
     prop_assert!(
         sim.collisions().iter().all(|c| c.follower_id != 21),
@@ -175,6 +185,21 @@ fn av_gap_stays_positive(sc: &Scenario) -> Result<(), TestCaseError> {
         sim.collisions()
     );
     Ok(())
+}
+
+/// `av_scenario` with drivers that brake at `brake_mps2` at most, the human model's
+/// braking limit, which wave-stricken leaders reach.
+fn braking_scenario(
+    controller: ControllerSpec,
+    seed: u64,
+    sigma: f64,
+    u: f64,
+    start: f64,
+    brake_mps2: f64,
+) -> Scenario {
+    let mut sc = av_scenario(controller, seed, sigma, u, start, 1.0);
+    sc.human.min_accel_mps2 = Some(-brake_mps2);
+    sc
 }
 
 proptest! {
@@ -192,6 +217,50 @@ proptest! {
         let sc = av_scenario(ControllerSpec::PiSaturation(Default::default()), seed, sigma, 0.0, start, perturb);
         av_gap_stays_positive(&sc)?;
     }
+}
+
+proptest! {
+    // Each automated law, set points over the whole range users give (3-15 m/s),
+    // leaders braking as hard as the human model allows (up to the AV's own 8 m/s^2
+    // brake and beyond): the safe-speed layer (`av.safe_reaction_s`) keeps the AV
+    // clear. (`trained-human` is a person driving, Experiment B: its braking is the
+    // driver's, 7 m/s^2 at most after a reaction delay, with no layer under it.)
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(14), ..ProptestConfig::with_cases(24) })]
+
+    #[test]
+    fn every_automated_law_keeps_clear_of_hard_braking_leaders(law in 0usize..2, seed in 0u64..10_000, sigma in 0.0f64..0.6, u in 3.0f64..15.0, start in 0.0f64..100.0, brake in 3.0f64..10.0) {
+        let controller = match law {
+            0 => ControllerSpec::FollowerStopper(Default::default()),
+            _ => ControllerSpec::PiSaturation(Default::default()),
+        };
+        let sc = braking_scenario(controller, seed, sigma, u, start, brake);
+        av_gap_stays_positive(&sc)?;
+    }
+}
+
+/// The property test can fail: with the safe-speed layer and emergency braking
+/// off, FollowerStopper at U = 13 m/s runs into its leader (the collision of issue 14).
+#[test]
+fn without_the_safe_speed_layer_follower_stopper_collides_at_high_set_points() {
+    let mut sc = Scenario::built_in("experiment-a").unwrap();
+    for e in &mut sc.events {
+        if e.u_mps.is_some() {
+            e.u_mps = Some(13.0);
+        }
+    }
+    sc.seed = 2;
+    sc.on_collision = stopgo_core::scenario::CollisionPolicy::Continue;
+    let av_hits = |sc: &Scenario| {
+        let run = simulate(sc, &mut |_| {}).unwrap();
+        run.outcome
+            .collisions
+            .iter()
+            .filter(|c| c.follower_id == 21)
+            .count()
+    };
+    assert_eq!(av_hits(&sc), 0);
+    sc.av.safe_reaction_s = 0.0;
+    assert!(av_hits(&sc) > 0);
 }
 
 #[test]
@@ -268,4 +337,26 @@ fn emergency_braking_acts_under_ideal_actuation() {
         with * 3 <= without,
         "emergency braking: {with} collisions, without: {without}"
     );
+}
+
+/// `av_gap_stays_positive` fails where the AV does run into its leader: with the
+/// safe-speed layer off, FollowerStopper at U = 13 m/s behind drivers braking at
+/// 9 m/s^2 (under `on_collision = "continue"`, which hides overlaps from `gaps_m`).
+#[test]
+fn the_gap_property_sees_an_av_collision() {
+    let failures = (0..6)
+        .filter(|&seed| {
+            let mut sc = braking_scenario(
+                ControllerSpec::FollowerStopper(Default::default()),
+                seed,
+                0.3,
+                13.0,
+                60.0,
+                9.0,
+            );
+            sc.av.safe_reaction_s = 0.0;
+            av_gap_stays_positive(&sc).is_err()
+        })
+        .count();
+    assert!(failures > 0);
 }
