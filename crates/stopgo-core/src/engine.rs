@@ -254,7 +254,13 @@ struct AvStack {
 /// The highest speed from which a vehicle that reacts after `reaction_s` and then
 /// brakes at `brake_mps2` stops `min_gap_m` behind a leader now `gap_m` ahead at
 /// `v_lead_mps` that brakes as hard (Gipps 1981, eq. 5 with equal decelerations).
-pub fn safe_speed_mps(gap_m: f64, v_lead_mps: f64, reaction_s: f64, brake_mps2: f64, min_gap_m: f64) -> f64 {
+pub fn safe_speed_mps(
+    gap_m: f64,
+    v_lead_mps: f64,
+    reaction_s: f64,
+    brake_mps2: f64,
+    min_gap_m: f64,
+) -> f64 {
     let b = brake_mps2;
     let room = (gap_m - min_gap_m).max(0.0) + v_lead_mps.max(0.0).powi(2) / (2.0 * b);
     b * (-reaction_s + (reaction_s * reaction_s + 2.0 * room / b).sqrt())
@@ -679,6 +685,7 @@ impl Sim {
         }
         let mut sw = Stopwatch::start(self.timings_enabled);
         let t = self.time_s();
+        self.check_finite(t, false)?;
         stage_timeline(
             &mut self.timeline,
             &mut self.avs,
@@ -706,6 +713,7 @@ impl Sim {
             );
         }
         sw.lap(&mut self.timings, 5);
+        self.check_finite(t, true)?;
         self.observe(observers, false)?;
         sw.lap(&mut self.timings, 6);
         stage_integrate(&mut self.state, &mut self.noise, &self.avs, self.clock.dt_s);
@@ -713,12 +721,51 @@ impl Sim {
         sw.lap(&mut self.timings, 7);
         if self.finished() {
             let t_end = self.time_s();
+            self.check_finite(t_end, false)?;
             self.state.sense(&self.road);
             stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
             self.observe(observers, true)?;
         }
         if self.timings_enabled {
             self.timings.steps += 1;
+        }
+        Ok(())
+    }
+
+    /// The numeric guard: every position and speed (and, with `accel`, every
+    /// acceleration of this step) is finite, or the error names the first vehicle
+    /// that is not, the time and the model or controller driving it.
+    fn check_finite(&self, t: f64, accel: bool) -> Result<()> {
+        let st = &self.state;
+        for i in 0..st.len() {
+            let (x, v, a) = (st.x_m[i], st.v_mps[i], st.a_mps2[i]);
+            if x.is_finite() && v.is_finite() && (!accel || a.is_finite()) {
+                continue;
+            }
+            let (quantity, value) = if !x.is_finite() {
+                ("position_m", x)
+            } else if !v.is_finite() {
+                ("speed_mps", v)
+            } else {
+                ("accel_mps2", a)
+            };
+            let id = st.ids[i];
+            let model = match self.controller_of(id) {
+                "human" => self
+                    .humans
+                    .groups
+                    .iter()
+                    .find(|g| g.members().binary_search(&i).is_ok())
+                    .map_or("human", |g| g.model_name()),
+                law => law,
+            };
+            return Err(StopgoError::NonFinite {
+                t_s: t,
+                vehicle_id: id,
+                model: model.to_string(),
+                quantity,
+                value,
+            });
         }
         Ok(())
     }
@@ -1107,5 +1154,57 @@ fn stage_integrate(st: &mut VehicleState, noise: &mut DriverNoise, avs: &AvStack
                 st.v_mps[i] = (st.v_mps[i] + kick).max(0.0);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_in_the_state_stops_the_run_naming_vehicle_time_and_model() {
+        let sc = Scenario::built_in("ring-human-22").unwrap();
+        let mut sim = Sim::new(&sc).unwrap();
+        for _ in 0..10 {
+            sim.step(&mut []).unwrap();
+        }
+        sim.state.v_mps[4] = f64::NAN;
+        let t = sim.time_s();
+        let e = sim.step(&mut []).unwrap_err();
+        let StopgoError::NonFinite {
+            t_s,
+            vehicle_id,
+            ref model,
+            quantity,
+            ..
+        } = e
+        else {
+            panic!("{e}")
+        };
+        assert_eq!((t_s, vehicle_id, quantity), (t, 5, "speed_mps"));
+        assert_eq!(model, sc.human.model.name());
+        let msg = e.to_string();
+        assert!(
+            msg.contains("vehicle 5") && msg.contains(model.as_str()),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn an_infinite_position_of_an_av_names_its_controller() {
+        let sc = Scenario::built_in("experiment-a").unwrap();
+        let mut sim = Sim::new(&sc).unwrap();
+        // Run until some vehicle is automated, then poison its position.
+        let id = *sc.av_ids().first().expect("experiment-a has an AV");
+        while sim.controller_of(id) == "human" {
+            sim.step(&mut []).unwrap();
+        }
+        sim.state.x_m[(id - 1) as usize] = f64::INFINITY;
+        let msg = sim.step(&mut []).unwrap_err().to_string();
+        assert!(
+            msg.contains(&format!("vehicle {id} ({})", sim.controller_of(id)))
+                && msg.contains("position_m = inf"),
+            "{msg}"
+        );
     }
 }

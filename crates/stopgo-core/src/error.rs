@@ -35,6 +35,21 @@ pub enum StopgoError {
         /// The gap at detection (<= 0).
         gap_m: f64,
     },
+    /// A position, speed or acceleration in the state is NaN or infinite (the
+    /// numeric guard: the run stops rather than write a wrong number).
+    #[error("not a number at t = {t_s:.3} s: vehicle {vehicle_id} ({model}) has {quantity} = {value}; the run is stopped")]
+    NonFinite {
+        /// Simulation time of the step that found it.
+        t_s: f64,
+        /// The vehicle's id.
+        vehicle_id: u32,
+        /// The model or controller driving it.
+        model: String,
+        /// The state variable (`position_m`, `speed_mps`, `accel_mps2`).
+        quantity: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// An unknown built-in name (scenario, model, controller).
     #[error("unknown {what} `{name}` (known: {known})")]
     Unknown {
@@ -52,3 +67,28 @@ pub enum StopgoError {
 
 /// Result alias of the core library.
 pub type Result<T> = std::result::Result<T, StopgoError>;
+
+/// A number as an error message shows it: as Rust prints it, except that very large
+/// and very small magnitudes are in exponent form (`1e300`, not 301 digits).
+pub fn show_number(x: f64) -> String {
+    let a = x.abs();
+    if x.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn numbers_in_messages_are_short() {
+        use super::show_number;
+        assert_eq!(show_number(1e300), "1e300");
+        assert_eq!(show_number(-1e-300), "-1e-300");
+        assert_eq!(show_number(260.0), "260");
+        assert_eq!(show_number(0.05), "0.05");
+        assert_eq!(show_number(f64::NAN), "NaN");
+        assert_eq!(show_number(f64::NEG_INFINITY), "-inf");
+    }
+}

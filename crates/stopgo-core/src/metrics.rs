@@ -196,6 +196,19 @@ pub enum IntervalListError {
     /// Nothing but commas and spaces.
     #[error("no interval given")]
     Empty,
+    /// A part with nothing before `=` (`=5`).
+    #[error("`{0}` has an empty label")]
+    EmptyLabel(String),
+    /// A start not after the one before it.
+    #[error("interval `{label}` starts at {start_s} s, not after the one before it ({previous_s} s): give the starts in increasing order")]
+    NotIncreasing {
+        /// The interval's label.
+        label: String,
+        /// Its start.
+        start_s: f64,
+        /// The start before it.
+        previous_s: f64,
+    },
 }
 
 impl std::str::FromStr for IntervalList {
@@ -208,12 +221,24 @@ impl std::str::FromStr for IntervalList {
                 .rsplit_once('=')
                 .ok_or_else(|| IntervalListError::NotLabelStart(part.to_string()))?;
             let (label, t) = (label.trim(), t.trim());
+            if label.is_empty() {
+                return Err(IntervalListError::EmptyLabel(part.to_string()));
+            }
             let start_s: f64 = t.parse().map_err(|_| IntervalListError::NotANumber {
                 label: label.to_string(),
                 start: t.to_string(),
             })?;
             if !start_s.is_finite() || start_s < 0.0 {
                 return Err(IntervalListError::Negative(label.to_string()));
+            }
+            if let Some(prev) = out.last().map(|p: &IntervalStart| p.start_s) {
+                if start_s <= prev {
+                    return Err(IntervalListError::NotIncreasing {
+                        label: label.to_string(),
+                        start_s,
+                        previous_s: prev,
+                    });
+                }
             }
             out.push(IntervalStart {
                 label: label.to_string(),
@@ -602,13 +627,13 @@ mod tests {
 
     #[test]
     fn interval_lists_parse_and_trim() {
-        let l: IntervalList = " Exp. start = 0 ,, Waves start=79.5,A=b=3 ,"
+        let l: IntervalList = " Exp. start = 0 ,, Waves start=79.5,A=b=83 ,"
             .parse()
             .unwrap();
         let got: Vec<(&str, f64)> = l.0.iter().map(|i| (i.label.as_str(), i.start_s)).collect();
         assert_eq!(
             got,
-            vec![("Exp. start", 0.0), ("Waves start", 79.5), ("A=b", 3.0)]
+            vec![("Exp. start", 0.0), ("Waves start", 79.5), ("A=b", 83.0)]
         );
     }
 
@@ -623,6 +648,13 @@ mod tests {
         assert_eq!(e("A=NaN"), IntervalListError::Negative("A".into()));
         assert_eq!(e(""), IntervalListError::Empty);
         assert_eq!(e(" , ").to_string(), "no interval given");
+        assert_eq!(e("=5").to_string(), "`=5` has an empty label");
+        assert!(e("b=0.5,a=0.2")
+            .to_string()
+            .contains("not after the one before it"));
+        assert!(e("a=1,b=1")
+            .to_string()
+            .contains("not after the one before it"));
     }
 
     #[test]

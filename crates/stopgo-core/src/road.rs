@@ -7,14 +7,56 @@
 use serde::{Deserialize, Serialize};
 
 /// A road type.
+///
+/// Read and written through [`RoadToml`], a plain table, so a bad value is
+/// reported at its own field (`road.length_m`), not at `road`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(from = "RoadToml", into = "RoadToml")]
 pub enum Road {
     /// A single-lane closed ring of circumference `length_m` (the paper: 260 m).
     Ring {
         /// Circumference at the lane centre in metres.
         length_m: f64,
     },
+}
+
+/// The kinds of road (`road.kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RoadKind {
+    /// A single-lane closed ring.
+    Ring,
+}
+
+/// The `[road]` table as written in a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoadToml {
+    /// The kind of road.
+    pub kind: RoadKind,
+    /// Circumference at the lane centre in metres.
+    pub length_m: f64,
+}
+
+impl From<RoadToml> for Road {
+    fn from(r: RoadToml) -> Self {
+        match r.kind {
+            RoadKind::Ring => Road::Ring {
+                length_m: r.length_m,
+            },
+        }
+    }
+}
+
+impl From<Road> for RoadToml {
+    fn from(r: Road) -> Self {
+        match r {
+            Road::Ring { length_m } => RoadToml {
+                kind: RoadKind::Ring,
+                length_m,
+            },
+        }
+    }
 }
 
 impl Default for Road {

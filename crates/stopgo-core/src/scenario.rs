@@ -26,8 +26,9 @@ pub const DEFAULT_SAFE_GAP_M: f64 = 0.2;
 pub const MAX_STEPS: f64 = 1e9;
 /// Most vehicle-steps a run may take: about a day of one core at 1 ns each.
 pub const MAX_VEHICLE_STEPS: f64 = 1e14;
-/// Most output frames a run may hand out.
-pub const MAX_FRAMES: f64 = 1e9;
+/// Most output frames a run may hand out (the online metrics keep a few numbers per
+/// frame: 5e7 frames is under 2 GB, 19 days at 30 Hz).
+pub const MAX_FRAMES: f64 = 5e7;
 
 /// What the engine does when two vehicles collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -625,7 +626,39 @@ impl Scenario {
             parse_error(text, source_name, e.inner(), Some(path))
         })?;
         sc.validate(source_name)?;
+        sc.validate_timeline_ends(source_name)?;
         Ok(sc)
+    }
+
+    /// Checks that a scenario file's events and intervals start before its end (a
+    /// shorter `--duration` given later cuts the timeline on purpose, so this is
+    /// checked for the file only).
+    pub fn validate_timeline_ends(&self, source: &str) -> Result<()> {
+        let late = |field: String, t: f64| StopgoError::ScenarioInvalid {
+            source_name: source.to_string(),
+            field,
+            message: format!(
+                "{t} s is not before the end of the run (duration_s = {} s): it would never happen",
+                self.duration_s
+            ),
+        };
+        if let Some((k, e)) = self
+            .events
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.t_s >= self.duration_s)
+        {
+            return Err(late(format!("events[{k}].t_s"), e.t_s));
+        }
+        if let Some((k, iv)) = self
+            .intervals
+            .iter()
+            .enumerate()
+            .find(|(_, iv)| iv.start_s >= self.duration_s)
+        {
+            return Err(late(format!("intervals[{k}].start_s"), iv.start_s));
+        }
+        Ok(())
     }
 
     /// The scenario as TOML, every parameter written out.
@@ -832,7 +865,7 @@ impl Scenario {
             return Err(err(
                 "output_hz",
                 format!(
-                    "{} Hz over {} s is {frames:.3e} output frames (at most {MAX_FRAMES:.0e}): lower output_hz",
+                    "{} Hz over {} s is {frames:.3e} output frames (at most {MAX_FRAMES:.0e}): lower output_hz or duration_s",
                     self.output_hz, self.duration_s
                 ),
             ));
@@ -890,7 +923,8 @@ impl Scenario {
             return Err(err(
                 "road.length_m",
                 format!(
-                    "ring of {ring} m is too short for {} vehicles of total length {total:.2} m",
+                    "ring of {} m is too short for {} vehicles of total length {total:.2} m",
+                    crate::error::show_number(ring),
                     v.count
                 ),
             ));
@@ -967,6 +1001,37 @@ impl Scenario {
                         ),
                     ));
                 }
+            }
+        }
+        if v.perturbation_m != 0.0 {
+            // Vehicle 1 moves by the perturbation: it must keep room ahead and behind.
+            let n = v.count;
+            let (ahead, behind) = match v.start {
+                StartKind::UniformRest => {
+                    let spacing = ring / n as f64;
+                    (spacing - lengths[1], spacing - lengths[0])
+                }
+                StartKind::UniformEquilibrium => {
+                    let g = (ring - total) / n as f64;
+                    (g, g)
+                }
+                StartKind::Explicit => {
+                    let p = v.positions_m.as_deref().unwrap_or_default();
+                    (
+                        p[1] - p[0] - lengths[1],
+                        p[0] + ring - p[n - 1] - lengths[0],
+                    )
+                }
+            };
+            let d = v.perturbation_m;
+            if d >= ahead || -d >= behind {
+                return Err(err(
+                    "vehicles.perturbation_m",
+                    format!(
+                        "{d} m moves vehicle 1 into a neighbour: must be in ({:.3}, {ahead:.3}) m",
+                        -behind
+                    ),
+                ));
             }
         }
         self.human.validate(v.count).map_err(|(f, m)| err(&f, m))?;
@@ -1058,12 +1123,21 @@ impl Scenario {
                 }
             }
         }
+        if let Some(p) = &self.paper_experiment {
+            if !["A", "B", "C"].contains(&p.as_str()) {
+                return Err(err(
+                    "paper_experiment",
+                    format!("unknown experiment `{p}` (the paper's are A, B, C)"),
+                ));
+            }
+        }
         let mut last_t = f64::NEG_INFINITY;
         for (k, e) in self.events.iter().enumerate() {
             let f = |name: &str| format!("events[{k}].{name}");
             if !(e.t_s.is_finite() && e.t_s >= 0.0) {
                 return Err(err(&f("t_s"), format!("must be >= 0, got {}", e.t_s)));
             }
+
             if e.t_s < last_t {
                 return Err(err(
                     &f("t_s"),
@@ -1264,6 +1338,11 @@ impl Scenario {
             return Scenario::built_in(name_or_path);
         }
         let p = std::path::Path::new(name_or_path);
+        if p.is_dir() {
+            return Err(StopgoError::Invalid(format!(
+                "{name_or_path}: is a folder, not a scenario file"
+            )));
+        }
         if p.extension().is_some_and(|e| e == "toml") || p.exists() {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| StopgoError::Invalid(format!("{name_or_path}: cannot read: {e}")))?;
@@ -1286,7 +1365,21 @@ impl Scenario {
         if let Some(d) = duration_s {
             self.duration_s = d;
         }
-        self.validate(source_name)?;
+        self.validate(source_name).map_err(|e| match e {
+            // The duration came from the caller (the CLI's `--duration`): say so.
+            StopgoError::ScenarioInvalid {
+                source_name,
+                field,
+                message,
+            } if duration_s.is_some() && matches!(field.as_str(), "duration_s" | "output_hz") => {
+                StopgoError::ScenarioInvalid {
+                    source_name,
+                    field,
+                    message: format!("{message} (duration_s given by --duration)"),
+                }
+            }
+            e => e,
+        })?;
         Ok(self)
     }
 }

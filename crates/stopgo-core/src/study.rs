@@ -251,11 +251,19 @@ impl Summary {
 
     /// The summary lines.
     pub fn lines(&self) -> Vec<String> {
+        // A number that is not finite (no data to average) prints as a dash, never NaN.
+        let num = |x: f64, d: usize| {
+            if x.is_finite() {
+                format!("{x:.d$}")
+            } else {
+                "- (no data)".to_string()
+            }
+        };
         vec![
             format!("vehicles:          {} ({} AV)", self.vehicles, self.avs),
-            format!("duration:          {:.2} s", self.duration_s),
-            format!("mean speed:        {:.3} m/s", self.mean_speed_mps),
-            format!("max inst. std:     {:.3} m/s", self.max_inst_std_mps),
+            format!("duration:          {} s", num(self.duration_s, 2)),
+            format!("mean speed:        {} m/s", num(self.mean_speed_mps, 3)),
+            format!("max inst. std:     {} m/s", num(self.max_inst_std_mps, 3)),
             match self.onset_s {
                 Some(t) => format!("wave onset:        {t:.2} s"),
                 None => "wave onset:        no wave".to_string(),

@@ -94,7 +94,8 @@ fn json_num(x: f64) -> serde_json::Value {
     }
 }
 
-fn f(x: f64, digits: usize) -> String {
+/// A number with `digits` decimals for a table or page: a dash when not finite.
+pub(crate) fn f(x: f64, digits: usize) -> String {
     if x.is_finite() {
         format!("{x:.digits$}")
     } else {
@@ -232,11 +233,11 @@ pub fn run_report(sc: &Scenario, a: &Analysis) -> String {
         s += &c;
     }
     s += &format!(
-        "\nwave onset: {}; braking threshold tau = {:.3} m/s^2\n",
+        "\nwave onset: {}; braking threshold tau = {} m/s^2\n",
         a.onset_s
-            .map(|t| format!("{t:.2} s"))
+            .map(|t| format!("{} s", f(t, 2)))
             .unwrap_or_else(|| "no wave".into()),
-        a.tau_mps2
+        f(a.tau_mps2, 3)
     );
     s
 }
@@ -509,8 +510,11 @@ pub fn analysis_markdown(source: &str, p: &Prepared) -> String {
         s += &format!("- {l}\n");
     }
     s += &format!(
-        "- braking threshold tau: {:.3} m/s^2 (from `{}`, {:.2}-{:.2} s)\n",
-        a.tau_mps2, a.tau_interval.0, a.tau_interval.1, a.tau_interval.2
+        "- braking threshold tau: {} m/s^2 (from `{}`, {}-{} s)\n",
+        f(a.tau_mps2, 3),
+        a.tau_interval.0,
+        f(a.tau_interval.1, 2),
+        f(a.tau_interval.2, 2)
     );
     if p.filled_fuel_samples > 0 {
         s += &format!(
