@@ -41,10 +41,39 @@ enum Command {
     Analyze(analyze::Args),
 }
 
+/// The command line with every subcommand taking negative numbers as values
+/// (`--ring-length-m -260` is a value, refused by the checks, not a flag).
+fn command() -> clap::Command {
+    fn negative_numbers(c: clap::Command) -> clap::Command {
+        c.allow_negative_numbers(true)
+            .mut_subcommands(negative_numbers)
+    }
+    negative_numbers(<Cli as clap::CommandFactory>::command())
+}
+
+/// Parses `args` (the program name first).
+fn parse_from<I, T>(args: I) -> Result<Cli, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    use clap::FromArgMatches;
+    let m = command().try_get_matches_from(args)?;
+    Cli::from_arg_matches(&m)
+}
+
 fn main() {
-    let cli = Cli::try_parse().unwrap_or_else(|e| match library_value_error(&e) {
-        Some(msg) => fail(&msg),
-        None => e.exit(),
+    let cli = parse_from(std::env::args_os()).unwrap_or_else(|e| {
+        use clap::error::ErrorKind;
+        if let Some(msg) = library_value_error(&e) {
+            fail(&msg);
+        }
+        match e.kind() {
+            ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
+            _ => fail(&clap_one_line(&e)),
+        }
     });
     let result = match cli.command {
         Command::Run(a) => run::run(a),
@@ -66,6 +95,15 @@ fn main() {
 fn fail(msg: &str) -> ! {
     eprintln!("stopgo: error: {}", msg.replace('\n', " "));
     std::process::exit(2);
+}
+
+/// A clap error on one line: its first line without clap's `error: ` prefix
+/// (it names the argument and the problem; the usage lines are left out).
+fn clap_one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let first = text.lines().next().unwrap_or("bad arguments").trim();
+    let first = first.strip_prefix("error: ").unwrap_or(first);
+    format!("{first} (see --help)")
 }
 
 /// A value clap refused with a library's own parse error (an interval list),
@@ -95,11 +133,23 @@ mod tests {
     #[test]
     fn the_arguments_are_consistent() {
         Cli::command().debug_assert();
+        command().debug_assert();
+    }
+
+    #[test]
+    fn negative_numbers_are_values_and_clap_errors_one_line() {
+        let cli = parse_from(["stopgo", "analyze", "f.csv", "--ring-length-m", "-260"]).unwrap();
+        assert!(matches!(cli.command, Command::Analyze(_)));
+        let e = parse_from(["stopgo", "analyze", "f.csv", "--end-s", "x"])
+            .err()
+            .unwrap();
+        let m = clap_one_line(&e);
+        assert!(m.contains("--end-s") && !m.contains('\n'), "{m}");
     }
 
     #[test]
     fn interval_errors_are_one_line_command_errors_and_others_stay_claps() {
-        let err = |args: &[&str]| Cli::try_parse_from(args).err().unwrap();
+        let err = |args: &[&str]| parse_from(args).err().unwrap();
         let e = err(&["stopgo", "analyze", "f.csv", "--intervals", "A"]);
         assert_eq!(
             library_value_error(&e).as_deref(),

@@ -153,7 +153,7 @@ pub fn read(path: &Path) -> Result<Trajectory> {
         if first {
             tr.exp_id = get("exp_id").to_string();
             let ring = number("ring_length")?;
-            tr.ring_length_m = ring.is_finite().then_some(ring);
+            tr.ring_length_m = (!ring.is_nan()).then_some(ring);
             first = false;
         }
         let veh = ident("veh_id")?

@@ -16,6 +16,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use stopgo_core::error::show_number as num;
 use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
 use thiserror::Error;
 
@@ -139,6 +140,12 @@ impl Drop for PendingFile {
     }
 }
 
+/// Checks, before any work, that `path` can be written: its folder exists, it is
+/// not a folder, and a file can be created beside it (the probe is removed).
+pub fn check_output_path(path: &Path) -> Result<()> {
+    PendingFile::create(path).map(drop)
+}
+
 /// Writes `write` to `path` through a temporary file and a rename.
 pub fn write_atomically(
     path: &Path,
@@ -169,13 +176,171 @@ pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<()> {
 
 /// Reads a trajectory; the format follows the extension.
 pub fn read_trajectory(path: &Path) -> Result<Trajectory> {
+    if path.is_dir() {
+        return Err(IoError::at(path, "is a folder, not a trajectory file"));
+    }
     let fmt = format_of(path)?;
     if !path.is_file() {
         return Err(IoError::at(path, "no such file"));
     }
-    match fmt {
-        Format::Csv => csv_format::read(path),
-        Format::Parquet => parquet_format::read(path),
+    let tr = match fmt {
+        Format::Csv => csv_format::read(path)?,
+        Format::Parquet => parquet_format::read(path)?,
+    };
+    check_recorded(&tr, path, fmt)?;
+    Ok(tr)
+}
+
+/// Largest magnitude of a timestamp, s (Unix times in seconds fit; the analysis keys
+/// frames by whole microseconds).
+pub const MAX_TIMESTAMP_S: f64 = 1e10;
+/// Largest speed a recorded row may hold, m/s.
+pub const MAX_SPEED_MPS: f64 = 100.0;
+/// Largest magnitude of a recorded acceleration, m/s^2.
+pub const MAX_ACCEL_MPS2: f64 = 100.0;
+/// Largest ring a file may name, m.
+pub const MAX_RING_LENGTH_M: f64 = 1e9;
+
+/// Checks a trajectory as read, row by row (the rules of docs/reliability.md):
+/// every timestamp present, finite and within [`MAX_TIMESTAMP_S`]; each vehicle's
+/// timestamps strictly increasing in file order (a repeat or a step back is an
+/// error, never merged or sorted); distinct timestamps at least 1 µs apart; at
+/// least two of them; speeds in [0, [`MAX_SPEED_MPS`]], accelerations within
+/// [`MAX_ACCEL_MPS2`], lengths in (0, 50] m, fuel rates >= 0, every other number
+/// finite (missing values stay NaN); a usable speed (a velocity or a distance)
+/// somewhere; a ring length in (0, [`MAX_RING_LENGTH_M`]] m with room for the vehicles.
+pub fn check_recorded(tr: &Trajectory, path: &Path, fmt: Format) -> Result<()> {
+    let at = |k: usize| match fmt {
+        Format::Csv => format!("line {}", k + 2),
+        Format::Parquet => format!("row {}", k + 1),
+    };
+    let bad = |k: usize, col: &str, msg: String| {
+        IoError::at(path, format!("{}, column `{col}`: {msg}", at(k)))
+    };
+    if tr.is_empty() {
+        return Err(IoError::at(path, "no rows: the file holds a header only"));
+    }
+    let mut last: std::collections::HashMap<u32, (f64, usize)> = Default::default();
+    let mut usable_speed = false;
+    for k in 0..tr.len() {
+        let r = tr.row(k);
+        let t = r.timestamp_s;
+        if t.is_nan() {
+            return Err(bad(k, "timestamp", "missing".into()));
+        }
+        if !(t.abs() <= MAX_TIMESTAMP_S) {
+            return Err(bad(
+                k,
+                "timestamp",
+                format!(
+                    "{} s is not a time (at most {MAX_TIMESTAMP_S:e} s in magnitude)",
+                    num(t)
+                ),
+            ));
+        }
+        if let Some(&(t0, k0)) = last.get(&r.veh_id) {
+            if t == t0 {
+                return Err(bad(
+                    k,
+                    "timestamp",
+                    format!(
+                        "vehicle {} has timestamp {t} s twice ({} and {})",
+                        r.veh_id,
+                        at(k0),
+                        at(k)
+                    ),
+                ));
+            }
+            if t < t0 {
+                return Err(bad(k, "timestamp", format!("vehicle {}'s timestamps are out of order ({t} s after {t0} s at {}): sort the file by time", r.veh_id, at(k0))));
+            }
+        }
+        last.insert(r.veh_id, (t, k));
+        let v = r.velocity_mps;
+        if !v.is_nan() && !(0.0..=MAX_SPEED_MPS).contains(&v) {
+            return Err(bad(
+                k,
+                "cam_velocity",
+                format!(
+                    "{} m/s is not a possible speed (0 to {MAX_SPEED_MPS} m/s)",
+                    num(v)
+                ),
+            ));
+        }
+        let a = r.acceleration_mps2;
+        if !a.is_nan() && !(a.abs() <= MAX_ACCEL_MPS2) {
+            return Err(bad(k, "cam_acceleration", format!("{} m/s^2 is not a possible acceleration (at most {MAX_ACCEL_MPS2} m/s^2 in magnitude)", num(a))));
+        }
+        let l = r.length_m;
+        if !l.is_nan() && !(l > 0.0 && l <= 50.0) {
+            return Err(bad(
+                k,
+                "length",
+                format!("{} m is not a vehicle length (0 to 50 m)", num(l)),
+            ));
+        }
+        let f = r.fuel_rate_l_per_h;
+        if !f.is_nan() && !(f.is_finite() && f >= 0.0) {
+            return Err(bad(
+                k,
+                "obd_fuel_rate",
+                format!("must be >= 0 l/h, got {}", num(f)),
+            ));
+        }
+        for (col, x) in [
+            ("cam_distance", r.distance_m),
+            ("cam_leader_gap", r.leader_gap_m),
+            ("cam_follower_gap", r.follower_gap_m),
+            ("ring_position", r.position_m),
+        ] {
+            if x.is_infinite() || x.abs() > 1e15 {
+                return Err(bad(k, col, format!("{} m is not a distance", num(x))));
+            }
+        }
+        usable_speed |= v.is_finite() || r.distance_m.is_finite();
+    }
+    if !usable_speed {
+        return Err(IoError::at(
+            path,
+            "no usable speed: cam_velocity and cam_distance are missing in every row",
+        ));
+    }
+    let mut times: Vec<f64> = tr.timestamp_s.clone();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    if times.len() < 2 {
+        return Err(IoError::at(
+            path,
+            format!(
+                "column `timestamp`: one time only ({} s): the metrics need at least two",
+                times[0]
+            ),
+        ));
+    }
+    if let Some(w) = times.windows(2).find(|w| w[1] - w[0] < 1e-6) {
+        return Err(IoError::at(path, format!("column `timestamp`: {} s and {} s are under 1 µs apart (the analysis keys frames by microseconds)", w[0], w[1])));
+    }
+    if let Some(ring) = tr.ring_length_m {
+        check_ring_length(tr, ring)
+            .map_err(|m| IoError::at(path, format!("{}, column `ring_length`: {m}", at(0))))?;
+    }
+    Ok(())
+}
+
+/// Checks that a ring of `ring_m` can hold the vehicles of `tr`: in (0,
+/// [`MAX_RING_LENGTH_M`]] m and longer than their total length. `Err` says why.
+pub fn check_ring_length(tr: &Trajectory, ring_m: f64) -> std::result::Result<(), String> {
+    let mut lengths: std::collections::BTreeMap<u32, f64> = Default::default();
+    for (id, l) in tr.veh_id.iter().zip(&tr.length_m) {
+        if l.is_finite() {
+            lengths.entry(*id).or_insert(*l);
+        }
+    }
+    let total: f64 = lengths.values().sum();
+    if ring_m > 0.0 && ring_m <= MAX_RING_LENGTH_M && ring_m > total {
+        Ok(())
+    } else {
+        Err(format!("{} m is not a ring for these {} vehicles (in (0, {MAX_RING_LENGTH_M:e}] m and longer than their total length {total:.2} m)", num(ring_m), lengths.len()))
     }
 }
 

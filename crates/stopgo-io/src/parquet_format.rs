@@ -246,15 +246,36 @@ pub fn read(path: &Path) -> Result<Trajectory> {
             num("ring_length")?,
         );
         let (exp, role, ctrl) = (text("exp_id"), text("role"), text("controller"));
-        let to_id = |x: f64| (x.is_finite() && x >= 0.0).then_some(x as u32);
+        let row0 = tr.len();
+        let to_id = |k: usize, name: &str, x: f64| -> Result<Option<u32>> {
+            if x.is_nan() {
+                return Ok(None);
+            }
+            if x >= 0.0 && x.fract() == 0.0 && x <= u32::MAX as f64 {
+                Ok(Some(x as u32))
+            } else {
+                Err(IoError::at(
+                    path,
+                    format!(
+                        "row {}, column `{name}`: `{x}` is not a vehicle id (a whole number 0 to {})",
+                        row0 + k + 1,
+                        u32::MAX
+                    ),
+                ))
+            }
+        };
         for k in 0..n {
             if first {
                 tr.exp_id = exp[k].clone();
-                tr.ring_length_m = ring[k].is_finite().then_some(ring[k]);
+                tr.ring_length_m = (!ring[k].is_nan()).then_some(ring[k]);
                 first = false;
             }
-            let v = to_id(veh[k])
-                .ok_or_else(|| IoError::at(path, format!("row {}: veh_id is missing", k + 1)))?;
+            let v = to_id(k, "veh_id", veh[k])?.ok_or_else(|| {
+                IoError::at(
+                    path,
+                    format!("row {}, column `veh_id`: missing", row0 + k + 1),
+                )
+            })?;
             let controller = if ctrl[k].is_empty() {
                 0
             } else {
@@ -267,9 +288,9 @@ pub fn read(path: &Path) -> Result<Trajectory> {
                 distance_m: dist[k],
                 velocity_mps: vel[k],
                 acceleration_mps2: acc[k],
-                leader_id: to_id(lid[k]),
+                leader_id: to_id(k, "leader_id", lid[k])?,
                 leader_gap_m: lgap[k],
-                follower_id: to_id(fid[k]),
+                follower_id: to_id(k, "follower_id", fid[k])?,
                 follower_gap_m: fgap[k],
                 fuel_rate_l_per_h: fuel[k],
                 role: role_or_human(&role[k]),

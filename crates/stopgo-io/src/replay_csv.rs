@@ -9,6 +9,9 @@ use stopgo_core::controllers::{replay, ControllerSpec, ReplayError, ReplaySample
 /// The columns a replay input must have.
 pub const REPLAY_COLUMNS: [&str; 4] = ["t_s", "gap_m", "v_av_mps", "v_lead_mps"];
 
+/// Largest speed (and set point) a replay input may hold, m/s.
+pub const MAX_REPLAY_SPEED_MPS: f64 = 100.0;
+
 /// A replay input as read: every column and cell kept for the output, and the samples.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReplayTable {
@@ -22,7 +25,8 @@ pub struct ReplayTable {
 
 /// Reads a replay input. Errors name the file, the line and the column: a
 /// missing required column, a cell that is not a number (required cells must
-/// be finite), a `t_s` that does not increase, a file without rows.
+/// be finite), a `t_s` that does not increase, a file without rows, a negative
+/// gap, speed or set point (or one above [`MAX_REPLAY_SPEED_MPS`]).
 pub fn read_replay_csv(path: &Path) -> Result<ReplayTable> {
     let mut rd =
         csv::Reader::from_path(path).map_err(|e| IoError::at(path, format!("cannot read: {e}")))?;
@@ -65,12 +69,37 @@ pub fn read_replay_csv(path: &Path) -> Result<ReplayTable> {
                     .unwrap_or("")
                     .trim()
                     .parse::<f64>()
-                    .map_err(|_| {
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| {
                         IoError::at(path, format!("line {line}, column `u_mps`: not a number"))
                     })?,
             ),
             None => None,
         };
+        // Physically possible values only: gaps and speeds are never negative.
+        let names = ["gap_m", "v_av_mps", "v_lead_mps"];
+        for (name, x) in names
+            .iter()
+            .zip(&v[1..])
+            .chain(u_mps.iter().map(|u| (&"u_mps", u)))
+        {
+            let max = if *name == "gap_m" {
+                1e6
+            } else {
+                MAX_REPLAY_SPEED_MPS
+            };
+            let unit = if *name == "gap_m" { "m" } else { "m/s" };
+            if !(0.0..=max).contains(x) {
+                return Err(IoError::at(
+                    path,
+                    format!(
+                        "line {line}, column `{name}`: must be in [0, {max}] {unit}, got {}",
+                        stopgo_core::error::show_number(*x)
+                    ),
+                ));
+            }
+        }
         if let Some(prev) = samples.last() {
             if v[0] <= prev.t_s {
                 return Err(IoError::at(
@@ -118,6 +147,7 @@ pub fn write_replay_csv(path: &Path, table: &ReplayTable, v_cmd_mps: &[f64]) -> 
 /// returns the number of rows. Errors name the input file (a law that needs
 /// a desired speed asks for the `u_mps` column) or the output file.
 pub fn replay_csv(spec: &ControllerSpec, input: &Path, out: &Path) -> Result<usize> {
+    crate::check_output_path(out)?;
     let table = read_replay_csv(input)?;
     let v = replay(spec, &table.samples).map_err(|e| match e {
         ReplayError::NeedsDesiredSpeed { law } => IoError::at(

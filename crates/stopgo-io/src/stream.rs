@@ -88,6 +88,9 @@ impl TrajectoryWriter {
     /// folder does not exist or the temporary file cannot be created there.
     pub fn create(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
+        if path.is_dir() {
+            return Err(IoError::at(path, "cannot write: it is a folder"));
+        }
         let format = format_of(path)?;
         let (pending, f) = PendingFile::create(path)?;
         let sink = match format {

@@ -39,10 +39,8 @@ pub struct Args {
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let opts = AnalyzeOptions {
-        wave_threshold_mps: a.wave_threshold_mps,
-        end_s: a.end_s,
         fuel: a.fuel_averaging,
-        ..AnalyzeOptions::default()
+        ..super::analysis_options(a.wave_threshold_mps, a.end_s)?
     };
     let ctx = TrajectoryContext {
         ring_length_m: a.ring_length_m,

@@ -73,8 +73,19 @@ pub fn run(a: Args) -> Result<()> {
                     bail!("control eval: {n} must be a finite number");
                 }
             }
-            if u_mps < 0.0 {
-                bail!("control eval: --u-mps must be >= 0, got {u_mps}");
+            // Physically possible inputs only: gaps and speeds are never negative.
+            for (n, x, max, unit) in [
+                ("--gap-m", gap_m, 1e6, "m"),
+                ("--v-lead-mps", v_lead_mps, 100.0, "m/s"),
+                ("--u-mps", u_mps, 100.0, "m/s"),
+            ] {
+                if !(0.0..=max).contains(&x) {
+                    bail!("control eval: {n}: must be in [0, {max}] {unit}, got {x}");
+                }
+            }
+            let v_av = v_lead_mps - dv_mps;
+            if !(0.0..=100.0).contains(&v_av) {
+                bail!("control eval: --dv-mps: the AV's speed v_lead - dv = {v_av} m/s must be in [0, 100] m/s");
             }
             println!(
                 "{}",

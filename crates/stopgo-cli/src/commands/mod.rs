@@ -85,15 +85,27 @@ impl DataArgs {
 
     /// Analysis options with `--wave-threshold-mps`, checked.
     pub fn options(&self) -> Result<AnalyzeOptions> {
-        let t = self.wave_threshold_mps;
-        if !(t.is_finite() && t > 0.0) {
-            bail!("--wave-threshold-mps must be positive, got {t}");
-        }
-        Ok(AnalyzeOptions {
-            wave_threshold_mps: t,
-            ..AnalyzeOptions::default()
-        })
+        analysis_options(self.wave_threshold_mps, None)
     }
+}
+
+/// Analysis options from the flags, checked (the one place the analysis flags are):
+/// `--wave-threshold-mps` in (0, 50] m/s, `--end-s` finite and > 0.
+pub fn analysis_options(wave_threshold_mps: f64, end_s: Option<f64>) -> Result<AnalyzeOptions> {
+    let t = wave_threshold_mps;
+    if !(t.is_finite() && t > 0.0 && t <= 50.0) {
+        bail!("--wave-threshold-mps: must be in (0, 50] m/s, got {t}");
+    }
+    if let Some(e) = end_s {
+        if !(e.is_finite() && e > 0.0) {
+            bail!("--end-s: must be a time > 0 s, got {e}");
+        }
+    }
+    Ok(AnalyzeOptions {
+        wave_threshold_mps: t,
+        end_s,
+        ..AnalyzeOptions::default()
+    })
 }
 
 /// Reads a trajectory file, marks `av_ids` as AVs and prepares it in `ctx`.
@@ -105,11 +117,15 @@ pub fn read_prepared(
 ) -> Result<(Trajectory, Prepared)> {
     if let Some(l) = ctx.ring_length_m {
         if !(l.is_finite() && l > 0.0) {
-            bail!("--ring-length-m must be positive, got {l}");
+            bail!("--ring-length-m: must be a length > 0 m, got {l}");
         }
     }
     let mut tr = stopgo_io::read_trajectory(traj)?;
     let src = traj.display().to_string();
+    if let Some(l) = ctx.ring_length_m {
+        stopgo_io::check_ring_length(&tr, l)
+            .map_err(|m| anyhow!("--ring-length-m: {m} (file {src})"))?;
+    }
     mark_avs(&mut tr, av_ids).map_err(|id| anyhow!("--av: {src} has no vehicle {id}"))?;
     let p = prepare_trajectory(&tr, &src, ctx, opts)?;
     Ok((tr, p))
