@@ -62,7 +62,28 @@ where
     Cli::from_arg_matches(&m)
 }
 
+/// SIGINT and SIGTERM remove this process's temporary files and folders (a
+/// trajectory, table or report being written) and exit with status 130 and one
+/// line; SIGPIPE ends the process quietly (`stopgo ... | head` is not an error).
+fn on_signals() {
+    // SAFETY: resetting SIGPIPE to its default action before any thread starts;
+    // Rust ignores it by default, which turns a closed pipe into a panic on print.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+    let set = ctrlc::set_handler(|| {
+        let n = stopgo_io::cleanup::remove_all();
+        eprintln!("stopgo: interrupted: stopped, {n} temporary file(s) removed, nothing half-written left");
+        std::process::exit(130);
+    });
+    if let Err(e) = set {
+        eprintln!("stopgo: warning: cannot catch SIGINT/SIGTERM ({e}): an interrupted run may leave a temporary file");
+    }
+}
+
 fn main() {
+    on_signals();
     let cli = parse_from(std::env::args_os()).unwrap_or_else(|e| {
         use clap::error::ErrorKind;
         if let Some(msg) = library_value_error(&e) {

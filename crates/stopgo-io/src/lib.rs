@@ -20,6 +20,7 @@ use stopgo_core::error::show_number as num;
 use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
 use thiserror::Error;
 
+pub mod cleanup;
 mod csv_format;
 mod parquet_format;
 pub mod replay_csv;
@@ -112,6 +113,7 @@ impl PendingFile {
         }
         let tmp = temp_path(path);
         let f = File::create(&tmp).map_err(|e| IoError::at(path, format!("cannot write: {e}")))?;
+        cleanup::register(&tmp);
         let pending = Self {
             path: path.to_path_buf(),
             tmp,
@@ -128,6 +130,7 @@ impl PendingFile {
         });
         result.map_err(|e| IoError::at(&self.path, format!("cannot write: {e}")))?;
         self.committed = true;
+        cleanup::unregister(&self.tmp);
         Ok(())
     }
 }
@@ -136,6 +139,7 @@ impl Drop for PendingFile {
     fn drop(&mut self) {
         if !self.committed {
             let _ = std::fs::remove_file(&self.tmp);
+            cleanup::unregister(&self.tmp);
         }
     }
 }

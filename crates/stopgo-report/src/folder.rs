@@ -75,12 +75,132 @@ pub fn create_folder(dir: &Path) -> Result<()> {
 
 /// Writes the report into `dir` (created if missing); `progress` hears the
 /// name of each file as it is about to be written. Returns the files written.
+///
+/// The files go to a temporary folder beside `dir` (removed on failure and on
+/// SIGINT/SIGTERM), renamed to `dir` once complete: an interrupted report never
+/// leaves a half-written folder under its name, and a folder already there is
+/// replaced only by a complete one.
 pub fn write_report_folder(
     dir: &Path,
     r: &ReportInput,
     progress: &mut dyn FnMut(&str, usize, usize),
 ) -> Result<Vec<PathBuf>> {
-    create_folder(dir)?;
+    check_report_folder(dir)?;
+    if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+        create_folder(parent)?;
+    }
+    let tmp = TempFolder::create(dir)?;
+    let names = write_report_files(&tmp.path, r, progress)?;
+    tmp.commit(dir)?;
+    Ok(names.iter().map(|n| dir.join(n)).collect())
+}
+
+/// Checks, before any work, that a report folder can be written at `dir`: it is
+/// not a file, and its nearest existing ancestor is a folder one can write in.
+pub fn check_report_folder(dir: &Path) -> Result<()> {
+    let fail = |m: String| stopgo_io::IoError::File {
+        path: dir.display().to_string(),
+        message: m,
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(fail("cannot write the report: it is a file, not a folder".into()).into());
+    }
+    let mut up = dir.parent();
+    while let Some(p) = up {
+        let p = if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        };
+        if p.exists() {
+            if !p.is_dir() {
+                return Err(fail(format!(
+                    "cannot write the report: {} is a file",
+                    p.display()
+                ))
+                .into());
+            }
+            let probe = p.join(format!(".stopgo-probe-{}", std::process::id()));
+            std::fs::create_dir(&probe)
+                .and_then(|()| std::fs::remove_dir(&probe))
+                .map_err(|e| fail(format!("cannot write the report in {}: {e}", p.display())))?;
+            return Ok(());
+        }
+        up = p.parent();
+    }
+    Ok(())
+}
+
+/// A folder being written beside its final name; removed unless committed.
+struct TempFolder {
+    path: PathBuf,
+    committed: bool,
+}
+
+impl TempFolder {
+    fn create(dir: &Path) -> Result<Self> {
+        let name = dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "report".into());
+        let path = dir.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        create_folder(&path)?;
+        stopgo_io::cleanup::register(&path);
+        Ok(Self {
+            path,
+            committed: false,
+        })
+    }
+
+    /// Renames the folder to `dir` (a folder already at `dir` is moved aside first
+    /// and removed after).
+    fn commit(mut self, dir: &Path) -> Result<()> {
+        let fail = |e: std::io::Error| stopgo_io::IoError::File {
+            path: dir.display().to_string(),
+            message: format!("cannot write the report: {e}"),
+        };
+        let old = dir.with_file_name(format!(
+            ".{}.old-{}",
+            dir.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default(),
+            std::process::id()
+        ));
+        let had = dir.exists();
+        if had {
+            std::fs::rename(dir, &old).map_err(fail)?;
+        }
+        if let Err(e) = std::fs::rename(&self.path, dir) {
+            if had {
+                let _ = std::fs::rename(&old, dir);
+            }
+            return Err(fail(e).into());
+        }
+        self.committed = true;
+        stopgo_io::cleanup::unregister(&self.path);
+        if had {
+            let _ = std::fs::remove_dir_all(&old);
+        }
+        Ok(())
+    }
+}
+
+impl Drop for TempFolder {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = std::fs::remove_dir_all(&self.path);
+            stopgo_io::cleanup::unregister(&self.path);
+        }
+    }
+}
+
+/// Writes the report's files into `dir` (which exists); returns their names.
+fn write_report_files(
+    dir: &Path,
+    r: &ReportInput,
+    progress: &mut dyn FnMut(&str, usize, usize),
+) -> Result<Vec<String>> {
     let mut written: Vec<String> = Vec::new();
     // tables, each figure, the viewer, the index and "done", plus the optional files.
     let steps = 4
@@ -151,7 +271,7 @@ pub fn write_report_folder(
     let index = index_html(r, paper_exp, &written);
     put(INDEX, index.as_bytes(), &mut written)?;
     tick("done");
-    Ok(written.iter().map(|n| dir.join(n)).collect())
+    Ok(written)
 }
 
 /// The index page; `files` are the files written so far (the only ones it links).
@@ -178,8 +298,8 @@ figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{
         s += &format!("<li>collisions: {c}</li>\n");
     }
     s += &format!(
-        "<li>braking threshold tau: {:.3} m/s<sup>2</sup></li>\n</ul>\n",
-        r.analysis.tau_mps2
+        "<li>braking threshold tau: {} m/s<sup>2</sup></li>\n</ul>\n",
+        tables::f(r.analysis.tau_mps2, 3)
     );
     if has(VIEWER) {
         s += &format!("<p><a href=\"{VIEWER}\">Ring viewer</a>: the run animated, seen from above (paper figure 2).</p>\n");

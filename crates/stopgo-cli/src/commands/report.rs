@@ -30,6 +30,8 @@ pub struct Args {
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
+    stopgo_core::study::check_in_memory(&sc, "report")?;
+    stopgo_report::folder::check_report_folder(&a.out)?;
     let run = progress::simulate(&sc)?;
     let prepared = prepare_run(&sc, &run, &AnalyzeOptions::default())?;
     let input = ReportInput::for_run(&sc, &run, &prepared, a.trajectory);

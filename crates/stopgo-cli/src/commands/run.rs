@@ -55,8 +55,9 @@ pub fn run(a: Args) -> Result<()> {
         .as_ref()
         .map(|o| TrajectoryWriter::create(o).map(|w| w.every(every.unwrap_or(1))))
         .transpose()?;
-    if a.plots.is_some() {
+    if let Some(dir) = &a.plots {
         stopgo_core::study::check_in_memory(&sc, "--plots")?;
+        stopgo_report::folder::check_report_folder(dir)?;
     }
     let mut recorder = a.plots.as_ref().map(|_| TrajectoryRecorder::new());
     let mut extra: Vec<&mut dyn Observer> = Vec::new();
