@@ -195,8 +195,48 @@ fn as_str(a: &dyn Array) -> Vec<String> {
     }
 }
 
-/// Reads a Parquet trajectory.
+/// Reads a Parquet trajectory. The Parquet decoder can panic on a corrupt file
+/// (an index out of bounds in its run-length decoder, found by fuzzing): that is
+/// caught and reported as an unreadable file, without the panic's message.
 pub fn read(path: &Path) -> Result<Trajectory> {
+    match quiet_catch(|| read_unguarded(path)) {
+        Ok(r) => r,
+        Err(why) => Err(IoError::at(
+            path,
+            format!("not a readable Parquet file: corrupt data (the decoder failed: {why})"),
+        )),
+    }
+}
+
+thread_local! {
+    /// Set while this thread runs code whose panics are caught and reported.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic into `Err(its message)`; the panic hook stays silent
+/// for panics on this thread meanwhile (the hook installed before is kept for all others).
+fn quiet_catch<T>(f: impl FnOnce() -> T) -> std::result::Result<T, String> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    r.map_err(|p| {
+        p.downcast_ref::<String>()
+            .cloned()
+            .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "a panic".into())
+    })
+}
+
+fn read_unguarded(path: &Path) -> Result<Trajectory> {
     let f =
         std::fs::File::open(path).map_err(|e| IoError::at(path, format!("cannot read: {e}")))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(f)
