@@ -207,6 +207,10 @@ struct Law {
     v_cmd_mps: f64,
     /// Emergency braking is on (time to collision under `av.aeb_ttc_s`), as of the last control tick.
     emergency: bool,
+    /// Faster than the safe-speed layer's cap, as of the last control tick.
+    beyond_safe_speed: bool,
+    /// The sensed leader speed at the last control tick (for its deceleration).
+    last_v_lead_mps: Option<f64>,
     /// Own speeds at past control ticks (for laws that average).
     history: VecDeque<f64>,
     history_cap: usize,
@@ -248,8 +252,15 @@ struct AvStack {
     /// Reaction time and standstill gap of the safe-speed layer (0 s: off).
     safe_reaction_s: f64,
     safe_gap_m: f64,
+    /// How far ahead the safe-speed layer projects a braking leader's speed, s: its
+    /// reaction time plus the plant's brake lag (the AV's delay before it brakes fully).
+    safe_horizon_s: f64,
     plant_limits: (f64, f64),
 }
+
+/// A leader decelerating harder than this (m/s^2) is projected ahead by the
+/// safe-speed layer (see `AvStack::safe_horizon_s`).
+pub const HARD_BRAKING_MPS2: f64 = 2.0;
 
 /// The highest speed from which a vehicle that reacts after `reaction_s` and then
 /// brakes at `brake_mps2` stops `min_gap_m` behind a leader now `gap_m` ahead at
@@ -419,6 +430,8 @@ impl Sim {
                     next_control_tick: 0,
                     v_cmd_mps: 0.0,
                     emergency: false,
+                    beyond_safe_speed: false,
+                    last_v_lead_mps: None,
                     history: VecDeque::with_capacity(cap + 1),
                     history_cap: cap,
                 },
@@ -493,6 +506,7 @@ impl Sim {
                 aeb_ttc_s: sc.av.aeb_ttc_s,
                 safe_reaction_s: sc.av.safe_reaction_s,
                 safe_gap_m: sc.av.safe_gap_m,
+                safe_horizon_s: sc.av.safe_reaction_s + sc.av.plant.brake_lag_s,
                 plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
             },
             timeline: Timeline { events, next: 0 },
@@ -948,6 +962,7 @@ fn apply_event(slot: &mut AvSlot, e: &EventSpec, st: &VehicleState, t: f64) {
         low.pedal = low.pid.pedal;
         law.v_cmd_mps = st.v_mps[i];
         law.name = c.name();
+        law.last_v_lead_mps = None;
         law.controller = Some(c);
     }
 }
@@ -1088,10 +1103,26 @@ fn stage_av(
                 // Safe-speed layer under the law: the command never exceeds the safe
                 // speed, and a vehicle already faster than it brakes fully.
                 let mut unsafe_speed = false;
+                let v_lead_sensed = v + dv;
+                // The leader's sensed deceleration when it brakes hard (beyond
+                // HARD_BRAKING_MPS2; 0 otherwise, so ordinary wave braking and sensor
+                // jitter leave the cap as Gipps's).
+                let a_lead = law.last_v_lead_mps.map_or(0.0, |p| {
+                    let a = (v_lead_sensed - p) / law.control_dt_s;
+                    if a < -HARD_BRAKING_MPS2 {
+                        a
+                    } else {
+                        0.0
+                    }
+                });
+                law.last_v_lead_mps = Some(v_lead_sensed);
                 if avs.safe_reaction_s > 0.0 {
+                    // A leader braking now is taken at the speed it will have when the
+                    // AV's own brakes act (its reaction and brake lag later).
+                    let v_lead_then = (v_lead_sensed + a_lead * avs.safe_horizon_s).max(0.0);
                     let cap = safe_speed_mps(
                         g,
-                        v + dv,
+                        v_lead_then,
                         avs.safe_reaction_s,
                         avs.plant_limits.0,
                         avs.safe_gap_m,
@@ -1101,6 +1132,7 @@ fn stage_av(
                 }
                 // Emergency braking under the law: time to collision too short.
                 let closing = -dv;
+                law.beyond_safe_speed = unsafe_speed;
                 law.emergency = unsafe_speed
                     || (avs.aeb_ttc_s > 0.0 && closing > 0.0 && g < closing * avs.aeb_ttc_s);
                 if c.actuation() == Actuation::Vehicle && !avs.ideal_actuation {
@@ -1117,6 +1149,12 @@ fn stage_av(
                 Actuation::Vehicle if avs.ideal_actuation => ((law.v_cmd_mps - v) / IDEAL_LAG_S)
                     .clamp(-avs.plant_limits.0, avs.plant_limits.1),
                 Actuation::Vehicle => low.plant.step(low.pedal, v, dt),
+                // The safe-speed layer under a driven law (Experiment B's trained driver):
+                // beyond the safe speed the driver brakes as hard as they can, since the
+                // proportional response to the capped command is far too gentle (at U of
+                // 10-15 m/s it rear-ended braking leaders). Emergency braking by time to
+                // collision stays the plant's.
+                Actuation::Human { max_decel_mps2, .. } if law.beyond_safe_speed => -max_decel_mps2,
                 Actuation::Human {
                     gain_per_s,
                     max_accel_mps2,
