@@ -6,7 +6,7 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
-use commands::{analyze, control, plot, report, run, scenario, study, sweep, view};
+use commands::{analyze, control, plot, report, run, scenario, soak, study, sweep, view};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +39,8 @@ enum Command {
     Control(control::Args),
     /// Compute the paper's metrics on a trajectory file (simulated or recorded).
     Analyze(analyze::Args),
+    /// Soak test: many seeded runs across experiments, laws, set points, noise and ring sizes.
+    Soak(soak::Args),
 }
 
 /// The command line with every subcommand taking negative numbers as values
@@ -106,6 +108,7 @@ fn main() {
         Command::Scenario(a) => scenario::run(a),
         Command::Control(a) => control::run(a),
         Command::Analyze(a) => analyze::run(a),
+        Command::Soak(a) => soak::run(a),
     };
     if let Err(e) = result {
         fail(&format!("{e:#}"));

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{fails_with, stopgo, text, write};
+use common::{fails_with, ok, stopgo, text, write};
 use std::path::Path;
 
 const GOOD: &str = "name = \"t\"\nduration_s = 20\n[vehicles]\ncount = 10\nlength_m = 4.5\n";
@@ -590,4 +590,27 @@ fn runs_that_cannot_fit_in_memory_are_refused_before_they_start() {
         &["run", "ring-human-22", "--duration", "1e12"],
         &["duration_s"],
     );
+}
+
+#[test]
+fn soak_runs_its_cases_and_counts_failures() {
+    // Cases 24 and 998 once ended in an AV collision (docs/reliability.md); now none does.
+    for first in ["24", "998"] {
+        let out = ok(&["soak", "--first", first, "--runs", "2", "--threads", "1"]);
+        for line in [
+            "AV collisions:     0",
+            "errors:            0",
+            "non-finite values: 0",
+        ] {
+            assert!(out.contains(line), "{out}");
+        }
+        assert!(!out.contains("FAILED"), "{out}");
+    }
+    let shown = ok(&["soak", "--first", "998", "--show"]);
+    assert!(
+        shown.contains("follower-stopper") && shown.contains("[road]"),
+        "{shown}"
+    );
+    fails_with(&["soak", "--runs", "0"], &["--runs"]);
+    fails_with(&["soak", "--threads", "0"], &["--threads"]);
 }

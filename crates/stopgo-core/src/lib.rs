@@ -19,6 +19,7 @@ mod registry;
 pub mod road;
 pub mod scenario;
 pub mod sensing;
+pub mod soak;
 pub mod stability;
 pub mod study;
 pub mod sweep;

@@ -8,6 +8,7 @@ pub mod plot;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod soak;
 pub mod study;
 pub mod sweep;
 pub mod view;
