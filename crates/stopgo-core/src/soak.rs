@@ -90,7 +90,7 @@ impl SoakCase {
         })?;
         for e in &mut sc.events {
             if e.controller.is_some() {
-                e.controller = Some(law.clone());
+                e.controller = Some(law);
             }
             if e.controller.is_some() || e.u_mps.is_some() || e.u_mph.is_some() {
                 e.u_mps = Some(self.u_mps);

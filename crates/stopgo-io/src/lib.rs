@@ -232,7 +232,7 @@ pub fn check_recorded(tr: &Trajectory, path: &Path, fmt: Format) -> Result<()> {
         if t.is_nan() {
             return Err(bad(k, "timestamp", "missing".into()));
         }
-        if !(t.abs() <= MAX_TIMESTAMP_S) {
+        if t.abs() > MAX_TIMESTAMP_S {
             return Err(bad(
                 k,
                 "timestamp",
@@ -272,11 +272,11 @@ pub fn check_recorded(tr: &Trajectory, path: &Path, fmt: Format) -> Result<()> {
             ));
         }
         let a = r.acceleration_mps2;
-        if !a.is_nan() && !(a.abs() <= MAX_ACCEL_MPS2) {
+        if a.abs() > MAX_ACCEL_MPS2 {
             return Err(bad(k, "cam_acceleration", format!("{} m/s^2 is not a possible acceleration (at most {MAX_ACCEL_MPS2} m/s^2 in magnitude)", num(a))));
         }
         let l = r.length_m;
-        if !l.is_nan() && !(l > 0.0 && l <= 50.0) {
+        if !l.is_nan() && (l <= 0.0 || l > 50.0) {
             return Err(bad(
                 k,
                 "length",
@@ -284,7 +284,7 @@ pub fn check_recorded(tr: &Trajectory, path: &Path, fmt: Format) -> Result<()> {
             ));
         }
         let f = r.fuel_rate_l_per_h;
-        if !f.is_nan() && !(f.is_finite() && f >= 0.0) {
+        if f.is_infinite() || f < 0.0 {
             return Err(bad(
                 k,
                 "obd_fuel_rate",

@@ -243,12 +243,15 @@ fn observer_errors_are_one_line_naming_the_file() {
 }
 
 #[test]
-fn an_empty_table_round_trips() {
+fn an_empty_table_is_written_alike_and_refused_on_reading() {
+    // Written by either path the same bytes; read back, a file without rows is an
+    // error (no metric can come of it: docs/reliability.md), not an empty trajectory.
     let dir = tempfile::tempdir().unwrap();
     for ext in ["csv", "parquet"] {
         let p = dir.path().join(format!("e.{ext}"));
         write_trajectory(&Trajectory::new("x", Some(260.0)), &p).unwrap();
-        assert!(read_trajectory(&p).unwrap().is_empty());
+        let e = read_trajectory(&p).unwrap_err().to_string();
+        assert!(e.contains("no rows"), "{e}");
         let q = dir.path().join(format!("f.{ext}"));
         let mut w = TrajectoryWriter::create(&q).unwrap();
         w.begin("x", Some(260.0)).unwrap();
