@@ -327,7 +327,7 @@ fn analyze_bad_inputs() {
         "back.csv",
         "veh_id,timestamp,cam_velocity\n1,0,3\n2,0,3\n1,1,3\n2,1,3\n1,0.5,3\n",
     );
-    fails_with(&["analyze", &f], &["back.csv", "goes backwards"]);
+    fails_with(&["analyze", &f], &["back.csv", "line 6", "out of order"]);
     let f = write(
         dir,
         "one.csv",

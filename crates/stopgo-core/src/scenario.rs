@@ -661,6 +661,17 @@ impl Scenario {
         Ok(())
     }
 
+    /// Removes the events and intervals that start at or after `duration_s` (a run
+    /// shortened by an override never reaches them), so the scenario passes
+    /// [`Scenario::validate_timeline_ends`] as a file; returns how many were removed.
+    pub fn cut_timeline_at_end(&mut self) -> usize {
+        let (n_events, n_intervals) = (self.events.len(), self.intervals.len());
+        let end = self.duration_s;
+        self.events.retain(|e| e.t_s < end);
+        self.intervals.retain(|iv| iv.start_s < end);
+        n_events - self.events.len() + n_intervals - self.intervals.len()
+    }
+
     /// The scenario as TOML, every parameter written out.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))

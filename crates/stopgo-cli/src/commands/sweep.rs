@@ -72,7 +72,16 @@ pub fn run(a: Args) -> Result<()> {
         Some(Sub::Show { spec, run }) => {
             let sw = Sweep::load(&spec)?;
             match run {
-                Some(r) => print!("{}", sw.scenario(r)?.to_toml()),
+                Some(r) => {
+                    // A file for `stopgo run`: the events and intervals after a swept
+                    // (shorter) duration_s never happen and would be refused in a file.
+                    let mut sc = sw.scenario(r)?;
+                    let cut = sc.cut_timeline_at_end();
+                    if cut > 0 {
+                        println!("# {cut} event(s)/interval(s) at or after duration_s left out: they never happen in this run");
+                    }
+                    print!("{}", sc.to_toml())
+                }
                 None => {
                     for l in sw.plan_lines() {
                         println!("{l}");
