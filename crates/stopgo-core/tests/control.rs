@@ -223,8 +223,7 @@ proptest! {
     // Each automated law, set points over the whole range users give (3-15 m/s),
     // leaders braking as hard as the human model allows (up to the AV's own 8 m/s^2
     // brake and beyond): the safe-speed layer (`av.safe_reaction_s`) keeps the AV
-    // clear. (`trained-human` is a person driving, Experiment B: its braking is the
-    // driver's, 7 m/s^2 at most after a reaction delay, with no layer under it.)
+    // clear. (`trained-human`, a person driving, has its own test below.)
     #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(14), ..ProptestConfig::with_cases(24) })]
 
     #[test]
@@ -233,6 +232,19 @@ proptest! {
             0 => ControllerSpec::FollowerStopper(Default::default()),
             _ => ControllerSpec::PiSaturation(Default::default()),
         };
+        let sc = braking_scenario(controller, seed, sigma, u, start, brake);
+        av_gap_stays_positive(&sc)?;
+    }
+}
+
+proptest! {
+    // Experiment B's trained driver, set points 3-15 m/s, behind drivers braking up to
+    // its own 7 m/s^2: beyond the safe speed it brakes fully (soak findings, issue 14).
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(15), ..ProptestConfig::with_cases(24) })]
+
+    #[test]
+    fn the_trained_driver_keeps_clear_of_hard_braking_leaders(seed in 0u64..10_000, sigma in 0.0f64..0.6, u in 3.0f64..15.0, start in 0.0f64..100.0, brake in 3.0f64..7.0) {
+        let controller = ControllerSpec::TrainedHuman(Default::default());
         let sc = braking_scenario(controller, seed, sigma, u, start, brake);
         av_gap_stays_positive(&sc)?;
     }
@@ -353,6 +365,27 @@ fn the_gap_property_sees_an_av_collision() {
                 13.0,
                 60.0,
                 9.0,
+            );
+            sc.av.safe_reaction_s = 0.0;
+            av_gap_stays_positive(&sc).is_err()
+        })
+        .count();
+    assert!(failures > 0);
+}
+
+/// The trained driver's property can fail: with the safe-speed layer off, the driver at
+/// U = 13 m/s behind drivers braking at 7 m/s^2 runs into its leader in some seeds.
+#[test]
+fn the_trained_driver_collides_without_the_safe_speed_layer() {
+    let failures = (0..6)
+        .filter(|&seed| {
+            let mut sc = braking_scenario(
+                ControllerSpec::TrainedHuman(Default::default()),
+                seed,
+                0.3,
+                13.0,
+                60.0,
+                7.0,
             );
             sc.av.safe_reaction_s = 0.0;
             av_gap_stays_positive(&sc).is_err()
