@@ -6,7 +6,7 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
-use commands::{analyze, control, plot, report, run, scenario, study, sweep, view};
+use commands::{analyze, control, plot, report, run, scenario, stability, study, sweep, view};
 
 #[derive(Parser)]
 #[command(
@@ -39,6 +39,8 @@ enum Command {
     Control(control::Args),
     /// Compute the paper's metrics on a trajectory file (simulated or recorded).
     Analyze(analyze::Args),
+    /// Linear stability of uniform flow on a ring: equilibrium, eigenvalues, wave speed.
+    Stability(stability::Args),
 }
 
 fn main() {
@@ -56,6 +58,7 @@ fn main() {
         Command::Scenario(a) => scenario::run(a),
         Command::Control(a) => control::run(a),
         Command::Analyze(a) => analyze::run(a),
+        Command::Stability(a) => stability::run(a),
     };
     if let Err(e) = result {
         fail(&format!("{e:#}"));

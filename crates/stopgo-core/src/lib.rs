@@ -23,6 +23,7 @@ pub mod stability;
 pub mod study;
 pub mod sweep;
 pub mod trajectory;
+pub mod waves;
 
 pub use engine::{RunOutcome, Sim};
 pub use error::{Result, StopgoError};

@@ -358,6 +358,11 @@ pub struct Analysis {
     pub inst_mean_mps: Vec<f64>,
     /// Instantaneous velocity std per sample time.
     pub inst_std_mps: Vec<f64>,
+    /// Wave speed per interval, m/s ground frame (negative: upstream; [`crate::waves`]).
+    /// `None` where an interval has no waves (its label does not name the waves and its
+    /// median instantaneous std is under the wave threshold) or their speed cannot be
+    /// told. Empty where it was not computed (the online metrics of a run).
+    pub wave_speed_mps: Vec<Option<f64>>,
 }
 
 /// Options of [`analyze`].
@@ -458,8 +463,17 @@ pub fn analyze(p: &Panel, starts: &[IntervalStart], opts: &AnalyzeOptions) -> Re
         .unwrap_or(("whole record".to_string(), p.times_s[0], end));
     let tau = braking_threshold(p, tau_interval.1, tau_interval.2);
     let mut intervals = Vec::with_capacity(bounds.len());
+    let mut wave_speed_mps = Vec::with_capacity(bounds.len());
     for (label, s, e) in &bounds {
         intervals.push(interval_metrics(p, label, *s, *e, tau, opts.fuel)?);
+        let waves = is_waves_label(label)
+            || crate::waves::has_waves(&p.times_s, &std, *s, *e, opts.wave_threshold_mps);
+        wave_speed_mps.push(
+            waves
+                .then(|| crate::waves::wave_speed(p, *s, *e))
+                .flatten()
+                .map(|w| w.wave_speed_mps),
+        );
     }
     Ok(Analysis {
         onset_s: onset,
@@ -468,6 +482,7 @@ pub fn analyze(p: &Panel, starts: &[IntervalStart], opts: &AnalyzeOptions) -> Re
         intervals,
         inst_mean_mps: mean,
         inst_std_mps: std,
+        wave_speed_mps,
     })
 }
 

@@ -1697,6 +1697,7 @@ impl OnlineMetrics {
             intervals,
             inst_mean_mps: self.inst_mean.clone(),
             inst_std_mps: self.inst_std.clone(),
+            wave_speed_mps: Vec::new(),
         })
     }
 }

@@ -571,6 +571,7 @@ mod tests {
             intervals: rows,
             inst_mean_mps: vec![],
             inst_std_mps: vec![],
+            wave_speed_mps: vec![],
         }
     }
 

@@ -17,6 +17,7 @@ pub mod figures;
 pub mod folder;
 mod font;
 pub mod seed_stats;
+pub mod stability;
 pub mod tables;
 pub mod viewer;
 

@@ -144,12 +144,17 @@ pub fn comparison_table(a: &Analysis) -> Option<String> {
 }
 
 /// The interval table as CSV.
+///
+/// A last column `wave_speed_mps` (empty where an interval has none) comes with an
+/// analysis that computed wave speeds (`analyze` of a file).
 pub fn interval_csv(a: &Analysis) -> String {
-    let mut s = String::from("label,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h\n");
+    let waves = !a.wave_speed_mps.is_empty();
+    let mut s = String::from("label,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h");
+    s += if waves { ",wave_speed_mps\n" } else { "\n" };
     let (q, n) = (csv_field, csv_num);
-    for m in &a.intervals {
+    for (k, m) in a.intervals.iter().enumerate() {
         s += &format!(
-            "{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{}",
             q(&m.label),
             n(m.start_s),
             n(m.end_s),
@@ -159,6 +164,11 @@ pub fn interval_csv(a: &Analysis) -> String {
             n(m.braking_events_per_veh_km),
             n(m.throughput_veh_per_h)
         );
+        if waves {
+            s += ",";
+            s += &a.wave_speed_mps[k].map(n).unwrap_or_default();
+        }
+        s += "\n";
     }
     s
 }
@@ -169,8 +179,9 @@ pub fn analysis_json(a: &Analysis, summary: &Summary) -> String {
     let intervals: Vec<serde_json::Value> = a
         .intervals
         .iter()
-        .map(|m| {
-            serde_json::json!({
+        .enumerate()
+        .map(|(k, m)| {
+            let mut row = serde_json::json!({
                 "label": m.label,
                 "start_s": num(m.start_s),
                 "end_s": num(m.end_s),
@@ -179,7 +190,11 @@ pub fn analysis_json(a: &Analysis, summary: &Summary) -> String {
                 "fuel_l_per_100km": num(m.fuel_l_per_100km),
                 "braking_events_per_veh_km": num(m.braking_events_per_veh_km),
                 "throughput_veh_per_h": num(m.throughput_veh_per_h),
-            })
+            });
+            if let Some(w) = a.wave_speed_mps.get(k) {
+                row["wave_speed_mps"] = w.map(num).unwrap_or(serde_json::Value::Null);
+            }
+            row
         })
         .collect();
     serde_json::json!({
@@ -390,6 +405,7 @@ pub fn study_analysis(rows: &[StudyInterval]) -> Analysis {
         intervals: rows.iter().map(StudyInterval::means).collect(),
         inst_mean_mps: vec![],
         inst_std_mps: vec![],
+        wave_speed_mps: vec![],
     }
 }
 
@@ -526,6 +542,14 @@ pub fn analysis_markdown(source: &str, p: &Prepared) -> String {
     }
     s += "\n";
     s += &interval_table(a);
+    if a.wave_speed_mps.iter().any(Option::is_some) {
+        s += "\nWave speed (ground frame, negative upstream; intervals with waves):\n\n";
+        for (m, w) in a.intervals.iter().zip(&a.wave_speed_mps) {
+            if let Some(c) = w {
+                s += &format!("- {}: {:.2} m/s ({:.1} km/h)\n", m.label, c, c * 3.6);
+            }
+        }
+    }
     if let Some(c) = comparison_table(a) {
         s += "\n";
         s += &c;
@@ -628,6 +652,7 @@ mod tests {
                 .collect(),
             inst_mean_mps: vec![],
             inst_std_mps: vec![],
+            wave_speed_mps: vec![],
         }
     }
 

@@ -8,6 +8,7 @@ pub mod plot;
 pub mod report;
 pub mod run;
 pub mod scenario;
+pub mod stability;
 pub mod study;
 pub mod sweep;
 pub mod view;

@@ -57,6 +57,11 @@ pub trait CarFollowing: Send + Sync + 'static {
     fn equilibrium_speed(p: &Self::Params, gap_m: f64) -> f64;
     /// Validates a parameter set, naming the offending field.
     fn validate(p: &Self::Params) -> Result<(), (&'static str, String)>;
+    /// Reaction time in s: how long ago the stimuli `accel_step` acts on were seen
+    /// (0 for a law acting on the present). Used by the stability analysis.
+    fn reaction_s(_p: &Self::Params) -> f64 {
+        0.0
+    }
     /// A copy with each physical parameter multiplied by a factor from `factor`.
     fn perturbed(p: &Self::Params, factor: &mut dyn FnMut() -> f64) -> Self::Params;
     /// The state of a driver with parameters `p` before the first step of `dt_s`.
@@ -268,6 +273,13 @@ macro_rules! human_models {
                 }
             }
 
+            /// Reaction time in s (0 for a law acting on the present).
+            pub fn reaction_s(&self) -> f64 {
+                match self {
+                    $(Self::$variant(p) => <$model as CarFollowing>::reaction_s(p),)+
+                }
+            }
+
             /// Validates the parameters; the error names the parameter.
             pub fn validate(&self) -> Result<(), (&'static str, String)> {
                 match self {
@@ -313,6 +325,59 @@ impl HumanModelSpec {
     /// The human model names joined for messages (`ov-ftl, idm, ...`).
     pub fn names_joined() -> String {
         HUMAN_MODEL_NAMES.join(", ")
+    }
+
+    /// The names of this model's parameters as scenarios write them (dotted for a
+    /// nested law: `ov_ftl.alpha_per_s`), in order.
+    pub fn param_names(&self) -> Vec<String> {
+        fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+            for (k, v) in t {
+                if prefix.is_empty() && k == "kind" {
+                    continue;
+                }
+                let name = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                match v {
+                    toml::Value::Table(inner) => walk(&name, inner, out),
+                    _ => out.push(name),
+                }
+            }
+        }
+        let mut out = Vec::new();
+        if let Ok(toml::Value::Table(t)) = toml::Value::try_from(self) {
+            walk("", &t, &mut out);
+        }
+        out
+    }
+
+    /// A copy with the parameters `name = value` set (names as [`Self::param_names`]
+    /// gives them) and validated; `Err` names the parameter and the problem.
+    pub fn with_params(&self, params: &[(String, f64)]) -> Result<Self, String> {
+        let known = self.param_names();
+        let mut root = toml::Value::try_from(self).map_err(|e| e.to_string())?;
+        for (name, value) in params {
+            if !known.contains(name) {
+                return Err(format!(
+                    "`{name}` is not a parameter of {} (it has {})",
+                    self.name(),
+                    known.join(", ")
+                ));
+            }
+            if !value.is_finite() {
+                return Err(format!("`{name}` must be a finite number, got {value}"));
+            }
+            crate::sweep::set_path(&mut root, name, toml::Value::Float(*value))
+                .map_err(|e| format!("`{name}`: {e}"))?;
+        }
+        let spec: HumanModelSpec = root
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("{}: {}", self.name(), e.message()))?;
+        spec.validate()
+            .map_err(|(field, message)| format!("`{field}`: {message}"))?;
+        Ok(spec)
     }
 }
 
@@ -474,6 +539,42 @@ mod tests {
                 row[0]
             );
         }
+    }
+
+    #[test]
+    fn parameters_are_set_by_name_and_checked() {
+        let spec = HumanModelSpec::default();
+        assert_eq!(
+            spec.param_names(),
+            ["alpha_per_s", "beta_m2_per_s", "vm_mps", "d0_m", "d_star"]
+        );
+        let s = spec
+            .with_params(&[("alpha_per_s".into(), 0.8), ("vm_mps".into(), 9.0)])
+            .unwrap();
+        let HumanModelSpec::OvFtl(p) = s else {
+            panic!("{s:?}")
+        };
+        assert_eq!((p.alpha_per_s, p.vm_mps), (0.8, 9.0));
+        let d = HumanModelSpec::from_name("ov-ftl-delayed").unwrap();
+        assert!(d
+            .param_names()
+            .contains(&"ov_ftl.beta_m2_per_s".to_string()));
+        let d = d
+            .with_params(&[
+                ("ov_ftl.beta_m2_per_s".into(), 30.0),
+                ("reaction_s".into(), 0.5),
+            ])
+            .unwrap();
+        assert_eq!(d.reaction_s(), 0.5);
+        let err = spec.with_params(&[("alpha".into(), 1.0)]).unwrap_err();
+        assert!(
+            err.contains("`alpha` is not a parameter of ov-ftl"),
+            "{err}"
+        );
+        let err = spec.with_params(&[("d0_m".into(), -1.0)]).unwrap_err();
+        assert!(err.contains("d0_m"), "{err}");
+        let err = spec.with_params(&[("d0_m".into(), f64::NAN)]).unwrap_err();
+        assert!(err.contains("finite"), "{err}");
     }
 
     #[test]

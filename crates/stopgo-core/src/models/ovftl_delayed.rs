@@ -75,6 +75,10 @@ impl CarFollowing for OvFtlDelayed {
         OvFtl::validate(&p.ov_ftl).map_err(|(f, m)| ("ov_ftl", format!("{f}: {m}")))
     }
 
+    fn reaction_s(p: &OvFtlDelayedParams) -> f64 {
+        p.reaction_s
+    }
+
     /// Perturbs the OV-FTL law as OV-FTL does (same draws); the reaction time stays.
     fn perturbed(p: &OvFtlDelayedParams, f: &mut dyn FnMut() -> f64) -> OvFtlDelayedParams {
         OvFtlDelayedParams {
