@@ -6,7 +6,9 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
-use commands::{analyze, control, plot, report, run, scenario, stability, study, sweep, view};
+use commands::{
+    analyze, calibrate, control, plot, report, run, scenario, stability, study, sweep, view,
+};
 
 #[derive(Parser)]
 #[command(
@@ -41,6 +43,8 @@ enum Command {
     Analyze(analyze::Args),
     /// Linear stability of uniform flow on a ring: equilibrium, eigenvalues, wave speed.
     Stability(stability::Args),
+    /// Fit a human-driver model to recorded trajectories, per vehicle and pooled.
+    Calibrate(calibrate::Args),
 }
 
 fn main() {
@@ -59,6 +63,7 @@ fn main() {
         Command::Control(a) => control::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Stability(a) => stability::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     };
     if let Err(e) = result {
         fail(&format!("{e:#}"));

@@ -183,3 +183,124 @@ fn analyze_reports_a_wave_speed_for_intervals_with_waves() {
         "{md}"
     );
 }
+
+/// `ring-human-22` with OV-FTL at alpha 0.8, beta 25, no acceleration cap, 20 Hz from
+/// rest, with the default noise (300 s) or none (150 s).
+fn synthetic_scenario(noise: bool) -> String {
+    let s = ok(&["scenario", "show", "ring-human-22"]);
+    let duration = if noise { "300.0" } else { "150.0" };
+    let mut s = s
+        .replace("duration_s = 600.0", &format!("duration_s = {duration}"))
+        .replace("output_hz = 30.0", "output_hz = 20.0")
+        .replace("max_accel_mps2 = 3.0\n", "")
+        .replace("alpha_per_s = 1.0", "alpha_per_s = 0.8")
+        .replace("beta_m2_per_s = 35.0", "beta_m2_per_s = 25.0")
+        .replace("perturbation_m = 0.0", "perturbation_m = 1.0");
+    if !noise {
+        s = s.replace(
+            "kind = \"ou-accel\"\nsigma_mps2 = 0.3\ntau_s = 5.0\n",
+            "kind = \"none\"\n",
+        );
+    }
+    assert!(s.contains("alpha_per_s = 0.8") && s.contains("beta_m2_per_s = 25.0"));
+    assert_eq!(s.contains("kind = \"none\""), !noise);
+    s
+}
+
+#[test]
+fn calibrate_recovers_the_parameters_of_a_synthetic_run() {
+    let d = tempfile::tempdir().unwrap();
+    let truth = [
+        ("alpha_per_s", 0.8),
+        ("beta_m2_per_s", 25.0),
+        ("vm_mps", 10.5),
+        ("d0_m", 2.2146),
+        ("d_star", 2.815),
+    ];
+    for (noise, tol, vehicles) in [(false, 0.02, "3,8,15"), (true, 0.10, "2,5,8,11,14,17,20")] {
+        let sc = d.path().join(format!("synth-{noise}.toml"));
+        std::fs::write(&sc, synthetic_scenario(noise)).unwrap();
+        let traj = d.path().join(format!("synth-{noise}.csv"));
+        ok(&["run", sc.to_str().unwrap(), "--out", traj.to_str().unwrap()]);
+        let out = d.path().join(format!("fit-{noise}.toml"));
+        let text = ok(&[
+            "calibrate",
+            traj.to_str().unwrap(),
+            "--model",
+            "ov-ftl",
+            "--vehicles",
+            vehicles,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(text.contains("| pooled |"), "{text}");
+        let fitted: toml::Value = toml::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let pooled = &fitted["human"]["model"];
+        assert_eq!(pooled["kind"].as_str(), Some("ov-ftl"));
+        for (name, want) in truth {
+            let got = pooled[name].as_float().unwrap();
+            assert!(
+                (got - want).abs() <= tol * want,
+                "noise {noise}: pooled {name} = {got}, truth {want}\n{text}"
+            );
+        }
+        let groups = fitted["human"]["groups"].as_array().unwrap();
+        assert_eq!(groups.len(), vehicles.split(',').count());
+        let first: i64 = vehicles.split(',').next().unwrap().parse().unwrap();
+        assert_eq!(groups[0]["ids"][0].as_integer(), Some(first));
+        if !noise {
+            for g in groups {
+                for (name, want) in truth {
+                    let got = g["model"][name].as_float().unwrap();
+                    assert!((got - want).abs() <= tol * want, "{g}: {name} = {got}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn calibrate_refuses_bad_input_on_one_line() {
+    let d = tempfile::tempdir().unwrap();
+    let traj = d.path().join("a.csv");
+    let t = traj.to_str().unwrap();
+    ok(&["run", "ring-human-22", "--duration", "20", "--out", t]);
+    fails_with(
+        &["calibrate", t, "--model", "ov-ftl", "--vehicles", "99"],
+        &["--vehicles", "99"],
+    );
+    fails_with(
+        &["calibrate", t, "--model", "ov-ftl", "--vehicles", "x"],
+        &["--vehicles", "`x`"],
+    );
+    fails_with(
+        &["calibrate", t, "--model", "ov-ftl", "--fix", "speed"],
+        &["--fix", "speed"],
+    );
+    fails_with(
+        &[
+            "calibrate",
+            t,
+            "--model",
+            "ov-ftl",
+            "--out",
+            "/no/such/dir/p.toml",
+        ],
+        &["--out", "/no/such/dir"],
+    );
+    fails_with(
+        &["calibrate", "missing.csv", "--model", "idm"],
+        &["missing.csv"],
+    );
+    fails_with(
+        &[
+            "calibrate",
+            t,
+            "--model",
+            "idm",
+            "--scenario",
+            "ring-human-22",
+        ],
+        &["--scenario", "ov-ftl"],
+    );
+}

@@ -70,7 +70,10 @@ fn pair_lag(leader: &[f64], follower: &[f64], max_lag: usize) -> Option<f64> {
         return None;
     }
     let m = (1..=max_lag).find(|&m| {
-        c[m].is_finite() && c[m] >= 0.9 * best && c[m] >= c[m - 1] && !(c[m + 1] > c[m])
+        c[m].is_finite()
+            && c[m] >= 0.9 * best
+            && c[m] >= c[m - 1]
+            && c[m + 1].partial_cmp(&c[m]) != Some(std::cmp::Ordering::Greater)
     })?;
     let (y0, y1, y2) = (c[m - 1], c[m], c[m + 1]);
     let curv = y0 - 2.0 * y1 + y2;
@@ -93,7 +96,7 @@ pub fn wave_speed(p: &Panel, start_s: f64, end_s: f64) -> Option<WaveSpeed> {
     }
     let t = &p.times_s[r.clone()];
     let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-    if !(dt > 0.0) || t.windows(2).any(|w| ((w[1] - w[0]) - dt).abs() > 0.01 * dt) {
+    if dt.is_nan() || dt <= 0.0 || t.windows(2).any(|w| ((w[1] - w[0]) - dt).abs() > 0.01 * dt) {
         return None;
     }
     let thin = ((MIN_SPACING_S / dt).round() as usize).max(1);
@@ -117,8 +120,7 @@ pub fn wave_speed(p: &Panel, start_s: f64, end_s: f64) -> Option<WaveSpeed> {
     for k in 0..order.len() {
         let (follower, leader) = (order[k], order[(k + 1) % order.len()]);
         let (mut hs, mut hn) = (0.0, 0.0);
-        for j in 0..len {
-            let (xl, xf) = (positions[leader][j], positions[follower][j]);
+        for (&xl, &xf) in positions[leader].iter().zip(&positions[follower]) {
             if xl.is_finite() && xf.is_finite() {
                 hs += (xl - xf).rem_euclid(ring);
                 hn += 1.0;

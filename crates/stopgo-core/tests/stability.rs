@@ -8,7 +8,6 @@ use stopgo_core::panel::Panel;
 use stopgo_core::scenario::StartKind;
 use stopgo_core::stability::{model_growth_rate, model_stability, RingGeometry};
 use stopgo_core::study::simulate;
-use stopgo_core::waves::wave_speed;
 use stopgo_core::Scenario;
 
 const N: usize = 22;

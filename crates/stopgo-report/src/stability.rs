@@ -87,11 +87,13 @@ pub fn stability_text(r: &RingStability) -> String {
         top.mode
     );
     match (r.period_s, r.wave_speed_mps) {
-        (Some(period), Some(c)) => s += &format!(
+        (Some(period), Some(c)) => {
+            s += &format!(
             "most unstable mode: period {period:.3} s, wave speed {c:.3} m/s ({:.1} km/h, {})\n",
             c * 3.6,
             if c < 0.0 { "upstream" } else { "downstream" }
-        ),
+        )
+        }
         (Some(period), None) => s += &format!("most unstable mode: period {period:.3} s\n"),
         _ => s += "most unstable mode: does not oscillate\n",
     }

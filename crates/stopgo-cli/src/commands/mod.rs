@@ -3,6 +3,7 @@
 //! trajectory-file arguments and the checks of their values.
 
 pub mod analyze;
+pub mod calibrate;
 pub mod control;
 pub mod plot;
 pub mod report;
