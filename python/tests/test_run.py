@@ -189,3 +189,16 @@ def test_numpy_values_and_array_lengths():
     bad["length_m"] = r["length_m"][:3]
     with pytest.raises(stopgo.StopgoError, match="`length_m` has 3 values for 22 vehicles"):
         stopgo.analyze(bad)
+
+
+def test_analyze_gives_the_wave_speed_of_intervals_with_waves(stopgo_bin, tmp_path):
+    out = tmp_path / "sug.csv"
+    cli(stopgo_bin, "run", "sugiyama", "--duration", "300", "--out", str(out))
+    a = stopgo.analyze(out)
+    rows = {i["label"]: i for i in a["intervals"]}
+    assert rows["Exp. start"]["wave_speed_mps"] is None
+    c = rows["Waves start"]["wave_speed_mps"]
+    assert -20.0 < c < -2.0, c
+    # The metrics of a run are computed online, without wave speeds.
+    r = stopgo.run("sugiyama", duration_s=100.0, record=False)
+    assert "wave_speed_mps" not in r["intervals"][0]

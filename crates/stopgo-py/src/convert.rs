@@ -118,7 +118,8 @@ pub fn num(x: f64) -> Option<f64> {
     (!x.is_nan()).then_some(x)
 }
 
-/// An analysis and its summary as a dict: `intervals` (a list of dicts), `onset_s`, `tau_mps2`, `summary`.
+/// An analysis and its summary as a dict: `intervals` (a list of dicts, with `wave_speed_mps`
+/// where the analysis computed it), `onset_s`, `tau_mps2`, `summary`.
 pub fn analysis_dict<'py>(
     py: Python<'py>,
     a: &Analysis,
@@ -126,7 +127,7 @@ pub fn analysis_dict<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let intervals = PyList::empty(py);
-    for m in &a.intervals {
+    for (k, m) in a.intervals.iter().enumerate() {
         let r = PyDict::new(py);
         r.set_item("label", &m.label)?;
         r.set_item("start_s", m.start_s)?;
@@ -139,6 +140,10 @@ pub fn analysis_dict<'py>(
             num(m.braking_events_per_veh_km),
         )?;
         r.set_item("throughput_veh_per_h", num(m.throughput_veh_per_h))?;
+        if let Some(w) = a.wave_speed_mps.get(k) {
+            // Only where computed (analyze of a file): None for an interval without waves.
+            r.set_item("wave_speed_mps", w.and_then(num))?;
+        }
         intervals.append(r)?;
     }
     d.set_item("intervals", intervals)?;
