@@ -21,8 +21,8 @@ if [ "$what" = all ] || [ "$what" = python ]; then
   "$venv/bin/python" -m pip install -q "maturin>=1.16,<2" "ruff>=0.6"
   # The package in editable mode, built by maturin (release), with its test extras.
   "$venv/bin/python" -m pip install -q -e ".[test]"
-  "$venv/bin/ruff" check python bench
-  "$venv/bin/ruff" format --check python bench
+  "$venv/bin/ruff" check python bench examples
+  "$venv/bin/ruff" format --check python bench examples
   cargo build --release -p stopgo
   STOPGO_BIN="$PWD/target/release/stopgo" "$venv/bin/python" -m pytest -q python/tests
 fi

@@ -303,4 +303,68 @@ fn calibrate_refuses_bad_input_on_one_line() {
         ],
         &["--scenario", "ov-ftl"],
     );
+    fails_with(
+        &["calibrate", t, "--model", "idm", "--free", "gamma"],
+        &["--free", "gamma"],
+    );
+}
+
+#[test]
+fn calibrate_keeps_idm_delta_fixed_unless_freed() {
+    let d = tempfile::tempdir().unwrap();
+    let traj = d.path().join("a.csv");
+    let t = traj.to_str().unwrap();
+    ok(&["run", "ring-human-22", "--duration", "30", "--out", t]);
+    let base = ["calibrate", t, "--model", "idm", "--vehicles", "2"];
+    let header = |extra: &[&str]| {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        ok(&args).lines().next().unwrap().to_string()
+    };
+    assert!(header(&["--fix", "v0_mps"]).contains("fixed: v0_mps, delta"));
+    let freed = header(&["--free", "delta"]);
+    assert!(freed.contains("fixed: none"), "{freed}");
+    assert!(freed.contains("free: v0_mps, t_headway_s, a_max_mps2, b_comf_mps2, delta, s0_m"));
+}
+
+/// The shipped field-speed calibration (docs/calibration.md): its sugiyama waves travel within
+/// 25 % of the -20 km/h that Sugiyama et al. measured, humans never brake harder than 6 m/s^2,
+/// and no car hits another.
+#[test]
+fn the_field_speed_calibration_makes_waves_that_travel_like_the_fields() {
+    let examples =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/calibration");
+    let d = tempfile::tempdir().unwrap();
+    let traj = d.path().join("s.csv");
+    let t = traj.to_str().unwrap();
+    let sc = examples.join("field-speed/sugiyama.toml");
+    let out = ok(&["run", sc.to_str().unwrap(), "--seed", "1", "--out", t]);
+    assert!(out.contains("collisions:        0"), "{out}");
+    let a = json(&["analyze", t, "--format", "json"]);
+    let speeds: Vec<f64> = a["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|i| i["wave_speed_mps"].as_f64())
+        .collect();
+    let kmh = speeds.last().expect("a waves interval with a wave speed") * 3.6;
+    assert!((-25.0..=-15.0).contains(&kmh), "wave speed {kmh} km/h");
+    let text = std::fs::read_to_string(&traj).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = head.iter().position(|c| *c == "cam_acceleration").unwrap();
+    let hardest = lines
+        .map(|l| l.split(',').nth(col).unwrap().parse::<f64>().unwrap())
+        .fold(0.0_f64, f64::min);
+    assert!(
+        (-6.0 - 1e-9..-3.0).contains(&hardest),
+        "hardest braking {hardest}"
+    );
+    // Every shipped calibration file loads and bounds human braking.
+    for dir in ["field-speed", "bounded-braking"] {
+        for name in ["sugiyama", "experiment-a", "experiment-b", "experiment-c"] {
+            let f = examples.join(dir).join(format!("{name}.toml"));
+            let shown = ok(&["scenario", "show", f.to_str().unwrap()]);
+            assert!(shown.contains("min_accel_mps2 = -6"), "{dir}/{name}");
+        }
+    }
 }

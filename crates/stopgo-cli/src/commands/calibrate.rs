@@ -24,9 +24,12 @@ pub struct Args {
     /// A starting value, e.g. `alpha_per_s=0.8` (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
-    /// Hold a parameter at its starting value (repeatable), e.g. `delta`.
+    /// Hold a parameter at its starting value (repeatable), e.g. `v0_mps`.
     #[arg(long = "fix", value_name = "NAME")]
     fixed: Vec<String>,
+    /// Fit a parameter that is held by default (IDM's `delta`).
+    #[arg(long = "free", value_name = "NAME")]
+    freed: Vec<String>,
     /// Write the fitted parameters as a TOML fragment for a scenario.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -80,9 +83,19 @@ pub fn run(a: Args) -> Result<()> {
         .with_params(&params)
         .map_err(|e| anyhow!("--param {e}"))?;
     let mut fixed = a.fixed.clone();
-    if let (HumanModelSpec::Idm(_), true) = (&start, fixed.is_empty()) {
+    if matches!(start, HumanModelSpec::Idm(_)) && !fixed.iter().any(|n| n == "delta") {
         // IDM's exponent is a convention (4), not a driver trait.
         fixed.push("delta".into());
+    }
+    for name in &a.freed {
+        if !start.param_names().contains(name) {
+            return Err(anyhow!(
+                "--free {name}: {} has no such parameter (it has {})",
+                a.model,
+                start.param_names().join(", ")
+            ));
+        }
+        fixed.retain(|n| n != name);
     }
     let setup = FitSetup::new(start, fixed)?;
     if let Some(out) = &a.out {
