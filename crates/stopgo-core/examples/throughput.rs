@@ -1,22 +1,15 @@
 //! Engine throughput: an IDM ring like `shared/bench/sumo/make_ring.py` (no noise,
-//! no output), timed without recording. `cargo run --release -p stopgo-core --example
-//! throughput -- 2200 26000 600 0.1`
+//! no output), timed without recording, and its mean speed at the end.
+//! `cargo run --release -p stopgo-core --example throughput -- 2200 26000 600 0.1`, or
+//! `... --example throughput -- FILE.toml` for a scenario file (bench/sumo_vs_stopgo.sh gives it
+//! SUMO's own starting positions).
 use std::time::Instant;
 use stopgo_core::models::{HumanModelSpec, IdmParams};
 use stopgo_core::noise::NoiseSpec;
 use stopgo_core::{Scenario, Sim};
 
-fn main() {
-    let a: Vec<f64> = std::env::args()
-        .skip(1)
-        .filter_map(|s| s.parse().ok())
-        .collect();
-    let (n, ring, dur, dt) = (
-        a.first().copied().unwrap_or(2200.0) as usize,
-        a.get(1).copied().unwrap_or(26000.0),
-        a.get(2).copied().unwrap_or(600.0),
-        a.get(3).copied().unwrap_or(0.1),
-    );
+/// The uniform IDM ring of N vehicles of 5 m on RING metres, DURATION s at step DT s.
+fn ring(n: usize, ring: f64, dur: f64, dt: f64) -> Scenario {
     let mut sc = Scenario::built_in("ring-human-22").unwrap();
     sc.vehicles.count = n;
     sc.vehicles.fleet = None;
@@ -27,10 +20,51 @@ fn main() {
     sc.noise = NoiseSpec::None;
     sc.duration_s = dur;
     sc.step_s = dt;
-    let mut sim = Sim::new(&sc).unwrap();
+    sc
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sc = match args.first() {
+        Some(f) if f.ends_with(".toml") => match Scenario::load(f) {
+            Ok(sc) => sc,
+            Err(e) => {
+                eprintln!("throughput: {e}");
+                std::process::exit(2);
+            }
+        },
+        _ => {
+            let a: Vec<f64> = args.iter().filter_map(|s| s.parse().ok()).collect();
+            ring(
+                a.first().copied().unwrap_or(2200.0) as usize,
+                a.get(1).copied().unwrap_or(26000.0),
+                a.get(2).copied().unwrap_or(600.0),
+                a.get(3).copied().unwrap_or(0.1),
+            )
+        }
+    };
+    let mut sim = match Sim::new(&sc) {
+        Ok(sim) => sim,
+        Err(e) => {
+            eprintln!("throughput: {e}");
+            std::process::exit(2);
+        }
+    };
+    let (n, dur, dt) = (sim.len(), sim.duration_s(), sim.step_s());
     let t = Instant::now();
-    sim.run(&mut [], &mut |_| {}).unwrap();
+    if let Err(e) = sim.run(&mut [], &mut |_| {}) {
+        eprintln!("throughput: {e}");
+        std::process::exit(1);
+    }
     let s = t.elapsed().as_secs_f64();
     let updates = n as f64 * (dur / dt).round();
-    println!("{n} vehicles, {ring} m, {dur} s at dt {dt}: {updates:.3e} vehicle updates in {s:.3} s = {:.2} M/s, {:.1} ns per vehicle-step", updates / s / 1e6, s / updates * 1e9);
+    let v = sim.speeds_mps();
+    let mean_v = v.iter().sum::<f64>() / v.len().max(1) as f64;
+    println!(
+        "{n} vehicles, {:.2} m, {dur} s at dt {dt}: {updates:.3e} vehicle updates in {s:.6} s = {:.2} M/s, {:.1} ns per vehicle-step",
+        sim.road().length_m(),
+        updates / s / 1e6,
+        s / updates * 1e9
+    );
+    println!("mean speed at the end: {mean_v:.6} m/s");
 }
