@@ -3,7 +3,8 @@
 //! Each driver is simulated behind its recorded leader: from the recorded gap and
 //! speed at the start of each stretch of complete samples, the model's acceleration
 //! is integrated as the engine does (ballistic steps, speed kept >= 0) while the
-//! leader drives as recorded (trapezoidal). The cost of a parameter set is the
+//! leader drives as recorded (trapezoidal); a reaction time acts on what the driver saw
+//! that long ago, interpolated between samples. The cost of a parameter set is the
 //! spacing error plus the speed error, each a root mean square over the samples
 //! relative to the recorded mean (`rmse(gap) / mean(gap) + rmse(v) / mean(v)`); a
 //! simulated collision costs [`COLLISION_COST`]. Nelder-Mead (argmin) minimises it
@@ -99,6 +100,13 @@ pub fn driver_records(
             if let Some(id) = list.iter().find(|id| !all.contains(id)) {
                 return Err(bad(format!("--vehicles: no vehicle {id} in the file")));
             }
+            if let Some((_, id)) = list
+                .iter()
+                .enumerate()
+                .find(|(i, id)| list[..*i].contains(id))
+            {
+                return Err(bad(format!("--vehicles: vehicle {id} is listed twice")));
+            }
             list.to_vec()
         }
         None => {
@@ -140,6 +148,17 @@ pub fn driver_records(
             })
             .collect();
         samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // A recorded gap or speed that no driver can have is an error, not a sample to fit.
+        if let Some(&(t, gap_m, v_mps, _)) = samples.iter().find(|x| x.1 <= 0.0 || x.2 < 0.0) {
+            let (field, value) = if gap_m <= 0.0 {
+                ("cam_leader_gap", gap_m)
+            } else {
+                ("cam_velocity", v_mps)
+            };
+            return Err(bad(format!(
+                "vehicle {id} at t = {t} s: `{field}` is {value}; gaps must be positive and speeds not negative"
+            )));
+        }
         let stretches = stretches_of(&samples);
         if !stretches.is_empty() {
             out.push(DriverRecord {
@@ -236,8 +255,15 @@ impl Sums {
 /// Simulates `spec` behind the recorded leader over every stretch of `rec`.
 fn replay(spec: &HumanModelSpec, rec: &DriverRecord) -> Sums {
     let mut sums = Sums::default();
+    let mut seen: Vec<(f64, f64, f64)> = Vec::new();
     for st in &rec.stretches {
         let dt = st.dt_s;
+        // A reaction time acts on what the driver saw that long ago (the oldest seen at a
+        // stretch's start), interpolated between samples so that the cost is smooth in it
+        // (the engine rounds it to whole steps of its own, shorter, step).
+        let delay_steps = spec.reaction_s() / dt;
+        let (whole, frac) = (delay_steps.floor() as usize, delay_steps.fract());
+        seen.clear();
         let (mut s, mut v) = (st.gap_m[0], st.v_mps[0]);
         for k in 0..st.gap_m.len() {
             let e = Sums {
@@ -255,7 +281,11 @@ fn replay(spec: &HumanModelSpec, rec: &DriverRecord) -> Sums {
             if k + 1 == st.gap_m.len() {
                 break;
             }
-            let a = spec.accel(s, v, st.v_lead_mps[k]);
+            seen.push((s, v, st.v_lead_mps[k]));
+            let at = |back: usize| seen[seen.len().saturating_sub(1 + back)];
+            let (near, far) = (at(whole), at(whole + 1));
+            let mix = |x: f64, y: f64| if frac > 0.0 { x + frac * (y - x) } else { x };
+            let a = spec.accel(mix(near.0, far.0), mix(near.1, far.1), mix(near.2, far.2));
             let lead_m = 0.5 * (st.v_lead_mps[k] + st.v_lead_mps[k + 1]) * dt;
             let vn = v + a * dt;
             let own_m = if vn >= 0.0 {
@@ -427,8 +457,16 @@ pub fn fit(setup: &FitSetup, recs: &[DriverRecord]) -> Result<Fit> {
     let spec = problem
         .spec(&best)
         .ok_or_else(|| CalibrateError::Optimiser("the best point is not a valid model".into()))?;
+    let error = fit_error(&spec, recs);
+    if error.cost >= COLLISION_COST {
+        let ids: Vec<String> = recs.iter().map(|r| r.id.to_string()).collect();
+        return Err(CalibrateError::Data(format!(
+            "vehicle {}: no fit found in which the simulated driver does not hit its recorded leader (start from other --param values, or check the record)",
+            ids.join(", ")
+        )));
+    }
     Ok(Fit {
-        error: fit_error(&spec, recs),
+        error,
         spec,
         ids: recs.iter().map(|r| r.id).collect(),
         samples: recs.iter().map(DriverRecord::samples).sum(),
@@ -496,7 +534,7 @@ pub fn to_toml(c: &Calibration, source: &str) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::models::OvFtlParams;
+    use stopgo_core::models::{OvFtlDelayedParams, OvFtlParams};
 
     fn record(spec: &HumanModelSpec, dt: f64) -> DriverRecord {
         // A leader that slows down and speeds up; the follower driven by `spec`.
@@ -506,11 +544,13 @@ mod tests {
             .collect();
         let (mut s, mut v) = (8.0, 6.0);
         let (mut gaps, mut vs) = (vec![], vec![]);
+        let delay = (spec.reaction_s() / dt).round() as usize;
         for k in 0..n {
             gaps.push(s);
             vs.push(v);
             if k + 1 < n {
-                let a = spec.accel(s, v, vl[k]);
+                let j = k.saturating_sub(delay);
+                let a = spec.accel(gaps[j], vs[j], vl[j]);
                 let vn = v + a * dt;
                 s += 0.5 * (vl[k] + vl[k + 1]) * dt - (v * dt + 0.5 * a * dt * dt);
                 v = vn;
@@ -559,6 +599,56 @@ mod tests {
         };
         assert!((p.alpha_per_s - 0.8).abs() < 1e-3, "{p:?}");
         assert!((p.beta_m2_per_s - 25.0).abs() < 1e-2, "{p:?}");
+    }
+
+    #[test]
+    fn a_reaction_time_is_replayed_and_recovered() {
+        let delayed = |reaction_s: f64| {
+            HumanModelSpec::OvFtlDelayed(OvFtlDelayedParams {
+                reaction_s,
+                ..OvFtlDelayedParams::default()
+            })
+        };
+        let rec = record(&delayed(0.3), 0.1);
+        let recs = std::slice::from_ref(&rec);
+        assert!(fit_error(&delayed(0.3), recs).cost < 1e-12);
+        for other in [0.0, 0.1, 0.5] {
+            assert!(fit_error(&delayed(other), recs).cost > 1e-3, "{other}");
+        }
+        let held: Vec<String> = delayed(0.3)
+            .param_names()
+            .into_iter()
+            .filter(|n| n != "reaction_s")
+            .collect();
+        let setup = FitSetup::new(delayed(0.15), held).unwrap();
+        let f = fit(&setup, recs).unwrap();
+        assert!(
+            (f.spec.reaction_s() - 0.3).abs() < 0.05 + 1e-9,
+            "{}",
+            f.spec.reaction_s()
+        );
+    }
+
+    #[test]
+    fn records_with_impossible_gaps_or_repeated_vehicles_are_refused() {
+        let mut sc = stopgo_core::Scenario::built_in("ring-human-22").unwrap();
+        sc.duration_s = 20.0;
+        let mut tr = stopgo_core::study::simulate(&sc, &mut |_| {})
+            .unwrap()
+            .trajectory;
+        let e = driver_records(&tr, Some(&[2, 3, 2]), "t.csv").unwrap_err();
+        assert!(e.to_string().contains("vehicle 2 is listed twice"), "{e}");
+        let k = (0..tr.len())
+            .filter(|&k| tr.veh_id[k] == 3)
+            .nth(50)
+            .unwrap();
+        tr.leader_gap_m[k] = -1.0;
+        let e = driver_records(&tr, Some(&[3]), "t.csv").unwrap_err();
+        assert!(
+            e.to_string().contains("t.csv: vehicle 3 at t =")
+                && e.to_string().contains("`cam_leader_gap` is -1"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -156,6 +156,65 @@ fn stability_refuses_bad_input_on_one_line() {
         &["do not fit"],
     );
     fails_with(&["stability", "--scenario", "no-such"], &["no-such"]);
+    // A ring that can only stand still (IDM below s0_m) has no flow to linearise about.
+    fails_with(
+        &[
+            "stability",
+            "--model",
+            "idm",
+            "--ring-length-m",
+            "130",
+            "--vehicles",
+            "22",
+        ],
+        &["130 m with 22 vehicles", "idm has no moving uniform flow"],
+    );
+    fails_with(
+        &["stability", "--scenario", "ring-large"],
+        &["--scenario ring-large", "1000000"],
+    );
+}
+
+#[test]
+fn stability_leaves_standstill_out_of_the_unstable_range_and_marks_scan_limits() {
+    // IDM's defaults: the ring stands still below s0 = 2 m (153.8 veh/km with 4.5 m cars).
+    let v = json(&[
+        "stability",
+        "--model",
+        "idm",
+        "--ring-length-m",
+        "260",
+        "--vehicles",
+        "22",
+        "--format",
+        "json",
+    ]);
+    let range = v["unstable_density_range_veh_per_km"].as_array().unwrap();
+    let hi = range[1].as_f64().unwrap();
+    assert!(hi <= 1000.0 / 6.5 + 1e-6, "{v}");
+    assert_eq!(
+        v["unstable_density_range_at_scan_limit"],
+        serde_json::json!([false, false])
+    );
+    // OV-FTL with a long reaction time is unstable at every density scanned.
+    let v = json(&[
+        "stability",
+        "--model",
+        "ov-ftl-delayed",
+        "--param",
+        "reaction_s=2",
+        "--ring-length-m",
+        "230",
+        "--vehicles",
+        "22",
+        "--format",
+        "json",
+    ]);
+    assert_eq!(
+        v["unstable_density_range_at_scan_limit"],
+        serde_json::json!([true, true]),
+        "{v}"
+    );
 }
 
 #[test]
@@ -306,6 +365,28 @@ fn calibrate_refuses_bad_input_on_one_line() {
     fails_with(
         &["calibrate", t, "--model", "idm", "--free", "gamma"],
         &["--free", "gamma"],
+    );
+    fails_with(
+        &[
+            "calibrate",
+            t,
+            "--model",
+            "idm",
+            "--fix",
+            "v0_mps",
+            "--free",
+            "v0_mps",
+        ],
+        &["--free v0_mps", "--fix"],
+    );
+    let mut all = vec!["calibrate", t, "--model", "ov-ftl"];
+    for p in ["alpha_per_s", "beta_m2_per_s", "vm_mps", "d0_m", "d_star"] {
+        all.extend(["--fix", p]);
+    }
+    fails_with(&all, &["--fix", "nothing is left to fit"]);
+    fails_with(
+        &["calibrate", t, "--model", "ov-ftl", "--vehicles", "2,3,2"],
+        &["--vehicles", "vehicle 2 is listed twice"],
     );
 }
 

@@ -213,6 +213,9 @@ pub struct RingStability {
     pub period_s: Option<f64>,
     /// Densities (veh/km) between which this ring's vehicle count is unstable, if any.
     pub unstable_density_range_veh_per_km: Option<(f64, f64)>,
+    /// Whether each edge of that range (low, high density) is only the edge of the scan
+    /// (gaps of 500 m and 0.2 m): the ring is unstable beyond it too.
+    pub unstable_density_range_at_scan_limit: (bool, bool),
 }
 
 impl RingStability {
@@ -292,11 +295,18 @@ fn rightmost(roots: &[ModeRoot]) -> ModeRoot {
 /// the roots cannot be followed or the flow does not exist.
 fn growth_at_gap(law: &Law, n: usize, s: f64) -> Option<f64> {
     let v = (law.equilibrium_speed)(s);
-    if !v.is_finite() {
+    if !moving_flow(law, s, v) {
         return None;
     }
     let p = partials(law.accel, s, v);
     ring_roots(p, n, law.reaction_s).map(|r| rightmost(&r).lambda.re)
+}
+
+/// Whether `v` at gap `s` is a moving uniform flow of `law`: a positive, finite speed at
+/// which the law does not accelerate. A ring standing still (IDM below `s0_m`, where the
+/// law would brake a stopped car) has no flow to linearise about.
+fn moving_flow(law: &Law, s: f64, v: f64) -> bool {
+    v.is_finite() && v > 1e-9 && (law.accel)(s, v, v).abs() < 1e-6
 }
 
 /// Growth rates below this (1/s) count as neutral in the density scan: far apart,
@@ -305,7 +315,7 @@ const GROWTH_EPS_PER_S: f64 = 1e-7;
 
 /// The densities between which a ring of `n` cars of `len_m` is unstable, scanning
 /// gaps from 0.2 m to 500 m and refining both edges by bisection.
-fn unstable_density_range(law: &Law, n: usize, len_m: f64) -> Option<(f64, f64)> {
+fn unstable_density_range(law: &Law, n: usize, len_m: f64) -> Option<((f64, f64), (bool, bool))> {
     let gaps: Vec<f64> = (0..=600)
         .map(|i| 0.2 * (500.0f64 / 0.2).powf(i as f64 / 600.0))
         .collect();
@@ -337,7 +347,10 @@ fn unstable_density_range(law: &Law, n: usize, len_m: f64) -> Option<(f64, f64)>
         edge(gaps[last + 1], gaps[last])
     };
     let density = |s: f64| 1000.0 / (s + len_m);
-    Some((density(large_gap), density(small_gap)))
+    Some((
+        (density(large_gap), density(small_gap)),
+        (last + 1 == gaps.len(), first == 0),
+    ))
 }
 
 /// The linear stability of `law` on `ring`.
@@ -351,9 +364,9 @@ pub fn ring_stability(law: &Law, ring: RingGeometry) -> Result<RingStability> {
     }
     let s = ring.gap_m();
     let v = (law.equilibrium_speed)(s);
-    if !v.is_finite() {
+    if !moving_flow(law, s, v) {
         return Err(StopgoError::Invalid(format!(
-            "{} has no uniform flow at a gap of {s} m",
+            "{} has no moving uniform flow at a gap of {s:.4} m (the ring stands still: a jam, not a flow to linearise)",
             law.model
         )));
     }
@@ -365,6 +378,7 @@ pub fn ring_stability(law: &Law, ring: RingGeometry) -> Result<RingStability> {
         ))
     })?;
     let top = rightmost(&roots);
+    let range = unstable_density_range(law, n, ring.vehicle_length_m);
     let omega = top.lambda.im;
     let oscillates = omega.abs() > 1e-9;
     let wave_speed_mps = (top.mode != 0 && oscillates).then(|| {
@@ -385,7 +399,8 @@ pub fn ring_stability(law: &Law, ring: RingGeometry) -> Result<RingStability> {
         unstable: top.lambda.re > 0.0,
         wave_speed_mps,
         period_s: oscillates.then(|| 2.0 * PI / omega.abs()),
-        unstable_density_range_veh_per_km: unstable_density_range(law, n, ring.vehicle_length_m),
+        unstable_density_range_veh_per_km: range.map(|r| r.0),
+        unstable_density_range_at_scan_limit: range.map_or((false, false), |r| r.1),
     })
 }
 

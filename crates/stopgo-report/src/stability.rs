@@ -41,6 +41,12 @@ pub fn stability_json(r: &RingStability) -> String {
         "unstable_density_range_veh_per_km": r
             .unstable_density_range_veh_per_km
             .map(|(lo, hi)| serde_json::json!([num(lo), num(hi)])),
+        "unstable_density_range_at_scan_limit": r
+            .unstable_density_range_veh_per_km
+            .map(|_| {
+                let (lo, hi) = r.unstable_density_range_at_scan_limit;
+                serde_json::json!([lo, hi])
+            }),
         "eigenvalues": eig,
     })
     .to_string()
@@ -99,9 +105,19 @@ pub fn stability_text(r: &RingStability) -> String {
     }
     match r.unstable_density_range_veh_per_km {
         Some((lo, hi)) => {
+            let (lo_open, hi_open) = r.unstable_density_range_at_scan_limit;
+            let mark = |open: bool, what: &str| {
+                if open {
+                    format!(" (or {what}: the scan's limit)")
+                } else {
+                    String::new()
+                }
+            };
             s += &format!(
-                "unstable densities with {} vehicles: {lo:.2} to {hi:.2} veh/km\n",
-                r.ring.vehicles
+                "unstable densities with {} vehicles: {lo:.2}{} to {hi:.2}{} veh/km\n",
+                r.ring.vehicles,
+                mark(lo_open, "lower"),
+                mark(hi_open, "higher"),
             )
         }
         None => {

@@ -87,10 +87,13 @@ pub fn run(a: Args) -> Result<()> {
         // IDM's exponent is a convention (4), not a driver trait.
         fixed.push("delta".into());
     }
+    if let Some(name) = a.freed.iter().find(|n| a.fixed.contains(n)) {
+        return Err(anyhow!("--free {name}: also given to --fix"));
+    }
     for name in &a.freed {
         if !start.param_names().contains(name) {
             return Err(anyhow!(
-                "--free {name}: {} has no such parameter (it has {})",
+                "--free: `{name}` is not a parameter of {} (it has {})",
                 a.model,
                 start.param_names().join(", ")
             ));
@@ -98,6 +101,12 @@ pub fn run(a: Args) -> Result<()> {
         fixed.retain(|n| n != name);
     }
     let setup = FitSetup::new(start, fixed)?;
+    if setup.free().is_empty() {
+        return Err(anyhow!(
+            "--fix: every parameter of {} is held, nothing is left to fit",
+            a.model
+        ));
+    }
     if let Some(out) = &a.out {
         let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
         if dir.is_some_and(|d| !d.is_dir()) || out.is_dir() {

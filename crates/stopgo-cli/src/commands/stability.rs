@@ -103,7 +103,29 @@ pub fn run(a: Args) -> Result<()> {
         vehicles,
         vehicle_length_m,
     };
-    let r = model_stability(&spec, ring)?;
+    if let (Some(sc), Some(name)) = (&sc, &a.scenario) {
+        let mut left_out = Vec::new();
+        if !sc.human.groups.is_empty() {
+            left_out.push("its [[human.groups]]");
+        }
+        if sc.human.heterogeneity > 0.0 {
+            left_out.push("its heterogeneity");
+        }
+        if !left_out.is_empty() {
+            eprintln!(
+                "note: --scenario {name}: {} left out; stability is for identical drivers of [human.model]",
+                left_out.join(" and ")
+            );
+        }
+    }
+    let r = model_stability(&spec, ring).map_err(|e| {
+        let from = a
+            .scenario
+            .as_deref()
+            .map(|n| format!(" (from --scenario {n})"))
+            .unwrap_or_default();
+        anyhow!("the ring of {ring_length_m} m with {vehicles} vehicles{from}: {e}")
+    })?;
     match a.format {
         Format::Text => print!("{}", stability_text(&r)),
         Format::Json => println!("{}", stability_json(&r)),
