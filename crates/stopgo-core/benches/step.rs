@@ -1,0 +1,93 @@
+//! The engine's step (BENCHMARKS.md): one `Sim::step` of a ring at the paper's density
+//! (11.8 m per vehicle) with 22, 1,000, 100,000 and 1,000,000 vehicles, for OV-FTL with OU
+//! noise and for IDM without noise, humans only and with one FollowerStopper AV per 22
+//! (4.5 %), and `experiment-a` end to end with its online metrics, as `stopgo run` runs it.
+//! `cargo bench -p stopgo-core --bench step` (filter: `-- ovftl_noise`); divan reports the
+//! time per step, so ns per vehicle-step is that over the vehicle count.
+
+use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::models::{HumanModelSpec, IdmParams};
+use stopgo_core::noise::NoiseSpec;
+use stopgo_core::{Scenario, Sim};
+
+fn main() {
+    divan::main();
+}
+
+const SIZES: [usize; 4] = [22, 1_000, 100_000, 1_000_000];
+
+/// Which drivers and noise.
+#[derive(Clone, Copy)]
+enum Drivers {
+    OvFtlNoise,
+    IdmNoNoise,
+}
+
+/// `ring-large` resized to `n` vehicles at its density, long enough never to finish.
+fn scenario(n: usize, drivers: Drivers, avs: bool) -> Scenario {
+    let mut sc = Scenario::built_in("ring-large").expect("built-in");
+    sc.vehicles.count = n;
+    sc.road = stopgo_core::road::Road::Ring {
+        length_m: n as f64 * 11_818_181.8 / 1_000_000.0,
+    };
+    sc.duration_s = 1.0e5;
+    if let Drivers::IdmNoNoise = drivers {
+        sc.human.model = HumanModelSpec::Idm(IdmParams::default());
+        sc.noise = NoiseSpec::None;
+    }
+    if !avs {
+        sc.groups.clear();
+        sc.events.clear();
+    }
+    sc
+}
+
+/// A sim of `n` vehicles, 200 steps in (past the start from rest).
+fn warm(n: usize, drivers: Drivers, avs: bool) -> Sim {
+    let mut sim = Sim::new(&scenario(n, drivers, avs)).expect("valid scenario");
+    for _ in 0..200usize.min(2_000_000 / n) {
+        sim.step(&mut []).expect("no collision");
+    }
+    sim
+}
+
+fn bench_step(b: divan::Bencher, n: usize, drivers: Drivers, avs: bool) {
+    let mut sim = warm(n, drivers, avs);
+    b.counter(divan::counter::ItemsCount::new(n))
+        .bench_local(|| sim.step(&mut []).expect("no collision"));
+}
+
+#[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
+fn ovftl_noise_humans(b: divan::Bencher, n: usize) {
+    bench_step(b, n, Drivers::OvFtlNoise, false);
+}
+
+#[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
+fn ovftl_noise_with_avs(b: divan::Bencher, n: usize) {
+    bench_step(b, n, Drivers::OvFtlNoise, true);
+}
+
+#[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
+fn idm_humans(b: divan::Bencher, n: usize) {
+    bench_step(b, n, Drivers::IdmNoNoise, false);
+}
+
+#[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
+fn idm_with_avs(b: divan::Bencher, n: usize) {
+    bench_step(b, n, Drivers::IdmNoNoise, true);
+}
+
+/// `stopgo run experiment-a` without a file: the whole run with its online metrics.
+#[divan::bench(sample_count = 10)]
+fn experiment_a_end_to_end() -> f64 {
+    let sc = Scenario::built_in("experiment-a").expect("built-in");
+    let r = stopgo_core::study::simulate_online(
+        &sc,
+        &AnalyzeOptions::default(),
+        &mut [],
+        false,
+        &mut |_| {},
+    )
+    .expect("experiment-a runs");
+    r.summary.mean_speed_mps
+}
