@@ -42,6 +42,20 @@ impl Default for IdmParams {
     }
 }
 
+/// `x^delta`, by multiplications for a whole `delta` from 1 to 8 (the usual 4 is
+/// `(x^2)^2`), else by `powf`: within 3 ulp of `powf` (tested), at a fraction of its cost.
+#[inline]
+pub fn pow_delta(x: f64, delta: f64) -> f64 {
+    if delta == 4.0 {
+        let x2 = x * x;
+        x2 * x2
+    } else if delta.fract() == 0.0 && (1.0..=8.0).contains(&delta) {
+        x.powi(delta as i32)
+    } else {
+        x.powf(delta)
+    }
+}
+
 impl CarFollowing for Idm {
     type Params = IdmParams;
     type State = ();
@@ -55,7 +69,7 @@ impl CarFollowing for Idm {
                 + v_mps * (v_mps - v_lead_mps) / (2.0 * (p.a_max_mps2 * p.b_comf_mps2).sqrt()))
             .max(0.0);
         let r = s_star / s;
-        p.a_max_mps2 * (1.0 - (v_mps / p.v0_mps).powf(p.delta) - r * r)
+        p.a_max_mps2 * (1.0 - pow_delta(v_mps / p.v0_mps, p.delta) - r * r)
     }
 
     /// Solves `accel(s, v, v) = 0` for v by bisection (monotone in v).
@@ -65,7 +79,7 @@ impl CarFollowing for Idm {
         }
         let f = |v: f64| {
             let r = (p.s0_m + v * p.t_headway_s) / gap_m;
-            1.0 - (v / p.v0_mps).powf(p.delta) - r * r
+            1.0 - pow_delta(v / p.v0_mps, p.delta) - r * r
         };
         let (mut lo, mut hi) = (0.0_f64, p.v0_mps);
         for _ in 0..200 {
@@ -107,6 +121,59 @@ impl CarFollowing for Idm {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Relative difference in units of f64's epsilon.
+    fn ulps(a: f64, b: f64) -> f64 {
+        if a == b {
+            0.0
+        } else {
+            ((a - b) / b.abs().max(f64::MIN_POSITIVE)).abs() / f64::EPSILON
+        }
+    }
+
+    #[test]
+    fn whole_exponents_by_multiplication_are_within_3_ulp_of_powf() {
+        let mut worst: f64 = 0.0;
+        for delta in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0] {
+            for k in 0..=10_000 {
+                let x = k as f64 / 5_000.0; // v / v0 from 0 to 2
+                let e = ulps(pow_delta(x, delta), x.powf(delta));
+                worst = worst.max(e);
+                assert!(e <= 3.0, "delta {delta}, x {x}: {e} ulp");
+            }
+        }
+        assert!(
+            worst > 0.0,
+            "the fast path differs from powf somewhere, or it is not used"
+        );
+        // Other exponents are powf itself.
+        assert_eq!(pow_delta(0.7, 4.5), 0.7f64.powf(4.5));
+        assert_eq!(pow_delta(0.7, 0.5), 0.7f64.powf(0.5));
+    }
+
+    #[test]
+    fn the_fast_acceleration_is_the_formula_to_a_few_ulp_of_amax() {
+        let p = IdmParams::default();
+        for gap in [0.5, 3.0, 7.33, 20.0, 100.0] {
+            for v in [0.0, 1.0, 5.0, 12.0, 29.0, 35.0] {
+                for vl in [0.0, 4.0, 10.0] {
+                    let s = f64::max(gap, 0.01);
+                    let s_star = p.s0_m
+                        + (v * p.t_headway_s
+                            + v * (v - vl) / (2.0 * (p.a_max_mps2 * p.b_comf_mps2).sqrt()))
+                        .max(0.0);
+                    let formula =
+                        p.a_max_mps2 * (1.0 - (v / p.v0_mps).powf(p.delta) - (s_star / s).powi(2));
+                    let fast = Idm::accel(&p, gap, v, vl);
+                    assert!(
+                        (fast - formula).abs()
+                            <= 4.0 * f64::EPSILON * p.a_max_mps2 * (1.0 + formula.abs()),
+                        "gap {gap} v {v} vl {vl}: {fast} vs {formula}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn equilibrium_is_a_root() {
