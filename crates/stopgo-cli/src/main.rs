@@ -6,7 +6,9 @@ mod commands;
 mod progress;
 
 use clap::{Parser, Subcommand};
-use commands::{analyze, control, plot, report, run, scenario, soak, study, sweep, view};
+use commands::{
+    analyze, calibrate, control, plot, report, run, scenario, soak, stability, study, sweep, view,
+};
 
 #[derive(Parser)]
 #[command(
@@ -41,6 +43,10 @@ enum Command {
     Analyze(analyze::Args),
     /// Soak test: many seeded runs across experiments, laws, set points, noise and ring sizes.
     Soak(soak::Args),
+    /// Linear stability of uniform flow on a ring: equilibrium, eigenvalues, wave speed.
+    Stability(stability::Args),
+    /// Fit a human-driver model to recorded trajectories, per vehicle and pooled.
+    Calibrate(calibrate::Args),
 }
 
 /// The command line with every subcommand taking negative numbers as values
@@ -109,6 +115,8 @@ fn main() {
         Command::Control(a) => control::run(a),
         Command::Analyze(a) => analyze::run(a),
         Command::Soak(a) => soak::run(a),
+        Command::Stability(a) => stability::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
     };
     if let Err(e) = result {
         fail(&format!("{e:#}"));

@@ -3,12 +3,14 @@
 //! trajectory-file arguments and the checks of their values.
 
 pub mod analyze;
+pub mod calibrate;
 pub mod control;
 pub mod plot;
 pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod soak;
+pub mod stability;
 pub mod study;
 pub mod sweep;
 pub mod view;
