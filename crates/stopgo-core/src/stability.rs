@@ -176,7 +176,9 @@ impl RingGeometry {
         if self.gap_m() <= 0.0 {
             return bad(format!(
                 "{} vehicles of {} m do not fit on {} m",
-                self.vehicles, self.vehicle_length_m, self.ring_length_m
+                self.vehicles,
+                crate::error::show_number(self.vehicle_length_m),
+                crate::error::show_number(self.ring_length_m)
             ));
         }
         Ok(())

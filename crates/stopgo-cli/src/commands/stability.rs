@@ -124,7 +124,8 @@ pub fn run(a: Args) -> Result<()> {
             .as_deref()
             .map(|n| format!(" (from --scenario {n})"))
             .unwrap_or_default();
-        anyhow!("the ring of {ring_length_m} m with {vehicles} vehicles{from}: {e}")
+        let ring = stopgo_core::error::show_number(ring_length_m);
+        anyhow!("the ring of {ring} m with {vehicles} vehicles{from}: {e}")
     })?;
     match a.format {
         Format::Text => print!("{}", stability_text(&r)),
