@@ -108,3 +108,36 @@ fn a_closed_stdout_ends_quietly() {
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(status.signal(), Some(libc::SIGPIPE), "{status:?}: {err}");
 }
+
+#[test]
+fn an_interrupted_sweep_keeps_its_journal_and_resumes_to_the_same_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/studies/set-point.toml");
+    let sweep = |out: &Path| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_stopgo"));
+        c.arg("sweep")
+            .arg(&spec)
+            .arg("--out")
+            .arg(out)
+            .args(["--shard", "1/10", "--threads", "1"]);
+        c
+    };
+    let out = d.path().join("cut.csv");
+    let mut child = sweep(&out).stderr(Stdio::piped()).spawn().unwrap();
+    let journal = d.path().join("cut.csv.partial");
+    let start = Instant::now();
+    while std::fs::metadata(&journal).map_or(0, |m| m.len()) == 0 {
+        assert!(start.elapsed() < Duration::from_secs(60), "no journal");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SAFETY: signalling a child this test started.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    if status.code() == Some(130) {
+        assert!(journal.is_file() && !out.exists(), "{:?}", files(d.path()));
+    } // (else it had finished: the resume below is then a no-op)
+    assert!(sweep(&out).status().unwrap().success());
+    let whole = d.path().join("whole.csv");
+    assert!(sweep(&whole).status().unwrap().success());
+    assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
+}
