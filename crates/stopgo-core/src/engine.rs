@@ -699,7 +699,9 @@ impl Sim {
         }
         let mut sw = Stopwatch::start(self.timings_enabled);
         let t = self.time_s();
-        self.check_finite(t, false)?;
+        // The numeric guard, once a step: the state the last step left (a run that
+        // fails here writes no file: its temporary output is removed).
+        self.check_finite(t)?;
         stage_timeline(
             &mut self.timeline,
             &mut self.avs,
@@ -727,7 +729,6 @@ impl Sim {
             );
         }
         sw.lap(&mut self.timings, 5);
-        self.check_finite(t, true)?;
         self.observe(observers, false)?;
         sw.lap(&mut self.timings, 6);
         stage_integrate(&mut self.state, &mut self.noise, &self.avs, self.clock.dt_s);
@@ -735,7 +736,7 @@ impl Sim {
         sw.lap(&mut self.timings, 7);
         if self.finished() {
             let t_end = self.time_s();
-            self.check_finite(t_end, false)?;
+            self.check_finite(t_end)?;
             self.state.sense(&self.road);
             stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
             self.observe(observers, true)?;
@@ -746,14 +747,18 @@ impl Sim {
         Ok(())
     }
 
-    /// The numeric guard: every position and speed (and, with `accel`, every
-    /// acceleration of this step) is finite, or the error names the first vehicle
-    /// that is not, the time and the model or controller driving it.
-    fn check_finite(&self, t: f64, accel: bool) -> Result<()> {
+    /// The numeric guard: every position, speed and acceleration is finite, or the
+    /// error names the first vehicle that is not, the time and the model or
+    /// controller driving it.
+    fn check_finite(&self, t: f64) -> Result<()> {
         let st = &self.state;
+        let finite = |xs: &[f64]| xs.iter().all(|x| x.is_finite());
+        if finite(&st.x_m) && finite(&st.v_mps) && finite(&st.a_mps2) {
+            return Ok(());
+        }
         for i in 0..st.len() {
             let (x, v, a) = (st.x_m[i], st.v_mps[i], st.a_mps2[i]);
-            if x.is_finite() && v.is_finite() && (!accel || a.is_finite()) {
+            if x.is_finite() && v.is_finite() && a.is_finite() {
                 continue;
             }
             let (quantity, value) = if !x.is_finite() {
