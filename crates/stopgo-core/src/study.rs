@@ -256,7 +256,7 @@ impl Summary {
             if x.is_finite() {
                 format!("{x:.d$}")
             } else {
-                "- (no data)".to_string()
+                "-".to_string()
             }
         };
         vec![
@@ -265,7 +265,7 @@ impl Summary {
             format!("mean speed:        {} m/s", num(self.mean_speed_mps, 3)),
             format!("max inst. std:     {} m/s", num(self.max_inst_std_mps, 3)),
             match self.onset_s {
-                Some(t) => format!("wave onset:        {t:.2} s"),
+                Some(t) => format!("wave onset:        {} s", num(t, 2)),
                 None => "wave onset:        no wave".to_string(),
             },
         ]

@@ -683,6 +683,43 @@ mod tests {
     }
 
     #[test]
+    fn numbers_that_are_not_finite_never_print_as_nan() {
+        // An analysis with no data at all: every metric, tau and the onset NaN.
+        let mut a = analysis(&[("Exp. start", f64::NAN), ("Waves", f64::INFINITY)]);
+        for m in &mut a.intervals {
+            m.mean_velocity_mps = f64::NAN;
+            m.fuel_l_per_100km = f64::NAN;
+            m.braking_events_per_veh_km = f64::NAN;
+            m.throughput_veh_per_h = f64::NEG_INFINITY;
+        }
+        a.tau_mps2 = f64::NAN;
+        a.tau_interval = ("x".into(), f64::NAN, f64::NAN);
+        a.onset_s = Some(f64::NAN);
+        let summary = Summary {
+            vehicles: 2,
+            avs: 0,
+            duration_s: f64::NAN,
+            mean_speed_mps: f64::NAN,
+            max_inst_std_mps: f64::NAN,
+            onset_s: Some(f64::NAN),
+        };
+        let sc = Scenario::built_in("experiment-a").unwrap();
+        let mut outputs = vec![
+            interval_table(&a),
+            interval_csv(&a),
+            analysis_json(&a, &summary),
+            run_report(&sc, &a),
+            interval_html(&a, Some("A")),
+            summary.lines().join("\n"),
+        ];
+        outputs.extend(comparison_table(&a));
+        for out in outputs {
+            let lower = out.to_lowercase();
+            assert!(!lower.contains("nan") && !lower.contains("inf"), "{out}");
+        }
+    }
+
+    #[test]
     fn html_tables_escape_and_carry_paper_columns() {
         let a = analysis(&[("Waves <start>", 2.0), ("Autonomy x", 0.5)]);
         let t = interval_html(&a, None);
