@@ -86,8 +86,8 @@ fn pair_lag(leader: &[f64], follower: &[f64], max_lag: usize) -> Option<f64> {
 }
 
 /// The wave speed in `[start_s, end_s)` of a ring panel, or `None` where it cannot be
-/// told: no ring length or positions, too few samples, uneven sampling, or fewer than
-/// half of the leader-follower pairs with a clear lag.
+/// told: no ring length or positions, too few samples, or fewer than half of the
+/// leader-follower pairs with a clear lag. Uneven sampling is resampled onto an even grid.
 pub fn wave_speed(p: &Panel, start_s: f64, end_s: f64) -> Option<WaveSpeed> {
     let ring = p.ring_length_m.filter(|l| l.is_finite() && *l > 0.0)?;
     let r = p.range(start_s, end_s);
@@ -96,14 +96,62 @@ pub fn wave_speed(p: &Panel, start_s: f64, end_s: f64) -> Option<WaveSpeed> {
     }
     let t = &p.times_s[r.clone()];
     let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-    if dt.is_nan() || dt <= 0.0 || t.windows(2).any(|w| ((w[1] - w[0]) - dt).abs() > 0.01 * dt) {
+    if dt.is_nan() || dt <= 0.0 {
         return None;
     }
-    let thin = ((MIN_SPACING_S / dt).round() as usize).max(1);
-    let dt_thin = dt * thin as f64;
-    let pick = |s: &[f64]| -> Vec<f64> { s[r.clone()].iter().step_by(thin).copied().collect() };
-    let speeds: Vec<Vec<f64>> = p.velocity_mps.iter().map(|v| pick(v)).collect();
-    let positions: Vec<Vec<f64>> = p.position_m.iter().map(|x| pick(x)).collect();
+    let even = t
+        .windows(2)
+        .all(|w| ((w[1] - w[0]) - dt).abs() <= 0.01 * dt);
+    let (speeds, positions, dt_thin): (Vec<Vec<f64>>, Vec<Vec<f64>>, f64) = if even {
+        let thin = ((MIN_SPACING_S / dt).round() as usize).max(1);
+        let pick = |s: &[f64]| -> Vec<f64> { s[r.clone()].iter().step_by(thin).copied().collect() };
+        (
+            p.velocity_mps.iter().map(|v| pick(v)).collect(),
+            p.position_m.iter().map(|x| pick(x)).collect(),
+            dt * thin as f64,
+        )
+    } else {
+        // Jittered or missing frames: resample onto an even grid of the median step (at
+        // least MIN_SPACING_S), speeds linearly between the samples around each grid time,
+        // positions from the nearest one; nothing across a hole of more than 3 steps.
+        let mut steps: Vec<f64> = t
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .filter(|d| *d > 0.0)
+            .collect();
+        steps.sort_by(f64::total_cmp);
+        let h = steps.get(steps.len() / 2)?.max(MIN_SPACING_S);
+        let n_grid = ((t[t.len() - 1] - t[0]) / h).floor() as usize + 1;
+        let grid: Vec<f64> = (0..n_grid).map(|j| t[0] + j as f64 * h).collect();
+        let resample = |s: &[f64], interpolate: bool| -> Vec<f64> {
+            let s = &s[r.clone()];
+            grid.iter()
+                .map(|&g| {
+                    let i = t.partition_point(|&x| x < g - 1e-9);
+                    if i < t.len() && (t[i] - g).abs() <= 1e-9 {
+                        return s[i];
+                    }
+                    if i == 0 || i >= t.len() || t[i] - t[i - 1] > 3.0 * h {
+                        return f64::NAN;
+                    }
+                    let (a, b) = (s[i - 1], s[i]);
+                    let w = (g - t[i - 1]) / (t[i] - t[i - 1]);
+                    if interpolate {
+                        a + w * (b - a)
+                    } else if w < 0.5 {
+                        a
+                    } else {
+                        b
+                    }
+                })
+                .collect()
+        };
+        (
+            p.velocity_mps.iter().map(|v| resample(v, true)).collect(),
+            p.position_m.iter().map(|x| resample(x, false)).collect(),
+            h,
+        )
+    };
     let len = speeds[0].len();
     // Driving order at the sample where most positions are known.
     let known = |j: usize| positions.iter().filter(|x| x[j].is_finite()).count();
@@ -235,6 +283,30 @@ mod tests {
             assert_eq!(w.pairs, 22);
             assert!((w.mean_headway_m - 260.0 / 22.0).abs() < 0.5, "{w:?}");
         }
+    }
+
+    #[test]
+    fn jittered_and_missing_frames_give_the_same_speed() {
+        let even = travelling_wave(-5.0, 2.0, 1.5, 1.0 / 30.0);
+        let c_even = wave_speed(&even, 0.0, 301.0).unwrap().wave_speed_mps;
+        // Every 7th frame dropped, and every other time 4 ms late.
+        let mut p = even.clone();
+        let keep: Vec<usize> = (0..p.times_s.len()).filter(|j| j % 7 != 3).collect();
+        let take = |s: &Vec<f64>| keep.iter().map(|&j| s[j]).collect::<Vec<f64>>();
+        p.times_s = keep
+            .iter()
+            .enumerate()
+            .map(|(k, &j)| even.times_s[j] + if k % 2 == 1 { 0.004 } else { 0.0 })
+            .collect();
+        p.velocity_mps = even.velocity_mps.iter().map(take).collect();
+        p.position_m = even.position_m.iter().map(take).collect();
+        p.accel_mps2 = even.accel_mps2.iter().map(take).collect();
+        p.fuel_l_per_h = even.fuel_l_per_h.iter().map(take).collect();
+        let c = wave_speed(&p, 0.0, 301.0)
+            .expect("resampled")
+            .wave_speed_mps;
+        assert!((c - c_even).abs() < 0.03 * c_even.abs(), "{c} vs {c_even}");
+        assert!((c + 5.0).abs() < 0.5, "{c}");
     }
 
     #[test]
