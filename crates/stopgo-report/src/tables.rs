@@ -94,6 +94,50 @@ fn json_num(x: f64) -> serde_json::Value {
     }
 }
 
+/// A time for the files: within 10 µs of a whole second it is that second (the
+/// analysis ends its last interval 1 µs after the last sample, to include it).
+pub fn clean_time_s(x: f64) -> f64 {
+    if x.is_finite() && (x - x.round()).abs() < 1e-5 {
+        x.round()
+    } else {
+        x
+    }
+}
+
+/// A percent change with its sign, one decimal ("-80.8", "+14.1"); "-" when not finite.
+pub fn signed_percent(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:+.1}")
+    } else {
+        "-".into()
+    }
+}
+
+/// Start and end of the `k`-th row of a paper table: the next row's start is its end.
+pub fn paper_span(rows: &[PaperRow], k: usize) -> (f64, Option<f64>) {
+    (rows[k].start_s, rows.get(k + 1).map(|r| r.start_s))
+}
+
+/// "44-126 s" for an interval's span.
+fn span(start: f64, end: Option<f64>) -> String {
+    match end {
+        Some(e) if e.is_finite() => format!("{}-{} s", f(start, 0), f(clean_time_s(e), 0)),
+        _ => format!("from {} s", f(start, 0)),
+    }
+}
+
+/// The paper row's span, found by identity in its table.
+fn paper_row_span(r: &PaperRow) -> String {
+    let t = paper::table(&r.experiment);
+    match t.iter().position(|x| x == r) {
+        Some(k) => {
+            let (s0, e) = paper_span(&t, k);
+            span(s0, e)
+        }
+        None => span(r.start_s, None),
+    }
+}
+
 fn f(x: f64, digits: usize) -> String {
     if x.is_finite() {
         format!("{x:.digits$}")
@@ -122,24 +166,59 @@ pub fn interval_table(a: &Analysis) -> String {
     s
 }
 
-/// The comparison in the layout of the paper's Table 5 (WS: waves start, CA: best controlled).
-pub fn comparison_table(a: &Analysis) -> Option<String> {
+/// The comparison in the layout of the paper's Table 5 (WS: the waves
+/// interval, CA: the best controlled one): the simulated row with each
+/// interval named and its span, and for the paper's experiments the printed
+/// Table 5 row (its own percentages, not recomputed from rounded values).
+pub fn comparison_table(a: &Analysis, paper_experiment: Option<&str>) -> Option<String> {
     let (ws, ca) = waves_and_best(a)?;
     let (w, c) = (values(ws), values(ca));
-    let mut s = format!(
-        "Table 5 layout: WS = `{}`, CA = `{}`\n\n",
-        ws.label, ca.label
+    let mut s = String::from(
+        "Table 5 layout: WS = the waves interval, CA = the best controlled interval\n\n",
     );
-    s += "| Velocity std WS | CA | % | Fuel WS | CA | % | Braking WS | CA | % | Throughput WS | CA | % |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n|";
+    s += "| | WS | CA | Velocity std WS | CA | % | Fuel WS | CA | % | Braking WS | CA | % | Throughput WS | CA | % |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+    s += &format!(
+        "| simulated | {} ({}) | {} ({}) |",
+        ws.label,
+        span(ws.start_s, Some(ws.end_s)),
+        ca.label,
+        span(ca.start_s, Some(ca.end_s))
+    );
     for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
         s += &format!(
             " {} | {} | {} |",
             f(w[k], *d),
             f(c[k], *d),
-            f(percent_change(w[k], c[k]), 1)
+            signed_percent(percent_change(w[k], c[k]))
         );
     }
     s += "\n";
+    let printed = paper_experiment.and_then(paper::table5);
+    let rows = paper_experiment.and_then(paper::waves_and_best);
+    if let (Some(t5), Some((pw, pc))) = (printed, &rows) {
+        s += &format!(
+            "| paper (Table 5) | {} ({}) | {} ({}) |",
+            pw.interval,
+            paper_row_span(pw),
+            pc.interval,
+            paper_row_span(pc)
+        );
+        for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
+            s += &format!(
+                " {} | {} | {} |",
+                f(t5.ws[k], *d),
+                f(t5.ca[k], *d),
+                signed_percent(t5.percent[k])
+            );
+        }
+        s += "\n";
+        if pc.interval != ca.label {
+            s += &format!(
+                "\nThe best controlled intervals differ: simulated `{}`, the paper's `{}`.\n",
+                ca.label, pc.interval
+            );
+        }
+    }
     Some(s)
 }
 
@@ -151,8 +230,8 @@ pub fn interval_csv(a: &Analysis) -> String {
         s += &format!(
             "{},{},{},{},{},{},{},{}\n",
             q(&m.label),
-            n(m.start_s),
-            n(m.end_s),
+            n(clean_time_s(m.start_s)),
+            n(clean_time_s(m.end_s)),
             n(m.mean_velocity_mps),
             n(m.velocity_std_mps),
             n(m.fuel_l_per_100km),
@@ -165,32 +244,102 @@ pub fn interval_csv(a: &Analysis) -> String {
 
 /// The analysis as JSON.
 pub fn analysis_json(a: &Analysis, summary: &Summary) -> String {
+    report_json(a, summary, None, None)
+}
+
+/// The analysis as JSON with what a report knows besides: the scenario and
+/// seed, the collisions, and for the paper's experiments each interval's paper
+/// row (null where the paper has none) and the printed Table 5 row.
+pub fn report_json(
+    a: &Analysis,
+    summary: &Summary,
+    scenario: Option<&Scenario>,
+    collisions: Option<usize>,
+) -> String {
     let num = json_num;
+    let exp = scenario.and_then(|s| s.paper_experiment.clone());
+    let paper = exp.as_deref().map(paper::table).unwrap_or_default();
+    let matches = paper_matches(a, &paper);
     let intervals: Vec<serde_json::Value> = a
         .intervals
         .iter()
-        .map(|m| {
-            serde_json::json!({
+        .zip(&matches)
+        .map(|(m, p)| {
+            let mut v = serde_json::json!({
                 "label": m.label,
-                "start_s": num(m.start_s),
-                "end_s": num(m.end_s),
+                "start_s": num(clean_time_s(m.start_s)),
+                "end_s": num(clean_time_s(m.end_s)),
                 "mean_velocity_mps": num(m.mean_velocity_mps),
                 "velocity_std_mps": num(m.velocity_std_mps),
                 "fuel_l_per_100km": num(m.fuel_l_per_100km),
                 "braking_events_per_veh_km": num(m.braking_events_per_veh_km),
                 "throughput_veh_per_h": num(m.throughput_veh_per_h),
-            })
+            });
+            if !paper.is_empty() {
+                v["paper"] = match p {
+                    Some(r) => {
+                        let k = paper.iter().position(|x| std::ptr::eq(x, *r)).unwrap_or(0);
+                        let (s0, e) = paper_span(&paper, k);
+                        let pv = paper_values(r);
+                        serde_json::json!({
+                            "start_s": s0,
+                            "end_s": e,
+                            "velocity_std_mps": num(pv[0]),
+                            "fuel_l_per_100km": num(pv[1]),
+                            "braking_events_per_veh_km": num(pv[2]),
+                            "throughput_veh_per_h": num(pv[3]),
+                        })
+                    }
+                    None => serde_json::Value::Null,
+                };
+            }
+            v
         })
         .collect();
-    serde_json::json!({
+    let mut out = serde_json::json!({
         "onset_s": a.onset_s,
         "tau_mps2": num(a.tau_mps2),
         "mean_velocity_mps": num(summary.mean_speed_mps),
         "max_inst_std_mps": num(summary.max_inst_std_mps),
         "vehicles": summary.vehicles,
         "intervals": intervals,
-    })
-    .to_string()
+    });
+    if let Some(sc) = scenario {
+        out["scenario"] = serde_json::json!(sc.name);
+        out["seed"] = serde_json::json!(sc.seed);
+        out["paper_experiment"] = serde_json::json!(exp);
+    }
+    if let Some(c) = collisions {
+        out["collisions"] = serde_json::json!(c);
+    }
+    if let Some(t5) = exp.as_deref().and_then(paper::table5) {
+        let keys = [
+            "velocity_std_mps",
+            "fuel_l_per_100km",
+            "braking_events_per_veh_km",
+            "throughput_veh_per_h",
+        ];
+        let obj = |xs: [f64; 4]| {
+            serde_json::Value::Object(
+                keys.iter()
+                    .zip(xs)
+                    .map(|(k, x)| (k.to_string(), serde_json::json!(x)))
+                    .collect(),
+            )
+        };
+        let (pw, pc) = paper::waves_and_best(t5.experiment).map_or_else(
+            || (String::new(), String::new()),
+            |(w, c)| (w.interval, c.interval),
+        );
+        out["paper_table5"] = serde_json::json!({
+            "ws_interval": pw,
+            "ca_interval": pc,
+            "ws": obj(t5.ws),
+            "ca": obj(t5.ca),
+            "percent": obj(t5.percent),
+        });
+    }
+    out.to_string()
 }
 
 /// `run --report`: the interval table, with the paper's numbers beside for the built-in experiments.
@@ -227,7 +376,7 @@ pub fn run_report(sc: &Scenario, a: &Analysis) -> String {
             );
         }
     }
-    if let Some(c) = comparison_table(a) {
+    if let Some(c) = comparison_table(a, sc.paper_experiment.as_deref()) {
         s += "\n";
         s += &c;
     }
@@ -257,6 +406,9 @@ pub fn interval_html(a: &Analysis, paper_experiment: Option<&str>) -> String {
     let matches = paper_matches(a, &paper);
     let mut s =
         String::from("<table class=\"metrics\">\n<thead><tr><th>Interval</th><th>Time (s)</th>");
+    if with_paper {
+        s += "<th class=\"paper\">paper</th>";
+    }
     for (name, unit) in METRICS {
         s += &format!("<th>{name} ({unit})</th>");
         if with_paper {
@@ -268,8 +420,14 @@ pub fn interval_html(a: &Analysis, paper_experiment: Option<&str>) -> String {
         s += &format!(
             "<tr><td>{}</td><td>{}</td>",
             html_escape(&m.label),
-            f(m.start_s, 1)
+            span(m.start_s, Some(m.end_s))
         );
+        if with_paper {
+            s += &format!(
+                "<td class=\"paper\">{}</td>",
+                p.map(paper_row_span).unwrap_or_else(|| "-".into())
+            );
+        }
         let sim = values(m);
         let pv = p.map(paper_values);
         for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
@@ -288,47 +446,65 @@ pub fn interval_html(a: &Analysis, paper_experiment: Option<&str>) -> String {
 }
 
 /// Table 5's layout as HTML: the waves interval against the best controlled
-/// one, simulated and (for the paper's experiments) the paper's.
+/// one, simulated and (for the paper's experiments) the printed Table 5 row;
+/// each row names its intervals and their spans.
 pub fn comparison_html(a: &Analysis, paper_experiment: Option<&str>) -> Option<String> {
     let (ws, ca) = waves_and_best(a)?;
-    let mut s = String::from("<table class=\"metrics\">\n<thead><tr><th></th>");
+    let mut s =
+        String::from("<table class=\"metrics\">\n<thead><tr><th></th><th>WS</th><th>CA</th>");
     for (name, unit) in METRICS {
         s += &format!("<th>{name} WS ({unit})</th><th>CA</th><th>%</th>");
     }
     s += "</tr></thead>\n<tbody>\n";
-    let row = |who: &str, w: [f64; 4], c: [f64; 4]| {
-        let mut r = format!("<tr><td>{who}</td>");
+    let row = |who: &str, wl: String, cl: String, w: [f64; 4], c: [f64; 4], pct: [f64; 4]| {
+        let mut r = format!(
+            "<tr><td>{who}</td><td>{}</td><td>{}</td>",
+            html_escape(&wl),
+            html_escape(&cl)
+        );
         for (k, d) in [2usize, 1, 2, 0].iter().enumerate() {
             r += &format!(
                 "<td>{}</td><td>{}</td><td>{}</td>",
                 f(w[k], *d),
                 f(c[k], *d),
-                f(percent_change(w[k], c[k]), 1)
+                signed_percent(pct[k])
             );
         }
         r + "</tr>\n"
     };
+    let (w, c) = (values(ws), values(ca));
+    let pct: [f64; 4] = std::array::from_fn(|k| percent_change(w[k], c[k]));
     s += &row(
-        &format!(
-            "simulated (WS = {}, CA = {})",
-            html_escape(&ws.label),
-            html_escape(&ca.label)
-        ),
-        values(ws),
-        values(ca),
+        "simulated",
+        format!("{} ({})", ws.label, span(ws.start_s, Some(ws.end_s))),
+        format!("{} ({})", ca.label, span(ca.start_s, Some(ca.end_s))),
+        w,
+        c,
+        pct,
     );
-    if let Some((pw, pc)) = paper_experiment.and_then(paper::waves_and_best) {
+    let mut note = String::new();
+    if let (Some(t5), Some((pw, pc))) = (
+        paper_experiment.and_then(paper::table5),
+        paper_experiment.and_then(paper::waves_and_best),
+    ) {
         s += &row(
-            &format!(
-                "paper (WS = {}, CA = {})",
-                html_escape(&pw.interval),
-                html_escape(&pc.interval)
-            ),
-            paper_values(&pw),
-            paper_values(&pc),
+            "paper (Table 5 as printed)",
+            format!("{} ({})", pw.interval, paper_row_span(&pw)),
+            format!("{} ({})", pc.interval, paper_row_span(&pc)),
+            t5.ws,
+            t5.ca,
+            t5.percent,
         );
+        if pc.interval != ca.label {
+            note = format!(
+                "<p>The best controlled intervals differ: simulated {}, the paper's {}.</p>\n",
+                html_escape(&ca.label),
+                html_escape(&pc.interval)
+            );
+        }
     }
     s += "</tbody>\n</table>\n";
+    s += &note;
     Some(s)
 }
 
@@ -526,7 +702,7 @@ pub fn analysis_markdown(source: &str, p: &Prepared) -> String {
     }
     s += "\n";
     s += &interval_table(a);
-    if let Some(c) = comparison_table(a) {
+    if let Some(c) = comparison_table(a, None) {
         s += "\n";
         s += &c;
     }
@@ -569,7 +745,10 @@ pub fn study_markdown(r: &StudyResult, sc: &Scenario) -> String {
     }
     s += &format!("- collisions: {}\n\n", r.collisions);
     s += &study_table(&r.intervals, sc.paper_experiment.as_deref());
-    if let Some(c) = comparison_table(&study_analysis(&r.intervals)) {
+    if let Some(c) = comparison_table(
+        &study_analysis(&r.intervals),
+        sc.paper_experiment.as_deref(),
+    ) {
         s += "\nOf the means:\n\n";
         s += &c;
     }
@@ -662,8 +841,126 @@ mod tests {
         let with = interval_html(&a, Some("A"));
         assert!(with.contains("class=\"paper\""));
         let c = comparison_html(&a, Some("A")).unwrap();
-        assert!(c.contains("paper (WS = Waves start"), "{c}");
+        assert!(
+            c.contains("<td>paper (Table 5 as printed)</td><td>Waves start (79-126 s)"),
+            "{c}"
+        );
         assert!(c.contains("-75.0"), "std 2.0 -> 0.5 is -75 %: {c}");
+    }
+
+    /// The cells of the row of an HTML table whose first cell starts with `who`.
+    fn row_cells(html: &str, who: &str) -> Vec<String> {
+        let start = html.find(&format!("<tr><td>{who}")).expect(who);
+        let row = &html[start..start + html[start..].find("</tr>").unwrap()];
+        row.split("<td>")
+            .skip(1)
+            .map(|c| c.split("</td>").next().unwrap().to_string())
+            .collect()
+    }
+
+    #[test]
+    fn table5_paper_row_is_the_printed_table() {
+        // Table 5 of the paper, as printed (WS, CA, % for each metric).
+        let printed = [
+            (
+                "A",
+                "3.31 0.64 -80.8 24.6 14.1 -42.5 8.58 0.12 -98.6 1827 2085 +14.1",
+            ),
+            (
+                "B",
+                "2.36 1.19 -49.5 21.8 17.0 -22.1 9.50 2.27 -76.2 1828 2008 +9.8",
+            ),
+            (
+                "C",
+                "3.85 1.74 -54.7 29.0 20.9 -28.1 9.66 2.47 -74.4 1755 1711 -2.5",
+            ),
+        ];
+        let a = analysis(&[("Waves start", 2.0), ("Autonomy x", 0.5)]);
+        for (e, want) in printed {
+            let html = comparison_html(&a, Some(e)).unwrap();
+            let cells = row_cells(&html, "paper");
+            assert_eq!(cells[3..].join(" "), want, "{e}: {html}");
+            let md = comparison_table(&a, Some(e)).unwrap();
+            let line = md.lines().find(|l| l.starts_with("| paper")).unwrap();
+            let md_cells: Vec<&str> = line
+                .split('|')
+                .map(str::trim)
+                .filter(|c| !c.is_empty())
+                .collect();
+            assert_eq!(md_cells[3..].join(" "), want, "{e}: {md}");
+        }
+        // The simulated percentages carry their sign too, and each row names its intervals.
+        let a = analysis(&[("Waves start", 1.0), ("Autonomy x", 2.0)]);
+        let html = comparison_html(&a, Some("A")).unwrap();
+        let sim = row_cells(&html, "simulated");
+        assert_eq!(sim[5], "+100.0", "{html}");
+        assert!(sim[1].starts_with("Waves start (0-10 s)"), "{sim:?}");
+        let paper = row_cells(&html, "paper");
+        assert_eq!(paper[1], "Waves start (79-126 s)");
+        assert_eq!(paper[2], "Autonomy 7.50m/s (292-347 s)");
+        assert!(
+            html.contains("The best controlled intervals differ: simulated Autonomy x, the paper's Autonomy 7.50m/s"),
+            "{html}"
+        );
+    }
+
+    fn summary() -> Summary {
+        Summary {
+            vehicles: 2,
+            avs: 0,
+            duration_s: 10.0,
+            mean_speed_mps: 5.0,
+            max_inst_std_mps: 1.0,
+            onset_s: None,
+        }
+    }
+
+    #[test]
+    fn interval_files_end_on_the_whole_second() {
+        let mut a = analysis(&[("Exp. start", 1.0)]);
+        a.intervals[0].end_s = 567.000001;
+        a.intervals[0].start_s = 43.933333;
+        let csv = interval_csv(&a);
+        assert!(csv.contains(",43.933333,567,"), "{csv}");
+        let sum = summary();
+        let j: serde_json::Value = serde_json::from_str(&analysis_json(&a, &sum)).unwrap();
+        assert_eq!(j["intervals"][0]["end_s"], serde_json::json!(567.0));
+        assert_eq!(clean_time_s(43.933333), 43.933333);
+        assert_eq!(signed_percent(9.84), "+9.8");
+        assert_eq!(signed_percent(-2.5), "-2.5");
+    }
+
+    #[test]
+    fn report_json_has_the_scenario_seed_collisions_and_paper() {
+        let sc = Scenario::built_in("experiment-b").unwrap();
+        let a = analysis(&[
+            ("Exp. start", 1.0),
+            ("Waves start", 2.0),
+            ("Control 6.26m/s", 0.5),
+            ("Other", 1.0),
+        ]);
+        let j: serde_json::Value =
+            serde_json::from_str(&report_json(&a, &summary(), Some(&sc), Some(0))).unwrap();
+        assert_eq!(j["scenario"], "experiment-b");
+        assert_eq!(j["seed"], serde_json::json!(sc.seed));
+        assert_eq!(j["collisions"], 0);
+        assert_eq!(
+            j["intervals"][1]["paper"]["start_s"],
+            serde_json::json!(55.0)
+        );
+        assert_eq!(
+            j["intervals"][1]["paper"]["end_s"],
+            serde_json::json!(112.0)
+        );
+        assert_eq!(
+            j["intervals"][1]["paper"]["velocity_std_mps"],
+            serde_json::json!(2.36)
+        );
+        assert!(j["intervals"][3]["paper"].is_null());
+        assert_eq!(
+            j["paper_table5"]["percent"]["braking_events_per_veh_km"],
+            serde_json::json!(-76.2)
+        );
     }
 
     #[test]
