@@ -6,8 +6,10 @@
 //! SVG backend leaves text to whatever font the viewer has. [`TextFix`] wraps a
 //! backend and draws text itself with the shipped font, keeping plotters'
 //! layout (advances, kerning, anchors, rotation): rasterised glyphs at their
-//! true bounds on bitmaps ([`TextMode::Raster`]), glyph outlines as SVG paths
-//! ([`TextMode::Paths`]), so an SVG needs no font at all.
+//! true bounds on bitmaps ([`TextMode::Raster`]), real SVG `<text>` in the
+//! shipped font, embedded as an `@font-face` ([`TextMode::Svg`], [`svg_font_face`]),
+//! so an SVG renders the same without system fonts and its text can be searched.
+//! On bitmaps it also scales the whole drawing by a whole factor (`--scale`).
 
 use ab_glyph::{Font, FontRef, ScaleFont};
 use plotters::style::{register_font, FontStyle};
@@ -54,8 +56,8 @@ impl std::fmt::Display for FontFailure {
 
 impl std::error::Error for FontFailure {}
 
-/// A text style that rasterises glyphs at their true bounds.
-struct Fixed<'s, S>(&'s S);
+/// A text style that rasterises glyphs at their true bounds, `scale` times its size.
+struct Fixed<'s, S>(&'s S, u32);
 
 impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
     type FontError = FontFailure;
@@ -64,7 +66,7 @@ impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
         self.0.color()
     }
     fn size(&self) -> f64 {
-        self.0.size()
+        self.0.size() * self.1 as f64
     }
     fn transform(&self) -> FontTransform {
         self.0.transform()
@@ -79,8 +81,10 @@ impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
         self.0.family()
     }
     fn layout_box(&self, text: &str) -> Result<((i32, i32), (i32, i32)), FontFailure> {
+        let k = self.1 as i32;
         self.0
             .layout_box(text)
+            .map(|((a, b), (c, d))| ((a * k, b * k), (c * k, d * k)))
             .map_err(|e| FontFailure(e.to_string()))
     }
     fn draw<E, F: FnMut(i32, i32, BackendColor) -> Result<(), E>>(
@@ -95,6 +99,10 @@ impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
         let color = self.color();
         let mut pen = 0f32;
         let mut prev = None;
+        // plotters' baseline convention: half the font size below the top,
+        // rounded once for the whole line (rounding it per glyph put "." a
+        // pixel below the digits at odd sizes, where it read as ",").
+        let baseline = (size / 2.0).round() as i32;
         for c in text.chars() {
             let id = scaled.glyph_id(c);
             if let Some(p) = prev {
@@ -103,12 +111,9 @@ impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
             prev = Some(id);
             let glyph = id.with_scale_and_position(size, ab_glyph::point(pen, 0.0));
             if let Some(q) = f.outline_glyph(glyph) {
+                // Whole pixels: the bounds are conservative pixel bounds.
                 let b = q.px_bounds();
-                // plotters' baseline convention: half the font size below the top.
-                let (x0, y0) = (
-                    b.min.x.round() as i32,
-                    (size / 2.0 + b.min.y).round() as i32,
-                );
+                let (x0, y0) = (b.min.x as i32, baseline + b.min.y as i32);
                 let mut px = Vec::new();
                 q.draw(|x, y, cov| px.push((x as i32, y as i32, cov)));
                 for (x, y, cov) in px {
@@ -134,9 +139,10 @@ impl<S: BackendTextStyle> BackendTextStyle for Fixed<'_, S> {
 pub(crate) enum TextMode<'p> {
     /// Rasterised glyphs, through the wrapped backend's pixels.
     Raster,
-    /// Glyph outlines as SVG `<path>` elements, collected here; the caller
-    /// puts them into the document (they are drawn last, on top).
-    Paths(&'p RefCell<Vec<String>>),
+    /// SVG `<text>` elements in the shipped font, collected here; the caller
+    /// puts them into the document (they are drawn last, on top) with
+    /// [`svg_font_face`].
+    Svg(&'p RefCell<Vec<String>>),
 }
 
 /// A drawing backend whose text is drawn with the shipped font; everything else goes to `B`.
@@ -145,22 +151,49 @@ pub(crate) struct TextFix<'p, B> {
     pub inner: B,
     /// How text is drawn.
     pub mode: TextMode<'p>,
+    /// Whole factor every coordinate, width and font size is multiplied by on
+    /// the way to `inner` (1 for SVG); `inner` is that many times larger.
+    pub scale: u32,
 }
 
-/// SVG path data of `text` in the shipped font, at plotters' anchor, and its transform.
-fn svg_text_path<S: BackendTextStyle>(
+/// The font-family SVG text asks for: the embedded font first.
+pub(crate) const SVG_FAMILY: &str = "stopgo-dejavu-sans";
+
+/// The `<defs>` that embed the shipped font in an SVG as an `@font-face`
+/// (base64 TrueType) and set it on every `<text>`.
+pub(crate) fn svg_font_face() -> String {
+    use base64::Engine;
+    let b64 = base64::engine::general_purpose::STANDARD.encode(DEJAVU_SANS);
+    format!(
+        "<defs><style>@font-face{{font-family:\"{SVG_FAMILY}\";src:url(data:font/ttf;base64,{b64}) format(\"truetype\");}}\
+text{{font-family:\"{SVG_FAMILY}\",\"DejaVu Sans\",sans-serif;white-space:pre}}</style></defs>"
+    )
+}
+
+/// A style whose stroke is `scale` times wider.
+struct ScaledStyle<'s, S>(&'s S, u32);
+
+impl<S: BackendStyle> BackendStyle for ScaledStyle<'_, S> {
+    fn color(&self) -> BackendColor {
+        self.0.color()
+    }
+    fn stroke_width(&self) -> u32 {
+        self.0.stroke_width() * self.1
+    }
+}
+
+/// An SVG `<text>` of `text` in the shipped font at plotters' anchor, with
+/// the same layout as on bitmaps (left edge and baseline computed here).
+fn svg_text<S: BackendTextStyle>(
     text: &str,
     style: &S,
     pos: BackendCoord,
 ) -> Result<String, FontFailure> {
-    let f = font().ok_or_else(|| FontFailure("the shipped font does not parse".into()))?;
-    let size = style.size() as f32;
-    let scaled = f.as_scaled(size);
-    let (sx, sy) = (scaled.h_scale_factor(), scaled.v_scale_factor());
+    let size = style.size();
     let ((x0, y0), (x1, y1)) = style
         .layout_box(text)
         .map_err(|e| FontFailure(e.to_string()))?;
-    let (w, h) = ((x1 - x0) as f32, (y1 - y0) as f32);
+    let (w, h) = ((x1 - x0) as f64, (y1 - y0) as f64);
     use plotters_backend::text_anchor::{HPos, VPos};
     let dx = match style.anchor().h_pos {
         HPos::Left => 0.0,
@@ -174,61 +207,6 @@ fn svg_text_path<S: BackendTextStyle>(
     };
     // plotters' baseline convention: half the font size below the top.
     let base = size / 2.0 + dy;
-    let mut d = String::new();
-    let mut pen = 0f32;
-    let mut prev = None;
-    for c in text.chars() {
-        let id = scaled.glyph_id(c);
-        if let Some(p) = prev {
-            pen += scaled.kern(p, id);
-        }
-        prev = Some(id);
-        if let Some(o) = f.outline(id) {
-            let at = |p: ab_glyph::Point| (dx + pen + p.x * sx, base - p.y * sy);
-            let mut last: Option<(f32, f32)> = None;
-            for curve in &o.curves {
-                use ab_glyph::OutlineCurve::*;
-                let (start, seg) = match *curve {
-                    Line(a, b) => (at(a), format!("L{:.2} {:.2}", at(b).0, at(b).1)),
-                    Quad(a, b, c2) => {
-                        let (p1, p2) = (at(b), at(c2));
-                        (
-                            at(a),
-                            format!("Q{:.2} {:.2} {:.2} {:.2}", p1.0, p1.1, p2.0, p2.1),
-                        )
-                    }
-                    Cubic(a, b, c2, e) => {
-                        let (p1, p2, p3) = (at(b), at(c2), at(e));
-                        (
-                            at(a),
-                            format!(
-                                "C{:.2} {:.2} {:.2} {:.2} {:.2} {:.2}",
-                                p1.0, p1.1, p2.0, p2.1, p3.0, p3.1
-                            ),
-                        )
-                    }
-                };
-                let joined = last
-                    .is_some_and(|l| (l.0 - start.0).abs() < 1e-3 && (l.1 - start.1).abs() < 1e-3);
-                if !joined {
-                    if last.is_some() {
-                        d.push('Z');
-                    }
-                    let _ = write!(d, "M{:.2} {:.2}", start.0, start.1);
-                }
-                d.push_str(&seg);
-                last = Some(match *curve {
-                    Line(_, b) => at(b),
-                    Quad(_, _, c2) => at(c2),
-                    Cubic(_, _, _, e) => at(e),
-                });
-            }
-            if last.is_some() {
-                d.push('Z');
-            }
-        }
-        pen += scaled.h_advance(id);
-    }
     let rotate = match style.transform() {
         FontTransform::Rotate90 => 90,
         FontTransform::Rotate180 => 180,
@@ -236,18 +214,27 @@ fn svg_text_path<S: BackendTextStyle>(
         FontTransform::None => 0,
     };
     let c = style.color();
-    let text_attr = crate::tables::html_escape(text);
-    Ok(format!(
-        "<path aria-label=\"{text_attr}\" transform=\"translate({} {}) rotate({rotate})\" fill=\"#{:02X}{:02X}{:02X}\" fill-opacity=\"{}\" d=\"{d}\"/>",
-        pos.0, pos.1, c.rgb.0, c.rgb.1, c.rgb.2, c.alpha
-    ))
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<text transform=\"translate({} {}) rotate({rotate})\" x=\"{dx:.2}\" y=\"{base:.2}\" font-size=\"{size}\" fill=\"#{:02X}{:02X}{:02X}\" fill-opacity=\"{}\">{}</text>",
+        pos.0,
+        pos.1,
+        c.rgb.0,
+        c.rgb.1,
+        c.rgb.2,
+        c.alpha,
+        crate::tables::html_escape(text)
+    );
+    Ok(out)
 }
 
 impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
     type ErrorType = B::ErrorType;
 
     fn get_size(&self) -> (u32, u32) {
-        self.inner.get_size()
+        let (w, h) = self.inner.get_size();
+        (w / self.scale, h / self.scale)
     }
     fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         self.inner.ensure_prepared()
@@ -260,7 +247,13 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         point: BackendCoord,
         color: BackendColor,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_pixel(point, color)
+        if self.scale == 1 {
+            return self.inner.draw_pixel(point, color);
+        }
+        let k = self.scale as i32;
+        let (x, y) = (point.0 * k, point.1 * k);
+        self.inner
+            .draw_rect((x, y), (x + k - 1, y + k - 1), &color, true)
     }
     fn draw_line<S: BackendStyle>(
         &mut self,
@@ -268,7 +261,9 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         to: BackendCoord,
         style: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_line(from, to, style)
+        let k = self.scale;
+        self.inner
+            .draw_line(self.up(from), self.up(to), &ScaledStyle(style, k))
     }
     fn draw_rect<S: BackendStyle>(
         &mut self,
@@ -277,14 +272,28 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         style: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_rect(upper_left, bottom_right, style, fill)
+        let k = self.scale as i32;
+        // A filled rectangle covers its last pixel's whole block.
+        let br = if fill {
+            (bottom_right.0 * k + k - 1, bottom_right.1 * k + k - 1)
+        } else {
+            self.up(bottom_right)
+        };
+        self.inner.draw_rect(
+            self.up(upper_left),
+            br,
+            &ScaledStyle(style, self.scale),
+            fill,
+        )
     }
     fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         path: I,
         style: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_path(path, style)
+        let k = self.scale as i32;
+        let pts: Vec<BackendCoord> = path.into_iter().map(|(x, y)| (x * k, y * k)).collect();
+        self.inner.draw_path(pts, &ScaledStyle(style, self.scale))
     }
     fn draw_circle<S: BackendStyle>(
         &mut self,
@@ -293,14 +302,23 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         style: &S,
         fill: bool,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.draw_circle(center, radius, style, fill)
+        let c = self.up(center);
+        self.inner.draw_circle(
+            c,
+            radius * self.scale,
+            &ScaledStyle(style, self.scale),
+            fill,
+        )
     }
     fn fill_polygon<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         vert: I,
         style: &S,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.fill_polygon(vert, style)
+        let k = self.scale as i32;
+        let pts: Vec<BackendCoord> = vert.into_iter().map(|(x, y)| (x * k, y * k)).collect();
+        self.inner
+            .fill_polygon(pts, &ScaledStyle(style, self.scale))
     }
     fn draw_text<S: BackendTextStyle>(
         &mut self,
@@ -309,14 +327,17 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         pos: BackendCoord,
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
         match &self.mode {
-            TextMode::Raster => self.inner.draw_text(text, &Fixed(style), pos),
-            TextMode::Paths(out) => {
+            TextMode::Raster => {
+                let p = self.up(pos);
+                self.inner.draw_text(text, &Fixed(style, self.scale), p)
+            }
+            TextMode::Svg(out) => {
                 if style.color().alpha == 0.0 {
                     return Ok(());
                 }
-                let path = svg_text_path(text, style, pos)
+                let t = svg_text(text, style, pos)
                     .map_err(|e| DrawingErrorKind::FontError(Box::new(e)))?;
-                out.borrow_mut().push(path);
+                out.borrow_mut().push(t);
                 Ok(())
             }
         }
@@ -334,7 +355,16 @@ impl<B: DrawingBackend> DrawingBackend for TextFix<'_, B> {
         size: (u32, u32),
         src: &[u8],
     ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
-        self.inner.blit_bitmap(pos, size, src)
+        let p = self.up(pos);
+        self.inner.blit_bitmap(p, size, src)
+    }
+}
+
+impl<B> TextFix<'_, B> {
+    /// A logical coordinate on the scaled backend.
+    fn up(&self, (x, y): BackendCoord) -> BackendCoord {
+        let k = self.scale as i32;
+        (x * k, y * k)
     }
 }
 
@@ -343,43 +373,81 @@ mod tests {
     use plotters::style::text_anchor::{HPos, Pos, VPos};
     use plotters::style::{IntoFont, TextStyle};
 
-    /// The x coordinates of a path's points (every other number after a command letter).
-    fn xs(path: &str) -> Vec<f32> {
-        let d = &path[path.find(" d=\"").unwrap() + 4..];
-        let nums: Vec<f32> = d
-            .split(|c: char| {
-                c.is_ascii_alphabetic() || c == ' ' || c == '"' || c == '/' || c == '>'
-            })
-            .filter_map(|t| t.parse().ok())
-            .collect();
-        nums.iter().step_by(2).copied().collect()
+    #[test]
+    fn svg_text_is_real_text_at_the_anchor() {
+        super::ensure_registered();
+        let base: TextStyle = (super::FAMILY, 20.0).into_font().into();
+        let left = super::svg_text("Time (s)", &base, (100, 50)).unwrap();
+        assert!(left.starts_with("<text "), "{left}");
+        assert!(left.ends_with(">Time (s)</text>"), "{left}");
+        assert!(left.contains("translate(100 50) rotate(0)") && left.contains(" x=\"0.00\""));
+        let centered = base.pos(Pos::new(HPos::Center, VPos::Center));
+        let c = super::svg_text("Time (s)", &centered, (100, 50)).unwrap();
+        let x: f64 = c
+            .split(" x=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(x < -20.0, "centred text starts left of its anchor: {c}");
+        let rotated = base.transform(plotters::style::FontTransform::Rotate270);
+        assert!(super::svg_text("x", &rotated, (0, 0))
+            .unwrap()
+            .contains("rotate(-90)"));
+        assert!(super::svg_text("a<b", &base, (0, 0))
+            .unwrap()
+            .contains(">a&lt;b<"));
     }
 
     #[test]
-    fn svg_text_follows_anchor_and_rotation() {
-        super::ensure_registered();
-        let base: TextStyle = (super::FAMILY, 20.0).into_font().into();
-        let left = super::svg_text_path("Time (s)", &base, (100, 50)).unwrap();
-        assert!(left.contains("aria-label=\"Time (s)\""));
-        assert!(left.contains("translate(100 50) rotate(0)"));
-        let lx = xs(&left);
-        assert!(
-            lx.iter().all(|x| *x >= -0.5),
-            "left-anchored text starts at 0"
-        );
-        let centered = base.pos(Pos::new(HPos::Center, VPos::Center));
-        let c = super::svg_text_path("Time (s)", &centered, (100, 50)).unwrap();
-        let cx = xs(&c);
-        let (lo, hi) = cx
-            .iter()
-            .fold((f32::MAX, f32::MIN), |(a, b), x| (a.min(*x), b.max(*x)));
-        assert!((lo + hi).abs() < 3.0, "centred: {lo} .. {hi}");
-        let rotated = base.transform(plotters::style::FontTransform::Rotate270);
-        let r = super::svg_text_path("x", &rotated, (0, 0)).unwrap();
-        assert!(r.contains("rotate(-90)"));
-        assert!(super::svg_text_path("a<b", &base, (0, 0))
+    fn svg_font_face_embeds_the_shipped_font() {
+        use base64::Engine;
+        let defs = super::svg_font_face();
+        let b64 = defs
+            .split("base64,")
+            .nth(1)
             .unwrap()
-            .contains("a&lt;b"));
+            .split(')')
+            .next()
+            .unwrap();
+        let bytes = base64::engine::general_purpose::STANDARD
+            .decode(b64)
+            .unwrap();
+        assert_eq!(bytes, super::DEJAVU_SANS);
+        assert!(defs.contains("@font-face{font-family:\"stopgo-dejavu-sans\""));
+    }
+
+    /// Rows of the ink of `text` rasterised at `size` px.
+    fn ink_rows(text: &str, size: f64) -> (i32, i32) {
+        use plotters_backend::BackendTextStyle;
+        super::ensure_registered();
+        let style: TextStyle = (super::FAMILY, size).into_font().into();
+        let (mut lo, mut hi) = (i32::MAX, i32::MIN);
+        let _ = super::Fixed(&style, 1).draw(text, (0, 0), |_, y, c| {
+            if c.alpha > 0.2 {
+                lo = lo.min(y);
+                hi = hi.max(y);
+            }
+            Ok::<(), ()>(())
+        });
+        (lo, hi)
+    }
+
+    #[test]
+    fn the_decimal_point_sits_on_the_baseline_at_every_size() {
+        // "6.26" read as "6,26" at 13 and 15 px: the dot landed a pixel low.
+        for size in 10..=24 {
+            let size = size as f64;
+            let (_, digits) = ink_rows("626", size);
+            let (_, with_dot) = ink_rows("6.26", size);
+            assert_eq!(
+                with_dot, digits,
+                "at {size} px the '.' hangs below the digits"
+            );
+        }
     }
 
     #[test]

@@ -68,17 +68,22 @@ impl SweepFigure {
 
     /// Draws the figure into a bitmap.
     pub fn render_bitmap(&self) -> Result<RgbImage> {
-        super::bitmap_of(self)
+        super::bitmap_of(self, 1)
     }
 
-    /// Draws the figure as an SVG document, its text as the shipped font's outlines.
+    /// Draws the figure as an SVG document, its text real text in the embedded shipped font.
     pub fn render_svg(&self) -> Result<String> {
         super::svg_of(self)
     }
 
     /// Writes `DIR/STEM.png` and `DIR/STEM.svg`; returns both paths.
     pub fn write(&self, dir: &Path) -> Result<[PathBuf; 2]> {
-        write_drawing(self, dir)
+        write_drawing(self, dir, 1)
+    }
+
+    /// Writes `DIR/STEM.png` (`scale` times its size) and `DIR/STEM.svg`; returns both paths.
+    pub fn write_scaled(&self, dir: &Path, scale: u32) -> Result<[PathBuf; 2]> {
+        write_drawing(self, dir, scale)
     }
 }
 
@@ -588,12 +593,12 @@ mod tests {
         );
         let svg = fig.render_svg().unwrap();
         for t in [
-            "aria-label=\"human.model.vm (m/s)\"",
-            "aria-label=\"velocity_std (m/s)\"",
-            "aria-label=\"noise.sigma_mps2 = 0.1\"",
-            "aria-label=\"noise.sigma_mps2 = 0.3\"",
-            "aria-label=\"s: velocity_std_mps against human.model.vm_mps\"",
-            "aria-label=\"interval Exp. start; markers: mean over 1 to 3 seeds; shaded band: ± 1 sample sd\"",
+            ">human.model.vm (m/s)</text>",
+            ">velocity_std (m/s)</text>",
+            ">noise.sigma_mps2 = 0.1</text>",
+            ">noise.sigma_mps2 = 0.3</text>",
+            ">s: velocity_std_mps against human.model.vm_mps</text>",
+            ">interval Exp. start; markers: mean over 1 to 3 seeds; shaded band: ± 1 sample sd</text>",
         ] {
             assert!(svg.contains(t), "{t} not in the SVG");
         }
@@ -675,9 +680,9 @@ mod tests {
         assert_eq!(fig.stem, "study-fuel_l_per_100km");
         let svg = fig.render_svg().unwrap();
         for t in [
-            "aria-label=\"fuel (l/100 km)\"",
-            "aria-label=\"Interval (mean start)\"",
-            "aria-label=\"experiment-a: fuel_l_per_100km per interval\"",
+            ">fuel (l/100 km)</text>",
+            ">Interval (mean start)</text>",
+            ">experiment-a: fuel_l_per_100km per interval</text>",
             "Waves start",
             "Autonomy 7.50m/s",
             "(292 s)",
