@@ -54,21 +54,110 @@ impl Png {
         self.rgb.chunks(3).filter(|c| *c == rgb).count()
     }
 
-    /// Pixels of the AV's red.
-    fn red_pixels(&self) -> usize {
+    /// Pixels of the AV's colour (#0040ff, the viewer's too).
+    fn av_pixels(&self) -> usize {
         self.rgb
             .chunks(3)
-            .filter(|c| c[0] > 190 && c[1] < 50 && c[2] < 50)
+            .filter(|c| c[0] < 50 && c[1] < 110 && c[2] > 200)
             .count()
+    }
+
+    /// Share of the pixels in the rectangle (x0, y0)-(x1, y1) darker than `grey` in every channel.
+    fn dark_share(&self, (x0, y0, x1, y1): (u32, u32, u32, u32), grey: u8) -> f64 {
+        let mut dark = 0usize;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let i = ((y * self.width + x) * 3) as usize;
+                if self.rgb[i..i + 3].iter().all(|c| *c < grey) {
+                    dark += 1;
+                }
+            }
+        }
+        dark as f64 / ((x1 - x0) * (y1 - y0)) as f64
     }
 }
 
-const SIZES: [(&str, u32, u32); 5] = [
+/// Each `<text>` of an SVG: its anchor point in the figure's pixels (the
+/// translation plus x and y) and its text.
+fn svg_texts(svg: &str) -> Vec<(f64, f64, String)> {
+    svg.split("<text ")
+        .skip(1)
+        .map(|t| {
+            let attr = |name: &str| -> f64 {
+                t.split(&format!(" {name}=\""))
+                    .nth(1)
+                    .unwrap()
+                    .split('"')
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap()
+            };
+            let tr = t.split("translate(").nth(1).unwrap();
+            let nums: Vec<f64> = tr
+                .split([' ', ')'])
+                .take(2)
+                .map(|x| x.parse().unwrap())
+                .collect();
+            let body = t
+                .split_once('>')
+                .unwrap()
+                .1
+                .split("</text>")
+                .next()
+                .unwrap();
+            (nums[0] + attr("x"), nums[1] + attr("y"), body.to_string())
+        })
+        .collect()
+}
+
+/// The points of each `<polyline>` of an SVG, with its stroke colour (#RRGGBB, upper case).
+fn svg_polylines(svg: &str) -> Vec<(String, Vec<(f64, f64)>)> {
+    svg.split("<polyline ")
+        .skip(1)
+        .map(|t| {
+            let stroke = t
+                .split("stroke=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap();
+            let pts = t
+                .split("points=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap();
+            let pts = pts
+                .split_whitespace()
+                .map(|p| {
+                    let (x, y) = p.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect();
+            (stroke.to_ascii_uppercase(), pts)
+        })
+        .collect()
+}
+
+/// The y of the text `label` in an SVG.
+fn text_y(svg: &str, label: &str) -> f64 {
+    svg_texts(svg)
+        .into_iter()
+        .find(|t| t.2 == label)
+        .unwrap_or_else(|| panic!("no text {label}"))
+        .1
+}
+
+const SIZES: [(&str, u32, u32); 6] = [
     ("trajectories", 1200, 600),
+    ("spacetime", 1200, 600),
     ("velocity", 1200, 600),
     ("std", 1200, 600),
     ("regions", 1000, 750),
-    ("intervals", 1200, 1200),
+    ("intervals", 1200, 1300),
 ];
 
 #[test]
@@ -101,27 +190,28 @@ fn plot_all_writes_every_figure_as_png_and_svg() {
             svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
             "{name}"
         );
-        // Text is drawn as the shipped font's outlines: the SVG needs no font.
+        // Text is real text in the shipped font, embedded: searchable, and it
+        // needs no system font.
+        assert!(svg.contains("<text "), "{name}: no text in the SVG");
         assert!(
-            !svg.contains("<text"),
-            "{name}: text left to the viewer's fonts"
-        );
-        assert!(
-            svg.contains("<path aria-label=\""),
-            "{name}: no text in the SVG"
+            svg.contains(
+                "@font-face{font-family:\"stopgo-dejavu-sans\";src:url(data:font/ttf;base64,"
+            ),
+            "{name}: the font is not embedded"
         );
         assert!(svg.contains(&format!("width=\"{w}\"")), "{name}");
     }
     let svg = std::fs::read_to_string(out.join("velocity.svg")).unwrap();
-    assert!(svg.contains("aria-label=\"Time (s)\""));
-    assert!(svg.contains("aria-label=\"Velocity (m/s)\"") && svg.contains("rotate(-90)"));
+    assert!(svg.contains(">Time (s)</text>"));
+    assert!(svg.contains(">Velocity (m/s)</text>") && svg.contains("rotate(-90)"));
     for name in ["trajectories", "velocity"] {
-        let reds = png(&out.join(format!("{name}.png"))).red_pixels();
-        assert!(
-            reds > 500,
-            "{name}: the AV's red is missing ({reds} pixels)"
-        );
+        let av = png(&out.join(format!("{name}.png"))).av_pixels();
+        assert!(av > 500, "{name}: the AV's colour is missing ({av} pixels)");
     }
+    assert!(
+        !out.join("pi.png").exists(),
+        "Experiment A runs FollowerStopper"
+    );
 }
 
 #[test]
@@ -147,8 +237,244 @@ fn a_run_without_an_av_has_no_red_in_its_trajectories() {
     ]);
     let img = png(&out.join("trajectories.png"));
     assert!(img.variance() > 100.0);
-    assert_eq!(img.red_pixels(), 0);
+    assert_eq!(img.av_pixels(), 0);
     assert!(!out.join("velocity.png").exists(), "only the asked figure");
+    // All figures of an all-human run: no controller's figure.
+    let all = dir.path().join("all");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--out",
+        all.to_str().unwrap(),
+        "--scenario",
+        "ring-human-22",
+    ]);
+    assert!(all.join("std.png").exists());
+    for own in ["regions", "pi"] {
+        assert!(
+            !all.join(format!("{own}.png")).exists(),
+            "{own} drawn for an all-human run"
+        );
+    }
+    // Without a scenario the controller is unknown; without an AV there is none.
+    let bare = dir.path().join("bare");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--out",
+        bare.to_str().unwrap(),
+    ]);
+    assert!(!bare.join("regions.png").exists());
+}
+
+#[test]
+fn experiment_c_reports_the_pi_figure_and_no_follower_stopper_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("c");
+    ok(&[
+        "report",
+        "experiment-c",
+        "--duration",
+        "260",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(out.join("pi.png").is_file() && out.join("pi.svg").is_file());
+    assert!(
+        !out.join("regions.png").exists(),
+        "FollowerStopper's figure in a PI run"
+    );
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let l = links(&index);
+    assert!(l.contains("pi.png") && !l.contains("regions.png"), "{l:?}");
+    // The PI figure is drawn from the controller's parameters: g_l and g_u marked.
+    let svg = std::fs::read_to_string(out.join("pi.svg")).unwrap();
+    assert!(svg.contains(" g_l = 7 m</text>") && svg.contains(" g_u = 30 m</text>"));
+}
+
+#[test]
+fn legends_sit_above_the_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    ok(&["report", "experiment-a", "--out", out.to_str().unwrap()]);
+    let read = |n: &str| std::fs::read_to_string(out.join(format!("{n}.svg"))).unwrap();
+    // The highest point of the data (polylines of more than two points) lies
+    // under the legend's text (SVG y grows downwards).
+    for (fig, legend) in [
+        ("std", "instantaneous std"),
+        ("trajectories", "AV"),
+        ("velocity", "interval mean"),
+    ] {
+        let svg = read(fig);
+        let top = svg_polylines(&svg)
+            .into_iter()
+            .filter(|(_, p)| p.len() > 2)
+            .flat_map(|(_, p)| p.into_iter().map(|q| q.1))
+            .fold(f64::MAX, f64::min);
+        let y = text_y(&svg, legend);
+        assert!(y + 8.0 < top, "{fig}: legend at {y}, data up to {top}");
+    }
+    // Intervals: the legend above every bar label.
+    let svg = read("intervals");
+    let legend = text_y(&svg, "simulated");
+    let lowest_label = svg_texts(&svg)
+        .into_iter()
+        .filter(|t| t.2.parse::<f64>().is_ok())
+        .map(|t| t.1)
+        .fold(f64::MAX, f64::min);
+    assert!(
+        legend + 8.0 < lowest_label,
+        "legend {legend}, labels from {lowest_label}"
+    );
+}
+
+#[test]
+fn interval_starts_are_purple_dashed_lines_apart_from_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    let out = dir.path().join("f");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--scenario",
+        "experiment-a",
+        "--kind",
+        "velocity",
+    ]);
+    let svg = std::fs::read_to_string(out.join("velocity.svg")).unwrap();
+    // Exp. start at 0 (the axis), Waves start at the onset, Autonomy 6.50m/s at 126 s.
+    let mut xs: Vec<f64> = svg_polylines(&svg)
+        .into_iter()
+        .filter(|(c, p)| c == "#8232AA" && p.len() == 2 && p[0].0 == p[1].0 && p[0].1 != p[1].1)
+        .map(|(_, p)| p[0].0)
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    assert_eq!(
+        xs.len(),
+        2,
+        "one dashed line per interval start after 0: {xs:?}"
+    );
+    for label in [" Waves start", " Autonomy 6.50m/s"] {
+        assert!(
+            svg.contains(&format!(
+                "fill=\"#8232AA\" fill-opacity=\"1\">{label}</text>"
+            )),
+            "{label}"
+        );
+    }
+}
+
+#[test]
+fn small_faults_of_the_figures_and_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("b");
+    ok(&["report", "experiment-b", "--out", out.to_str().unwrap()]);
+    // The set point in the regions title, rounded.
+    let regions = std::fs::read_to_string(out.join("regions.svg")).unwrap();
+    assert!(regions.contains("U = 6.26 m/s</text>"), "regions title");
+    // The colour bar's title clears its top tick label by more than a line.
+    let title = text_y(&regions, "v_cmd (m/s)");
+    let ticks = svg_texts(&regions)
+        .into_iter()
+        .filter(|t| t.0 > 850.0 && t.2.parse::<f64>().is_ok())
+        .map(|t| t.1)
+        .fold(f64::MAX, f64::min);
+    assert!(
+        ticks - title > 20.0,
+        "bar title at {title}, top tick at {ticks}"
+    );
+    // The top of the std axis is labelled: some tick label is above the largest std.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("analysis.json")).unwrap()).unwrap();
+    let max_std = json["max_inst_std_mps"].as_f64().unwrap();
+    let std_svg = std::fs::read_to_string(out.join("std.svg")).unwrap();
+    let top_tick = svg_texts(&std_svg)
+        .into_iter()
+        .filter(|t| t.2.contains('.'))
+        .filter_map(|t| t.2.parse::<f64>().ok())
+        .fold(0.0, f64::max);
+    assert!(
+        top_tick >= max_std,
+        "top tick {top_tick} under the largest std {max_std}"
+    );
+    // analysis.json: the scenario, its seed, collisions and the paper's numbers.
+    assert_eq!(json["scenario"], "experiment-b");
+    assert_eq!(json["seed"], 1);
+    assert_eq!(json["collisions"], 0);
+    assert_eq!(
+        json["paper_table5"]["percent"]["fuel_l_per_100km"],
+        serde_json::json!(-22.1)
+    );
+    let waves = json["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|i| i["label"] == "Waves start")
+        .unwrap();
+    assert_eq!(waves["paper"]["start_s"], serde_json::json!(55.0));
+    // The last interval ends where the run does, not 1 µs later.
+    let last = json["intervals"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .clone();
+    assert_eq!(last["end_s"], serde_json::json!(409.0), "{last}");
+    let csv = std::fs::read_to_string(out.join("intervals.csv")).unwrap();
+    assert!(csv.lines().last().unwrap().contains(",300,409,"), "{csv}");
+    // The index links the metric definitions it names, and they are in the folder.
+    let index = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(links(&index).contains("metrics.md"));
+    assert!(std::fs::read_to_string(out.join("metrics.md"))
+        .unwrap()
+        .starts_with("# Metrics"));
+    // Both spans of each interval, in the figure and the index.
+    let iv = std::fs::read_to_string(out.join("intervals.svg")).unwrap();
+    assert!(
+        iv.contains("(paper 55-112 s)</text>"),
+        "paper span in intervals.svg"
+    );
+    assert!(
+        index.contains("<td class=\"paper\">55-112 s</td>"),
+        "paper span in the index"
+    );
+    // The humans' lines stay grey: little of the plot is near black.
+    let dark = png(&out.join("trajectories.png")).dark_share((100, 120, 1150, 520), 100);
+    assert!(dark < 0.01, "{:.1} % of the plot near black", dark * 100.0);
+}
+
+#[test]
+fn scale_draws_larger_pngs() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    let out = dir.path().join("s");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--kind",
+        "std",
+        "--scale",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let img = png(&out.join("std.png"));
+    assert_eq!((img.width, img.height), (3600, 1800));
+    assert!(img.variance() > 100.0);
+    fails_with(
+        &[
+            "plot",
+            traj.to_str().unwrap(),
+            "--scale",
+            "0",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["--scale"],
+    );
 }
 
 #[test]
@@ -265,6 +591,8 @@ fn report_folder_links_only_files_that_exist() {
         "regions.png",
         "intervals.png",
         "intervals.svg",
+        "spacetime.png",
+        "metrics.md",
     ] {
         assert!(l.contains(must), "index does not link {must}: {l:?}");
     }
@@ -278,12 +606,12 @@ fn report_folder_links_only_files_that_exist() {
         "paper's waves std missing"
     );
     assert!(
-        index.contains("paper (WS = Waves start"),
+        index.contains("<td>paper (Table 5 as printed)</td><td>Waves start (79-126 s)</td><td>Autonomy 7.50m/s (292-347 s)</td><td>3.31</td><td>0.64</td><td>-80.8</td>"),
         "Table 5 row missing"
     );
     let md = std::fs::read_to_string(out.join("tables.md")).unwrap();
     assert!(md.contains("Autonomy 8.00m/s"));
-    assert!(png(&out.join("velocity.png")).red_pixels() > 500);
+    assert!(png(&out.join("velocity.png")).av_pixels() > 500);
 }
 
 #[test]
@@ -394,6 +722,11 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         "260",
     ]);
     for (name, w, h) in SIZES {
+        if name == "regions" {
+            // No AV in the file: no controller, so no controller's figure.
+            assert!(!figs.join("regions.png").exists());
+            continue;
+        }
         let img = png(&figs.join(format!("{name}.png")));
         assert_eq!((img.width, img.height), (w, h));
         assert!(img.variance() > 100.0, "{name}");
@@ -408,8 +741,8 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         "260",
     ]);
     assert!(printed.contains("22 vehicles, 2701 frames"), "{printed}");
-    // The file has no role column: no red until a vehicle is named the AV.
-    assert_eq!(png(&figs.join("trajectories.png")).red_pixels(), 0);
+    // The file has no role column: no AV colour until a vehicle is named the AV.
+    assert_eq!(png(&figs.join("trajectories.png")).av_pixels(), 0);
     let marked = dir.path().join("marked");
     ok(&[
         "plot",
@@ -421,7 +754,7 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         "--av",
         "21",
     ]);
-    assert!(png(&marked.join("trajectories.png")).red_pixels() > 500);
+    assert!(png(&marked.join("trajectories.png")).av_pixels() > 500);
     fails_with(
         &[
             "view",
@@ -522,8 +855,8 @@ fn plot_sweep_draws_the_metric_against_the_parameter() {
     );
     let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
     for t in [
-        "aria-label=\"human.model.vm (m/s)\"",
-        "aria-label=\"velocity_std (m/s)\"",
+        ">human.model.vm (m/s)</text>",
+        ">velocity_std (m/s)</text>",
         "mean over 3 seeds",
         "interval Exp. start",
     ] {
@@ -724,10 +1057,7 @@ fn study_plots_one_figure_per_metric_over_the_intervals() {
         assert_eq!((img.width, img.height), (1200, 650), "{metric}");
         assert!(img.variance() > 100.0, "{metric} looks blank");
         let svg = std::fs::read_to_string(out.join(format!("study-{metric}.svg"))).unwrap();
-        assert!(
-            svg.contains("aria-label=\"Interval (mean start)\""),
-            "{metric}"
-        );
+        assert!(svg.contains(">Interval (mean start)</text>"), "{metric}");
         assert!(svg.contains("over 3 seeds"), "{metric}");
         assert!(svg.contains("Exp. start (0 s)"), "{metric}");
         assert_eq!(
@@ -737,5 +1067,5 @@ fn study_plots_one_figure_per_metric_over_the_intervals() {
         );
     }
     let svg = std::fs::read_to_string(out.join("study-velocity_std_mps.svg")).unwrap();
-    assert!(svg.contains("aria-label=\"velocity_std (m/s)\""));
+    assert!(svg.contains(">velocity_std (m/s)</text>"));
 }

@@ -34,6 +34,8 @@ pub struct ReportInput<'a> {
     pub collisions: Option<usize>,
     /// Also write the trajectory as trajectory.parquet.
     pub write_trajectory: bool,
+    /// Factor the PNGs are drawn larger by (`--scale`, [`figures::DEFAULT_SCALE`]).
+    pub scale: u32,
 }
 
 impl<'a> ReportInput<'a> {
@@ -55,6 +57,7 @@ impl<'a> ReportInput<'a> {
             wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
             collisions: Some(run.outcome.collisions.len()),
             write_trajectory,
+            scale: figures::DEFAULT_SCALE,
         }
     }
 }
@@ -63,6 +66,9 @@ impl<'a> ReportInput<'a> {
 pub const INDEX: &str = "index.html";
 /// The viewer's file name.
 pub const VIEWER: &str = "ring.html";
+/// The metric definitions' file name, a copy of docs/metrics.md.
+pub const METRICS_DOC: &str = "metrics.md";
+const METRICS_MD: &str = include_str!("../../../docs/metrics.md");
 
 /// Creates `dir` and its parents where missing; the error names the folder.
 pub fn create_folder(dir: &Path) -> Result<()> {
@@ -82,11 +88,20 @@ pub fn write_report_folder(
 ) -> Result<Vec<PathBuf>> {
     create_folder(dir)?;
     let mut written: Vec<String> = Vec::new();
+    let input = FigureInput::for_run(
+        &r.title,
+        r.panel,
+        r.analysis,
+        r.scenario,
+        r.wave_threshold_mps,
+    );
+    let kinds: Vec<FigureKind> = FigureKind::ALL
+        .into_iter()
+        .filter(|k| k.applies(&input))
+        .collect();
     // tables, each figure, the viewer, the index and "done", plus the optional files.
-    let steps = 4
-        + FigureKind::ALL.len()
-        + usize::from(r.write_trajectory)
-        + usize::from(r.scenario.is_some());
+    let steps =
+        4 + kinds.len() + usize::from(r.write_trajectory) + usize::from(r.scenario.is_some());
     let mut step = 0;
     let put = |name: &str, bytes: &[u8], written: &mut Vec<String>| -> Result<()> {
         stopgo_io::write_atomically(&dir.join(name), |w| w.write_all(bytes))?;
@@ -112,30 +127,26 @@ pub fn write_report_folder(
     )?;
     put(
         "analysis.json",
-        tables::analysis_json(r.analysis, r.summary).as_bytes(),
+        tables::report_json(r.analysis, r.summary, r.scenario, r.collisions).as_bytes(),
         &mut written,
     )?;
-    let input = FigureInput::for_run(
-        &r.title,
-        r.panel,
-        r.analysis,
-        r.scenario,
-        r.wave_threshold_mps,
-    );
-    for kind in FigureKind::ALL {
+    put(METRICS_DOC, METRICS_MD.as_bytes(), &mut written)?;
+    for &kind in &kinds {
         tick(kind.name());
-        for path in figures::write_figure(kind, &input, dir)? {
+        for path in figures::write_figure(kind, &input, dir, r.scale)? {
             written.extend(path.file_name().map(|n| n.to_string_lossy().into_owned()));
         }
     }
     tick(VIEWER);
     let lengths = viewer::vehicle_lengths_m(r.panel, r.trajectory);
+    let marks = viewer::ViewerMarks::of_run(r.analysis, r.scenario, r.trajectory, r.panel);
     let html = viewer::viewer_html(
         r.panel,
         &lengths,
         &r.analysis.inst_std_mps,
         &r.title,
         r.wave_threshold_mps,
+        &marks,
     )?;
     put(VIEWER, html.as_bytes(), &mut written)?;
     if r.write_trajectory {
@@ -188,6 +199,22 @@ figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{
         Some(e) => s += &format!("<h2>Intervals: simulated beside the paper's Experiment {}</h2>\n<p>Grey columns: the paper's Table {}.</p>\n", html_escape(e), paper_table_number(e)),
         None => s += "<h2>Intervals</h2>\n",
     }
+    if let (Some(e), Some(ws)) = (
+        paper_exp,
+        r.analysis
+            .intervals
+            .iter()
+            .find(|m| stopgo_core::metrics::is_waves_label(&m.label)),
+    ) {
+        if let Some((pw, _)) = stopgo_core::paper::waves_and_best(e) {
+            s += &format!(
+                "<p>The simulated {} starts at the detected wave onset ({:.1} s); the paper's at its first strong wave ({:.0} s). The spans differ, so each row gives both.</p>\n",
+                html_escape(&ws.label),
+                ws.start_s,
+                pw.start_s
+            );
+        }
+    }
     s += &tables::interval_html(r.analysis, paper_exp);
     if let Some(c) = tables::comparison_html(r.analysis, paper_exp) {
         s += "<h2>Waves interval (WS) against the best controlled interval (CA), as in Table 5</h2>\n";
@@ -222,12 +249,17 @@ figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{
             "trajectory in the data set's columns (Parquet)",
         ),
         ("scenario.toml", "the scenario, every parameter written out"),
+        (METRICS_DOC, "how each metric is defined"),
     ] {
         if has(name) {
             s += &format!("<li><a href=\"{name}\">{name}</a>: {what}</li>\n");
         }
     }
-    s += "</ul>\n<p>Made by stopgo. Metric definitions: docs/metrics.md.</p>\n</body>\n</html>\n";
+    s += "</ul>\n<p>Made by stopgo.";
+    if has(METRICS_DOC) {
+        s += &format!(" Metric definitions: <a href=\"{METRICS_DOC}\">{METRICS_DOC}</a>.");
+    }
+    s += "</p>\n</body>\n</html>\n";
     s
 }
 

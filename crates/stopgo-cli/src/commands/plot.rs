@@ -47,6 +47,9 @@ pub struct Args {
     /// label's second interval in a run); default: the file's only interval.
     #[arg(long)]
     interval: Option<String>,
+    /// Draw the PNGs this many times larger (1 to 6; 2 or 3 for print). SVGs are vector.
+    #[arg(long, default_value_t = figures::DEFAULT_SCALE)]
+    scale: u32,
 }
 
 /// The first of `flags` given.
@@ -98,7 +101,7 @@ fn plot_sweep(a: &Args) -> Result<()> {
     let title = a.data.title.clone().unwrap_or_else(|| file_title(file));
     let fig = SweepFigure::of_sweep(&title, stats, a.interval.is_some());
     create_folder(&a.out)?;
-    let [png, svg] = fig.write(&a.out)?;
+    let [png, svg] = fig.write_scaled(&a.out, a.scale)?;
     println!("{}\n{}", png.display(), svg.display());
     Ok(())
 }
@@ -132,6 +135,7 @@ fn follower_stopper(base: FollowerStopperParams, a: &Args) -> Result<FollowerSto
 
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
+    figures::check_scale(a.scale)?;
     if a.kind == FigureSelection::Sweep {
         return plot_sweep(&a);
     }
@@ -189,11 +193,20 @@ pub fn run(a: Args) -> Result<()> {
     };
     input.follower_stopper = fs;
     input.regions_u_mps = u;
+    if let Some(sc) = &sc {
+        input.av_controller = figures::AvController::of_scenario(sc);
+    }
+    // `all`: the figures of this run (a controller's own figure only for its
+    // runs); a figure asked by name is drawn as asked.
+    let kinds: Vec<FigureKind> = match a.kind {
+        FigureSelection::All => kinds.into_iter().filter(|k| k.applies(&input)).collect(),
+        _ => kinds,
+    };
     create_folder(&a.out)?;
     let mut p = Progress::new("{bar:40} {pos}/{len} drawing {msg}");
     for (k, kind) in kinds.iter().enumerate() {
         p.set(k as u64, kinds.len() as u64, kind.name());
-        let [png, svg] = figures::write_figure(*kind, &input, &a.out)?;
+        let [png, svg] = figures::write_figure(*kind, &input, &a.out, a.scale)?;
         println!("{}\n{}", png.display(), svg.display());
     }
     p.finish();

@@ -25,14 +25,19 @@ pub struct Args {
     /// Also write the trajectory (trajectory.parquet, about 20 MB for a paper experiment).
     #[arg(long)]
     trajectory: bool,
+    /// Draw the PNGs this many times larger (1 to 6; 2 or 3 for print). SVGs are vector.
+    #[arg(long, default_value_t = stopgo_report::figures::DEFAULT_SCALE)]
+    scale: u32,
 }
 
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
+    stopgo_report::figures::check_scale(a.scale)?;
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
     let run = progress::simulate(&sc)?;
     let prepared = prepare_run(&sc, &run, &AnalyzeOptions::default())?;
-    let input = ReportInput::for_run(&sc, &run, &prepared, a.trajectory);
+    let mut input = ReportInput::for_run(&sc, &run, &prepared, a.trajectory);
+    input.scale = a.scale;
     let files = progress::write_report(&a.out, &input)?;
     println!(
         "{}: {} files for {} (seed {})",

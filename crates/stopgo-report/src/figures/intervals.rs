@@ -1,11 +1,31 @@
 //! Interval metrics as bars: velocity std, fuel, braking and throughput per
 //! interval, the simulated value beside the paper's where the paper has the
-//! interval (Tables 2-4).
+//! interval (Tables 2-4). Each interval is labelled with its simulated span
+//! and the paper's, which can differ (the simulated waves start at the
+//! detected onset); the legend sits above the panels.
 
 use super::{
-    anchored, draw_legend, text, DrawResult, FigureInput, FigureKind, BAND_BLUE, HUMAN_GREY,
+    anchored, legend_row, text, titled_with_legend, DrawResult, FigureInput, FigureKind, Swatch,
+    BAND_BLUE, HUMAN_GREY, PLOT_LEFT_PX,
 };
-use crate::tables::{paper_matches, paper_values, values, METRICS};
+use crate::tables::{clean_time_s, paper_matches, paper_span, paper_values, values, METRICS};
+
+/// "44-126 s" and, where the paper has the interval, " (paper 79-126 s)".
+pub(crate) fn spans_label(
+    m: &stopgo_core::metrics::IntervalMetrics,
+    paper: &[stopgo_core::paper::PaperRow],
+    row: Option<&stopgo_core::paper::PaperRow>,
+) -> String {
+    let mut s = format!("{:.0}-{:.0} s", m.start_s, clean_time_s(m.end_s));
+    if let Some(k) = row.and_then(|r| paper.iter().position(|x| std::ptr::eq(x, r))) {
+        let (p0, p1) = paper_span(paper, k);
+        match p1 {
+            Some(e) => s += &format!(" (paper {p0:.0}-{e:.0} s)"),
+            None => s += &format!(" (paper from {p0:.0} s)"),
+        }
+    }
+    s
+}
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
@@ -24,9 +44,14 @@ pub(super) fn draw<DB: DrawingBackend>(
         }
         _ => format!("{}: metrics per interval", input.title),
     };
-    let root = root.titled(&title, text(24.0))?;
     let matches = paper_matches(a, &input.paper);
     let with_paper = matches.iter().any(Option::is_some);
+    let (strip, root) = titled_with_legend(root, &title, true)?;
+    let mut legend = vec![("simulated".to_string(), Swatch::Bar(BAND_BLUE))];
+    if with_paper {
+        legend.push(("paper".to_string(), Swatch::Bar(HUMAN_GREY)));
+    }
+    legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     let n = a.intervals.len().max(1);
     let panels = root.split_evenly((METRICS.len(), 1));
     for (k, area) in panels.iter().enumerate() {
@@ -46,7 +71,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         let mut chart = ChartBuilder::on(area)
             .margin(10)
             .margin_right(20)
-            .x_label_area_size(44)
+            .x_label_area_size(66)
             .y_label_area_size(70)
             .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)?;
         chart
@@ -92,37 +117,15 @@ pub(super) fn draw<DB: DrawingBackend>(
                 bar(x, x + half, pap[j], HUMAN_GREY)?;
             }
             let (px, py) = chart.backend_coord(&(x, 0.0));
-            let label = format!("{} ({:.0} s)", m.label, m.start_s);
+            let (bx, by) = (px - area.get_base_pixel().0, py - area.get_base_pixel().1);
+            let row = if j % 2 == 0 { 5 } else { 35 };
             let style = anchored(13.0, HPos::Center, VPos::Top);
+            area.draw(&Text::new(m.label.clone(), (bx, by + row), style.clone()))?;
             area.draw(&Text::new(
-                label,
-                (
-                    px - area.get_base_pixel().0,
-                    py - area.get_base_pixel().1 + if j % 2 == 0 { 6 } else { 23 },
-                ),
-                style,
+                spans_label(m, &input.paper, matches[j]),
+                (bx, by + row + 15),
+                anchored(12.0, HPos::Center, VPos::Top),
             ))?;
-        }
-        if k == 0 {
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(0.0, 0.0), (0.0, 0.0)],
-                    BAND_BLUE.filled(),
-                )))?
-                .label("simulated")
-                .legend(|(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], BAND_BLUE.filled()));
-            if with_paper {
-                chart
-                    .draw_series(std::iter::once(Rectangle::new(
-                        [(0.0, 0.0), (0.0, 0.0)],
-                        HUMAN_GREY.filled(),
-                    )))?
-                    .label("paper")
-                    .legend(|(x, y)| {
-                        Rectangle::new([(x, y - 6), (x + 14, y + 6)], HUMAN_GREY.filled())
-                    });
-            }
-            draw_legend(&mut chart, 14.0)?;
         }
     }
     Ok(())

@@ -10,14 +10,16 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use stopgo_core::controllers::FollowerStopperParams;
+use stopgo_core::controllers::{ControllerSpec, FollowerStopperParams, PiSaturationParams};
 use stopgo_core::metrics::Analysis;
 use stopgo_core::panel::Panel;
 use stopgo_core::paper::PaperRow;
 use stopgo_core::trajectory::Role;
 
 mod intervals;
+mod pi;
 mod regions;
+mod spacetime;
 mod std_dev;
 pub mod sweep;
 mod trajectories;
@@ -36,13 +38,19 @@ pub enum FigureKind {
     Regions,
     /// Velocity std, fuel, braking and throughput per interval, beside the paper's.
     Intervals,
+    /// PI with saturation's target velocity against the gap, with g_l and g_u (section 3.2).
+    Pi,
+    /// Space-time diagram coloured by speed, the control intervals marked.
+    Spacetime,
 }
 
 impl FigureKind {
-    /// All figures, in the paper's order.
-    pub const ALL: [FigureKind; 5] = [
+    /// All figures, in the paper's order (each controller's own figure first).
+    pub const ALL: [FigureKind; 7] = [
         FigureKind::Regions,
+        FigureKind::Pi,
         FigureKind::Trajectories,
+        FigureKind::Spacetime,
         FigureKind::Velocity,
         FigureKind::Std,
         FigureKind::Intervals,
@@ -56,6 +64,8 @@ impl FigureKind {
             FigureKind::Std => "std",
             FigureKind::Regions => "regions",
             FigureKind::Intervals => "intervals",
+            FigureKind::Pi => "pi",
+            FigureKind::Spacetime => "spacetime",
         }
     }
 
@@ -67,11 +77,13 @@ impl FigureKind {
     /// A one-line caption.
     pub fn caption(&self) -> &'static str {
         match self {
-            FigureKind::Trajectories => "Position on the ring over time; the AV in red (paper figures 4a, 5a, 6a).",
-            FigureKind::Velocity => "Velocities, the AV in red; per interval the mean (black dashed) and mean +- one std (blue dashed) (figures 4b, 5b, 6b).",
+            FigureKind::Trajectories => "Position on the ring over time; the AV in blue, interval starts purple dashed (paper figures 4a, 5a, 6a).",
+            FigureKind::Velocity => "Velocities, the AV in blue; per interval the mean (black dashed) and mean +- one std (orange dashed); interval starts purple dashed (figures 4b, 5b, 6b).",
             FigureKind::Std => "Instantaneous velocity standard deviation, the 2.5 m/s wave threshold and the onset (figure 7).",
             FigureKind::Regions => "FollowerStopper's regions, computed by the controller itself (figure 3).",
-            FigureKind::Intervals => "Metrics per interval, simulated beside the paper's where it has them (Tables 2-4).",
+            FigureKind::Intervals => "Metrics per interval, simulated beside the paper's where it has them, each labelled with both spans (Tables 2-4).",
+            FigureKind::Pi => "PI with saturation's target velocity against the gap, between g_l and g_u (section 3.2, equation 3).",
+            FigureKind::Spacetime => "Space-time diagram coloured by speed; the control intervals marked.",
         }
     }
 
@@ -79,14 +91,60 @@ impl FigureKind {
     pub fn size_px(&self) -> (u32, u32) {
         match self {
             FigureKind::Regions => (1000, 750),
-            FigureKind::Intervals => (1200, 1200),
+            FigureKind::Intervals => (1200, 1300),
             _ => (1200, 600),
         }
     }
 
-    /// Whether the figure needs a trajectory (all but the regions).
+    /// Whether the figure needs a trajectory (all but the controllers' own).
     pub fn needs_trajectory(&self) -> bool {
-        !matches!(self, FigureKind::Regions)
+        !matches!(self, FigureKind::Regions | FigureKind::Pi)
+    }
+
+    /// Whether the figure belongs to the figures of `input` (`plot --kind all`,
+    /// a report): a controller's own figure only where the run's AV runs that
+    /// controller (FollowerStopper's regions also for a recording with an AV
+    /// and no scenario, whose controller is unknown); the others where there
+    /// is a trajectory.
+    pub fn applies(&self, input: &FigureInput) -> bool {
+        match self {
+            FigureKind::Regions => match input.av_controller {
+                AvController::FollowerStopper => true,
+                AvController::Unknown => input.panel.is_none_or(|p| p.roles.contains(&Role::Av)),
+                _ => false,
+            },
+            FigureKind::Pi => matches!(input.av_controller, AvController::PiSaturation(_)),
+            _ => input.panel.is_some(),
+        }
+    }
+}
+
+/// The controller a run's AV runs, as far as the figures know it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum AvController {
+    /// No AV controller (an all-human run).
+    None,
+    /// FollowerStopper (or a trained human executing it, Experiment B).
+    FollowerStopper,
+    /// PI with saturation, with its parameters.
+    PiSaturation(PiSaturationParams),
+    /// Not known (a recording without a scenario).
+    #[default]
+    Unknown,
+}
+
+impl AvController {
+    /// The controller of a scenario's first controller event (none without one).
+    pub fn of_scenario(sc: &stopgo_core::Scenario) -> AvController {
+        sc.events
+            .iter()
+            .find_map(|e| match e.controller {
+                Some(ControllerSpec::FollowerStopper(_))
+                | Some(ControllerSpec::TrainedHuman(_)) => Some(AvController::FollowerStopper),
+                Some(ControllerSpec::PiSaturation(p)) => Some(AvController::PiSaturation(p)),
+                _ => None,
+            })
+            .unwrap_or(AvController::None)
     }
 }
 
@@ -108,12 +166,14 @@ impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
     /// each figure's name, in the order of [`FigureKind`]'s variants, then
     /// `all`, then `sweep`.
-    pub const NAMES: [&'static str; 7] = [
+    pub const NAMES: [&'static str; 9] = [
         "trajectories",
         "velocity",
         "std",
         "regions",
         "intervals",
+        "pi",
+        "spacetime",
         "all",
         "sweep",
     ];
@@ -182,6 +242,8 @@ pub struct FigureInput<'a> {
     pub follower_stopper: FollowerStopperParams,
     /// The desired velocity U the regions figure shades the command for, m/s.
     pub regions_u_mps: f64,
+    /// The controller the AV runs, which picks the controller's own figure.
+    pub av_controller: AvController,
 }
 
 impl<'a> FigureInput<'a> {
@@ -196,6 +258,15 @@ impl<'a> FigureInput<'a> {
             paper_experiment: None,
             follower_stopper: params,
             regions_u_mps: u_mps,
+            av_controller: AvController::FollowerStopper,
+        }
+    }
+
+    /// PI with saturation's parameters for its figure: the run's, else the paper's.
+    pub fn pi_params(&self) -> PiSaturationParams {
+        match self.av_controller {
+            AvController::PiSaturation(p) => p,
+            _ => PiSaturationParams::default(),
         }
     }
 
@@ -256,6 +327,22 @@ struct RunFigure<'i, 'a> {
     input: &'i FigureInput<'a>,
 }
 
+/// Factor PNGs are drawn larger by unless told (`--scale`): 1, the sizes of [`FigureKind::size_px`].
+pub const DEFAULT_SCALE: u32 = 1;
+/// The largest `--scale`.
+pub const MAX_SCALE: u32 = 6;
+
+/// `scale` where it is 1 to [`MAX_SCALE`], else an error naming `--scale`.
+pub fn check_scale(scale: u32) -> Result<u32> {
+    if (1..=MAX_SCALE).contains(&scale) {
+        Ok(scale)
+    } else {
+        Err(ReportError::Invalid(format!(
+            "--scale must be 1 to {MAX_SCALE}, got {scale}"
+        )))
+    }
+}
+
 impl Drawing for RunFigure<'_, '_> {
     fn stem(&self) -> String {
         self.kind.name().into()
@@ -271,34 +358,45 @@ impl Drawing for RunFigure<'_, '_> {
             FigureKind::Std => std_dev::draw(root, input),
             FigureKind::Regions => regions::draw(root, input),
             FigureKind::Intervals => intervals::draw(root, input),
+            FigureKind::Pi => pi::draw(root, input),
+            FigureKind::Spacetime => spacetime::draw(root, input),
         }
     }
 }
 
-/// Draws a figure into a bitmap.
-pub fn render_bitmap(kind: FigureKind, input: &FigureInput) -> Result<RgbImage> {
-    bitmap_of(&RunFigure { kind, input })
+/// Draws a figure into a bitmap, `scale` times its size ([`FigureKind::size_px`]).
+pub fn render_bitmap(kind: FigureKind, input: &FigureInput, scale: u32) -> Result<RgbImage> {
+    bitmap_of(&RunFigure { kind, input }, scale)
 }
 
-/// Draws a figure as an SVG document; its text is the shipped font's outlines, so it needs no font.
+/// Draws a figure as an SVG document; its text is real text in the shipped
+/// font, embedded as an `@font-face`, so it renders without system fonts.
 pub fn render_svg(kind: FigureKind, input: &FigureInput) -> Result<String> {
     svg_of(&RunFigure { kind, input })
 }
 
-/// Writes `DIR/NAME.png` and `DIR/NAME.svg`; returns both paths.
-pub fn write_figure(kind: FigureKind, input: &FigureInput, dir: &Path) -> Result<[PathBuf; 2]> {
-    write_drawing(&RunFigure { kind, input }, dir)
+/// Writes `DIR/NAME.png` (`scale` times its size) and `DIR/NAME.svg`; returns both paths.
+pub fn write_figure(
+    kind: FigureKind,
+    input: &FigureInput,
+    dir: &Path,
+    scale: u32,
+) -> Result<[PathBuf; 2]> {
+    write_drawing(&RunFigure { kind, input }, dir, scale)
 }
 
-/// Draws `d` into a bitmap.
-pub(crate) fn bitmap_of(d: &impl Drawing) -> Result<RgbImage> {
+/// Draws `d` into a bitmap `scale` times its size (at least 1).
+pub(crate) fn bitmap_of(d: &impl Drawing, scale: u32) -> Result<RgbImage> {
     font::ensure_registered();
+    let k = scale.clamp(1, MAX_SCALE);
     let (w, h) = d.size_px();
+    let (w, h) = (w * k, h * k);
     let mut pixels = vec![255u8; (w * h * 3) as usize];
     {
         let root = font::TextFix {
             inner: BitMapBackend::with_buffer(&mut pixels, (w, h)),
             mode: font::TextMode::Raster,
+            scale: k,
         }
         .into_drawing_area();
         draw(d, &root)?;
@@ -311,7 +409,7 @@ pub(crate) fn bitmap_of(d: &impl Drawing) -> Result<RgbImage> {
     })
 }
 
-/// Draws `d` as an SVG document with its text as the shipped font's outlines.
+/// Draws `d` as an SVG document with real text in the shipped font, embedded.
 pub(crate) fn svg_of(d: &impl Drawing) -> Result<String> {
     font::ensure_registered();
     let mut svg = String::new();
@@ -319,25 +417,31 @@ pub(crate) fn svg_of(d: &impl Drawing) -> Result<String> {
     {
         let root = font::TextFix {
             inner: SVGBackend::with_string(&mut svg, d.size_px()),
-            mode: font::TextMode::Paths(&text),
+            mode: font::TextMode::Svg(&text),
+            scale: 1,
         }
         .into_drawing_area();
         draw(d, &root)?;
         root.present().map_err(|e| fig_err(d, e))?;
     }
-    // Text outlines go last, on top of the drawing.
+    // Text goes last, on top of the drawing; the font right after the opening tag.
     let end = svg
         .rfind("</svg>")
         .ok_or_else(|| fig_err(d, "SVG without an end tag"))?;
-    let mut paths = text.into_inner().join("\n");
-    paths.push('\n');
-    svg.insert_str(end, &paths);
+    let mut texts = text.into_inner().join("\n");
+    texts.push('\n');
+    svg.insert_str(end, &texts);
+    let open = svg
+        .find("<svg")
+        .and_then(|i| svg[i..].find('>').map(|j| i + j + 1))
+        .ok_or_else(|| fig_err(d, "SVG without a start tag"))?;
+    svg.insert_str(open, &format!("\n{}", font::svg_font_face()));
     Ok(svg)
 }
 
-/// Writes `DIR/STEM.png` and `DIR/STEM.svg` of `d`; returns both paths.
-pub(crate) fn write_drawing(d: &impl Drawing, dir: &Path) -> Result<[PathBuf; 2]> {
-    let png = bitmap_of(d)?.to_png()?;
+/// Writes `DIR/STEM.png` (`scale` times its size) and `DIR/STEM.svg` of `d`; returns both paths.
+pub(crate) fn write_drawing(d: &impl Drawing, dir: &Path, scale: u32) -> Result<[PathBuf; 2]> {
+    let png = bitmap_of(d, scale)?.to_png()?;
     let svg = svg_of(d)?;
     let p_png = dir.join(format!("{}.png", d.stem()));
     let p_svg = dir.join(format!("{}.svg", d.stem()));
@@ -386,12 +490,22 @@ fn fig_err<E: std::fmt::Display>(d: &impl Drawing, e: E) -> ReportError {
 
 /// Grey of the human-driven vehicles.
 pub(crate) const HUMAN_GREY: RGBColor = RGBColor(165, 165, 165);
-/// Red of the AV.
+/// The AV's colour in every figure and in the viewer (where red means stopped).
+pub const AV_COLOR: RGBColor = RGBColor(0, 64, 255);
+/// The AV's colour as CSS, for the viewer.
+pub fn av_color_css() -> String {
+    format!("#{:02x}{:02x}{:02x}", AV_COLOR.0, AV_COLOR.1, AV_COLOR.2)
+}
+/// Red of the wave threshold.
 pub(crate) const AV_RED: RGBColor = RGBColor(220, 0, 0);
-/// Blue of the std bands and simulated bars.
+/// Blue of the simulated bars.
 pub(crate) const BAND_BLUE: RGBColor = RGBColor(30, 80, 220);
+/// Orange of the velocity figure's mean +- std lines.
+pub(crate) const STD_ORANGE: RGBColor = RGBColor(230, 130, 0);
 /// Green of the wave onset.
 pub(crate) const ONSET_GREEN: RGBColor = RGBColor(0, 130, 60);
+/// Purple of the interval starts (dashed), apart from the grid's grey.
+pub const INTERVAL_PURPLE: RGBColor = RGBColor(130, 50, 170);
 /// Colours of series told apart by colour alone, in order (then again from
 /// the first): the figures' blue, red and green, then orange, purple, brown,
 /// teal and black.
@@ -468,10 +582,10 @@ pub(crate) fn framed_chart<'a, DB: DrawingBackend>(
 }
 
 /// A chart over time (x, s) from 0 to `y_max` with the figures' common frame:
-/// title, axis labels with units, tick labels with `y_digits` decimals.
+/// axis labels with units, tick labels with `y_digits` decimals (the title
+/// and legend go above it, [`titled_with_legend`]).
 pub(crate) fn time_chart<'a, DB: DrawingBackend>(
     root: &'a DrawingArea<DB, Shift>,
-    title: String,
     t: (f64, f64),
     y_max: f64,
     y_desc: &str,
@@ -480,7 +594,7 @@ pub(crate) fn time_chart<'a, DB: DrawingBackend>(
     let y_fmt = |y: &f64| format!("{y:.y_digits$}");
     framed_chart(
         root,
-        Some(title),
+        None,
         t,
         (0.0, y_max),
         &Frame {
@@ -507,6 +621,135 @@ pub(crate) fn draw_legend<'a, DB: DrawingBackend + 'a>(
         .position(SeriesLabelPosition::UpperRight)
         .draw()?;
     Ok(())
+}
+
+/// Height of the legend strip under a figure's title, px.
+pub(crate) const LEGEND_STRIP_PX: u32 = 30;
+
+/// What a legend entry shows beside its label.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Swatch {
+    /// A line of this colour and width.
+    Line(RGBColor, u32),
+    /// A dashed line.
+    Dashed(RGBColor),
+    /// A filled box (bars).
+    Bar(RGBColor),
+    /// A short vertical mark.
+    Tick(RGBColor),
+}
+
+/// Two areas a drawing area is split into.
+pub(crate) type Split<DB> = (DrawingArea<DB, Shift>, DrawingArea<DB, Shift>);
+
+/// The title, and under it a strip for the legend, above the plot: returns
+/// (legend strip, plot area). A legend there never covers data.
+pub(crate) fn titled_with_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    legend: bool,
+) -> std::result::Result<Split<DB>, Failure> {
+    let area = root.titled(title, text(24.0))?;
+    Ok(area.split_vertically(if legend { LEGEND_STRIP_PX } else { 0 }))
+}
+
+/// The legend as one row of entries in `strip`, from `x0` px.
+pub(crate) fn legend_row<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    entries: &[(String, Swatch)],
+    x0: i32,
+) -> DrawResult {
+    use plotters::style::text_anchor::{HPos, VPos};
+    let (_, h) = strip.dim_in_pixel();
+    let y = h as i32 / 2;
+    let mut x = x0;
+    for (label, sw) in entries {
+        match *sw {
+            Swatch::Line(c, w) => strip.draw(&PathElement::new(
+                vec![(x, y), (x + 24, y)],
+                c.stroke_width(w),
+            ))?,
+            Swatch::Dashed(c) => {
+                strip.draw(&PathElement::new(
+                    vec![(x, y), (x + 9, y)],
+                    c.stroke_width(2),
+                ))?;
+                strip.draw(&PathElement::new(
+                    vec![(x + 15, y), (x + 24, y)],
+                    c.stroke_width(2),
+                ))?;
+            }
+            Swatch::Bar(c) => strip.draw(&Rectangle::new(
+                [(x + 5, y - 7), (x + 19, y + 7)],
+                c.filled(),
+            ))?,
+            Swatch::Tick(c) => strip.draw(&PathElement::new(
+                vec![(x + 12, y - 9), (x + 12, y + 9)],
+                c.stroke_width(2),
+            ))?,
+        }
+        let style = anchored(15.0, HPos::Left, VPos::Center);
+        strip.draw(&Text::new(label.clone(), (x + 30, y), style.clone()))?;
+        let (w, _) = strip.estimate_text_size(label, &style)?;
+        x += 30 + w as i32 + 28;
+    }
+    Ok(())
+}
+
+/// Left edge of the plot in a framed chart, px (margin and the y label area).
+pub(crate) const PLOT_LEFT_PX: i32 = 85;
+
+/// Each interval's start after the first, as a purple dashed vertical line
+/// from `y0` to `y1` (apart from the grid's grey lines).
+pub(crate) fn draw_interval_marks<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    a: &Analysis,
+    (t0, t1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> DrawResult {
+    for m in &a.intervals {
+        if m.start_s <= t0 + 1e-9 || m.start_s >= t1 {
+            continue;
+        }
+        chart.draw_series(DashedLineSeries::new(
+            vec![(m.start_s, y0), (m.start_s, y1)],
+            8,
+            5,
+            INTERVAL_PURPLE.stroke_width(2),
+        ))?;
+    }
+    Ok(())
+}
+
+/// The top of a y axis from 0 that holds `v` and on which plotters puts a
+/// tick label (so the axis's top is labelled): the smallest of 1, 1.2, 1.5,
+/// 2, 2.5, 3, 4, 5, 6, 8 times a power of ten that is at least `v` and is
+/// one of plotters' own key points of 0..top.
+pub(crate) fn nice_top(v: f64) -> f64 {
+    use plotters::coord::ranged1d::Ranged;
+    if !(v.is_finite() && v > 0.0) {
+        return 1.0;
+    }
+    let mag = 10f64.powf(v.log10().floor());
+    let mut tops = Vec::new();
+    for p in [mag, 10.0 * mag] {
+        for m in [1.0, 1.2, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0] {
+            tops.push(m * p);
+        }
+    }
+    for top in tops {
+        if top < v * (1.0 - 1e-12) {
+            continue;
+        }
+        let r: RangedCoordf64 = (0.0..top * (1.0 + 1e-9)).into();
+        if r.key_points(10usize)
+            .last()
+            .is_some_and(|k| (k - top).abs() <= 1e-9 * top)
+        {
+            return top * (1.0 + 1e-9);
+        }
+    }
+    10.0 * mag
 }
 
 /// Text style in the shipped font, placed on its anchor by `h` and `v`.
@@ -624,6 +867,9 @@ impl<'a> FigureInput<'a> {
             paper_experiment: exp,
             follower_stopper: fs,
             regions_u_mps: u.unwrap_or(DEFAULT_REGIONS_U_MPS),
+            av_controller: scenario
+                .map(AvController::of_scenario)
+                .unwrap_or(AvController::Unknown),
         }
     }
 }
@@ -654,11 +900,67 @@ mod tests {
     fn figures_that_need_a_trajectory_refuse_without_one() {
         let input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
         for k in FigureKind::ALL {
-            let r = render_bitmap(k, &input);
+            let r = render_bitmap(k, &input, 1);
             assert_eq!(r.is_ok(), !k.needs_trajectory(), "{}", k.name());
         }
         let svg = render_svg(FigureKind::Regions, &input).unwrap();
         assert!(svg.contains("FollowerStopper regions"));
+    }
+
+    #[test]
+    fn each_controller_gets_its_own_figure_and_no_other() {
+        let mut input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
+        let own = |i: &FigureInput| {
+            FigureKind::ALL
+                .into_iter()
+                .filter(|k| k.applies(i) && !k.needs_trajectory())
+                .collect::<Vec<_>>()
+        };
+        for (name, want) in [
+            ("experiment-a", vec![FigureKind::Regions]),
+            ("experiment-b", vec![FigureKind::Regions]),
+            ("experiment-c", vec![FigureKind::Pi]),
+            ("ring-human-22", vec![]),
+        ] {
+            let sc = stopgo_core::Scenario::built_in(name).unwrap();
+            input.av_controller = AvController::of_scenario(&sc);
+            assert_eq!(own(&input), want, "{name}");
+        }
+        input.av_controller = AvController::Unknown;
+        assert_eq!(
+            own(&input),
+            vec![FigureKind::Regions],
+            "a recording, controller unknown"
+        );
+    }
+
+    #[test]
+    fn scaled_bitmaps_are_the_same_drawing_larger() {
+        let input = FigureInput::regions_only(FollowerStopperParams::default(), 7.0);
+        let one = render_bitmap(FigureKind::Regions, &input, 1).unwrap();
+        let two = render_bitmap(FigureKind::Regions, &input, 2).unwrap();
+        assert_eq!((two.width, two.height), (2 * one.width, 2 * one.height));
+        // The colour of the same spot matches (the middle of the shaded plane).
+        let at = |im: &RgbImage, x: u32, y: u32| {
+            let i = ((y * im.width + x) * 3) as usize;
+            [im.pixels[i], im.pixels[i + 1], im.pixels[i + 2]]
+        };
+        assert_eq!(at(&one, 300, 500), at(&two, 601, 1001));
+    }
+
+    #[test]
+    fn the_top_of_an_axis_is_a_labelled_tick() {
+        use plotters::coord::ranged1d::Ranged;
+        for v in [0.37, 1.0, 2.9, 3.41, 3.6, 4.2, 7.3, 11.9, 260.0, 1234.0] {
+            let top = nice_top(v);
+            assert!(top >= v && top <= 2.1 * v, "{v}: {top}");
+            let r: RangedCoordf64 = (0.0..top).into();
+            let last = *r.key_points(10usize).last().unwrap();
+            assert!(
+                (last - top).abs() < 1e-6 * top,
+                "{v}: top {top}, last tick {last}"
+            );
+        }
     }
 
     #[test]

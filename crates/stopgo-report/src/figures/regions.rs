@@ -19,6 +19,18 @@ const ROWS: usize = 240;
 /// Shading levels of v_cmd / U.
 const LEVELS: f64 = 24.0;
 
+/// Height of the colour bar's title, px from the top.
+const BAR_TITLE_Y_PX: i32 = 40;
+/// Top of the colour bar, px from the top (its top tick label is centred there).
+const BAR_TOP_PX: u32 = 75;
+
+/// A number in a title: at most two decimals, trailing zeros dropped (6.25856 gives 6.26).
+pub(crate) fn short_num(x: f64) -> String {
+    let s = format!("{x:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
 /// Red (stop) through yellow to green (v_cmd = U).
 pub(crate) fn go_color(frac: f64) -> RGBColor {
     let stops = [
@@ -53,7 +65,10 @@ pub(super) fn draw<DB: DrawingBackend>(
     let y1 = gap_max_m(&fs);
     let mut chart = ChartBuilder::on(&plot_area)
         .caption(
-            format!("FollowerStopper regions, shaded by v_cmd at v_AV = U = {u} m/s"),
+            format!(
+                "FollowerStopper regions, shaded by v_cmd at v_AV = U = {} m/s",
+                short_num(u)
+            ),
             text(21.0),
         )
         .margin(15)
@@ -139,13 +154,18 @@ pub(super) fn draw<DB: DrawingBackend>(
             text(15.0),
         )))?;
     }
-    // Colour bar.
+    // Colour bar, its title well above its top tick label.
+    let (bw, _) = bar_area.dim_in_pixel();
+    bar_area.draw(&Text::new(
+        "v_cmd (m/s)",
+        (bw as i32 / 2, BAR_TITLE_Y_PX),
+        anchored(15.0, HPos::Center, VPos::Center),
+    ))?;
     let mut bar = ChartBuilder::on(&bar_area)
-        .margin_top(60)
+        .margin_top(BAR_TOP_PX)
         .margin_bottom(65)
         .margin_right(10)
         .y_label_area_size(45)
-        .caption("v_cmd (m/s)", text(15.0))
         .build_cartesian_2d(0.0..1.0, 0.0..u)?;
     bar.configure_mesh()
         .y_label_formatter(&|y| format!("{y:.1}"))
@@ -172,6 +192,18 @@ mod tests {
         assert_eq!(go_color(1.0), RGBColor(26, 150, 80));
         assert_eq!(go_color(0.5), RGBColor(250, 215, 110));
         assert_eq!(go_color(-1.0), go_color(0.0));
+    }
+
+    #[test]
+    fn titles_round_the_set_point() {
+        assert_eq!(short_num(6.25856), "6.26");
+        assert_eq!(short_num(7.0), "7");
+        assert_eq!(short_num(7.5), "7.5");
+        let input =
+            super::super::FigureInput::regions_only(FollowerStopperParams::default(), 6.25856);
+        let svg = super::super::render_svg(super::super::FigureKind::Regions, &input).unwrap();
+        assert!(svg.contains("v_AV = U = 6.26 m/s</text>"), "title");
+        assert!(!svg.contains("6.25856"));
     }
 
     #[test]

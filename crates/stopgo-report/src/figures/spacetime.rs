@@ -1,0 +1,144 @@
+//! The space-time diagram coloured by speed (the standard traffic picture):
+//! each vehicle's position on the ring over time, every stretch coloured by
+//! its speed on the regions' red (stopped) to green (fast) scale, the
+//! interval starts marked and labelled.
+
+use super::{
+    draw_interval_marks, framed_chart, legend_row, regions::go_color, segments, stride, text,
+    time_range, titled_with_legend, DrawResult, FigureInput, FigureKind, Frame, Swatch,
+    INTERVAL_PURPLE, PLOT_LEFT_PX,
+};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+/// Colour levels of the speed scale.
+const LEVELS: f64 = 16.0;
+
+/// The speed level of `v` on 0..`v_max`, 0 to [`LEVELS`].
+pub(crate) fn level(v: f64, v_max: f64) -> f64 {
+    (v / v_max * LEVELS).round().clamp(0.0, LEVELS)
+}
+
+pub(super) fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    input: &FigureInput,
+) -> DrawResult {
+    let (p, a) = input.panel_and_analysis(FigureKind::Spacetime)?;
+    let ring = p
+        .ring_length_m
+        .unwrap_or_else(|| super::finite_max(p.position_m.iter().flatten(), 260.0));
+    let v_max = super::finite_max(p.velocity_mps.iter().flatten(), 1.0).max(0.1);
+    let (t0, t1) = time_range(p);
+    let (strip, area) = titled_with_legend(
+        root,
+        &format!("{}: space-time diagram coloured by speed", input.title),
+        true,
+    )?;
+    let (w, _) = area.dim_in_pixel();
+    let (plot_area, bar_area) = area.split_horizontally(w.saturating_sub(110));
+    let mut chart = framed_chart(
+        &plot_area,
+        None,
+        (t0, t1),
+        (0.0, ring),
+        &Frame {
+            x_desc: "Time (s)",
+            y_desc: "Position on the ring (m)",
+            x_fmt: Some(&|x| format!("{x:.0}")),
+            y_fmt: Some(&|y| format!("{y:.0}")),
+            x_ticks: true,
+            x_label_area_px: 50,
+        },
+    )?;
+    let step = stride(p.times_s.len(), 3000);
+    for i in 0..p.n_vehicles() {
+        let v = &p.velocity_mps[i];
+        // Positions with their sample index, split at wraps and gaps.
+        let idx: Vec<f64> = (0..p.times_s.len()).map(|j| j as f64).collect();
+        for seg in segments(&idx, &p.position_m[i], step, |a, b| {
+            (b - a).abs() > 0.5 * ring
+        }) {
+            // Runs of the same speed level become one line.
+            let mut run: Vec<(f64, f64)> = Vec::new();
+            let mut run_level = f64::NAN;
+            for (jf, x) in seg {
+                let j = jf as usize;
+                let l = if v[j].is_finite() {
+                    level(v[j], v_max)
+                } else {
+                    run_level
+                };
+                if !run.is_empty() && l != run_level {
+                    run.push((p.times_s[j], x));
+                    chart.draw_series(LineSeries::new(
+                        std::mem::take(&mut run),
+                        go_color(run_level / LEVELS).stroke_width(2),
+                    ))?;
+                }
+                run_level = l;
+                run.push((p.times_s[j], x));
+            }
+            if run.len() > 1 {
+                chart.draw_series(LineSeries::new(
+                    run,
+                    go_color(run_level / LEVELS).stroke_width(2),
+                ))?;
+            }
+        }
+    }
+    draw_interval_marks(&mut chart, a, (t0, t1), (0.0, ring))?;
+    for (k, m) in a.intervals.iter().enumerate() {
+        if m.start_s < t0 || m.start_s >= t1 {
+            continue;
+        }
+        chart.draw_series(std::iter::once(Text::new(
+            format!(" {}", m.label),
+            (m.start_s, ring * if k % 2 == 0 { 0.99 } else { 0.95 }),
+            text(13.0).color(&INTERVAL_PURPLE),
+        )))?;
+    }
+    // Colour bar of the speed.
+    let mut bar = ChartBuilder::on(&bar_area)
+        .margin_top(40)
+        .margin_bottom(65)
+        .margin_right(10)
+        .y_label_area_size(45)
+        .build_cartesian_2d(0.0..1.0, 0.0..v_max)?;
+    bar.configure_mesh()
+        .y_label_formatter(&|y| format!("{y:.0}"))
+        .disable_x_mesh()
+        .disable_x_axis()
+        .label_style(text(14.0))
+        .light_line_style(WHITE.mix(0.0))
+        .draw()?;
+    let steps = 60;
+    bar.draw_series((0..steps).map(|i| {
+        let (lo, hi) = (i as f64 / steps as f64, (i + 1) as f64 / steps as f64);
+        Rectangle::new(
+            [(0.0, lo * v_max), (1.0, hi * v_max)],
+            go_color(lo).filled(),
+        )
+    }))?;
+    let mut legend = vec![(
+        "speed (m/s), colour bar at the right: red stopped, green fast".to_string(),
+        Swatch::Bar(go_color(0.0)),
+    )];
+    if a.intervals.len() > 1 {
+        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
+    }
+    legend_row(&strip, &legend, PLOT_LEFT_PX)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speed_levels_cover_the_scale() {
+        assert_eq!(level(0.0, 10.0), 0.0);
+        assert_eq!(level(10.0, 10.0), LEVELS);
+        assert_eq!(level(20.0, 10.0), LEVELS);
+        assert_eq!(level(5.0, 10.0), LEVELS / 2.0);
+    }
+}
