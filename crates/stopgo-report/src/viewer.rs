@@ -2,15 +2,131 @@
 //! animates the ring seen from above, like the paper's camera view (figure 2).
 //!
 //! Cars are rectangles sized by their length and coloured by speed, the AV is
-//! outlined; the page has play and pause, a speed control, a time slider and
-//! a live trace of the instantaneous velocity std. The data ride along in the
+//! outlined in the figures' AV colour; the page has play and pause, a speed
+//! control, a time slider and a live trace of the instantaneous velocity std,
+//! both marked with the intervals, the events and the wave onset
+//! ([`ViewerMarks`]), and a readout of each AV's controller and set point. The data ride along in the
 //! page as base64 float32 arrays (time-major), so a 10-minute, 22-car run at
 //! 30 Hz is about 4 MB and draws at display rate.
 
 use crate::{ReportError, Result};
 use base64::Engine;
+use stopgo_core::metrics::Analysis;
 use stopgo_core::panel::Panel;
 use stopgo_core::trajectory::{Role, Trajectory};
+use stopgo_core::Scenario;
+
+/// One event of a scenario as the viewer marks it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ViewerEvent {
+    /// When, s.
+    pub t_s: f64,
+    /// The interval label it starts, or what it does.
+    pub label: String,
+    /// The vehicle it concerns, where one.
+    pub vehicle: Option<u32>,
+    /// The controller it switches to ("human" for a return to human driving), where it switches.
+    pub controller: Option<String>,
+    /// The set point U it gives, m/s.
+    pub u_mps: Option<f64>,
+}
+
+/// What the viewer marks besides the cars: the intervals (label, start, end
+/// in s), the scenario's events, the wave onset, and each AV's controller
+/// over time (from the trajectory's controller column: id, then (time,
+/// name) at each change).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct ViewerMarks {
+    /// The analysis intervals: label, start and end in s.
+    pub intervals: Vec<(String, f64, f64)>,
+    /// The scenario's events, in time order.
+    pub events: Vec<ViewerEvent>,
+    /// The detected wave onset, s.
+    pub onset_s: Option<f64>,
+    /// Per AV id, its controller from each change on.
+    pub av_controllers: Vec<(u32, Vec<(f64, String)>)>,
+}
+
+impl ViewerMarks {
+    /// The marks of a run or recording: its analysis intervals and onset,
+    /// the scenario's events where there is one, and the AVs' controllers.
+    pub fn of_run(a: &Analysis, sc: Option<&Scenario>, tr: &Trajectory, p: &Panel) -> Self {
+        let intervals = a
+            .intervals
+            .iter()
+            .map(|m| {
+                (
+                    m.label.clone(),
+                    m.start_s,
+                    crate::tables::clean_time_s(m.end_s),
+                )
+            })
+            .collect();
+        let mut events: Vec<ViewerEvent> = sc
+            .map(|sc| {
+                sc.events
+                    .iter()
+                    .map(|e| {
+                        let controller = if e.human {
+                            Some("human".to_string())
+                        } else {
+                            e.controller.as_ref().map(|c| c.name().to_string())
+                        };
+                        let label = e.label.clone().unwrap_or_else(|| match &controller {
+                            Some(c) => format!("switch to {c}"),
+                            None => "set point".into(),
+                        });
+                        ViewerEvent {
+                            t_s: e.t_s,
+                            label,
+                            vehicle: e.vehicle,
+                            controller,
+                            u_mps: e.set_point_mps(),
+                        }
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        events.sort_by(|x, y| x.t_s.total_cmp(&y.t_s));
+        let avs: Vec<u32> = p
+            .ids
+            .iter()
+            .zip(&p.roles)
+            .filter(|(_, r)| **r == Role::Av)
+            .map(|(id, _)| *id)
+            .collect();
+        let av_controllers = avs
+            .iter()
+            .map(|&id| {
+                let mut rows: Vec<(f64, u16)> = (0..tr.len())
+                    .filter(|&k| tr.veh_id[k] == id)
+                    .map(|k| (tr.timestamp_s[k], tr.controller[k]))
+                    .collect();
+                rows.sort_by(|x, y| x.0.total_cmp(&y.0));
+                let mut changes: Vec<(f64, String)> = Vec::new();
+                let mut last = None;
+                for (t, c) in rows {
+                    if last != Some(c) {
+                        let name = tr
+                            .controller_names
+                            .get(c as usize)
+                            .cloned()
+                            .unwrap_or_else(|| "human".into());
+                        changes.push((t, name));
+                        last = Some(c);
+                    }
+                }
+                (id, changes)
+            })
+            .collect();
+        ViewerMarks {
+            intervals,
+            events,
+            onset_s: a.onset_s,
+            av_controllers,
+        }
+    }
+}
 
 const TEMPLATE: &str = include_str!("../assets/viewer.html");
 
@@ -41,13 +157,15 @@ fn b64_f32(xs: impl Iterator<Item = f64>) -> String {
 }
 
 /// The viewer page for a panel. `lengths_m` are the vehicles' lengths in the
-/// panel's order, `inst_std_mps` the instantaneous velocity std per sample.
+/// panel's order, `inst_std_mps` the instantaneous velocity std per sample,
+/// `marks` what the trace, the slider and the readout show besides.
 pub fn viewer_html(
     p: &Panel,
     lengths_m: &[f64],
     inst_std_mps: &[f64],
     title: &str,
     wave_threshold_mps: f64,
+    marks: &ViewerMarks,
 ) -> Result<String> {
     let ring = p
         .ring_length_m
@@ -91,6 +209,14 @@ pub fn viewer_html(
         "velocity_mps": by_time(&p.velocity_mps),
         "inst_std_mps": b64_f32(inst_std_mps.iter().copied()),
         "autoplay": false,
+        "av_color": crate::figures::av_color_css(),
+        "interval_color": format!(
+            "#{:02x}{:02x}{:02x}",
+            crate::figures::INTERVAL_PURPLE.0,
+            crate::figures::INTERVAL_PURPLE.1,
+            crate::figures::INTERVAL_PURPLE.2
+        ),
+        "marks": marks,
     });
     // "</" inside a script element would end it.
     let json = data.to_string().replace("</", "<\\/");
@@ -133,7 +259,15 @@ mod tests {
     #[test]
     fn data_are_time_major_and_keep_missing_values() {
         let p = panel();
-        let html = viewer_html(&p, &[4.5, 4.8], &[0.7, f64::NAN, 0.7], "t</script>", 2.5).unwrap();
+        let html = viewer_html(
+            &p,
+            &[4.5, 4.8],
+            &[0.7, f64::NAN, 0.7],
+            "t</script>",
+            2.5,
+            &ViewerMarks::default(),
+        )
+        .unwrap();
         assert!(!html.contains("__STOPGO_"));
         assert!(html.contains("t&lt;/script&gt;"));
         assert_eq!(
@@ -153,8 +287,62 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         let mut p = panel();
-        assert!(viewer_html(&p, &[4.5], &[0.0; 3], "x", 2.5).is_err());
+        let m = ViewerMarks::default();
+        assert!(viewer_html(&p, &[4.5], &[0.0; 3], "x", 2.5, &m).is_err());
         p.ring_length_m = None;
-        assert!(viewer_html(&p, &[4.5, 4.5], &[0.0; 3], "x", 2.5).is_err());
+        assert!(viewer_html(&p, &[4.5, 4.5], &[0.0; 3], "x", 2.5, &m).is_err());
+    }
+
+    #[test]
+    fn marks_carry_intervals_events_onset_and_the_avs_controller() {
+        let sc = Scenario::built_in("experiment-a").unwrap();
+        let p = panel();
+        let mut tr = Trajectory::new("x", Some(260.0));
+        tr.controller_names.push("follower-stopper".into());
+        for (k, t) in [0.0, 0.5, 1.0].iter().enumerate() {
+            for (id, role) in [(1u32, Role::Human), (2, Role::Av)] {
+                tr.veh_id.push(id);
+                tr.timestamp_s.push(*t);
+                tr.role.push(role);
+                tr.controller.push(u16::from(id == 2 && k > 0));
+            }
+        }
+        let a = Analysis {
+            onset_s: Some(0.4),
+            tau_mps2: 0.5,
+            tau_interval: ("x".into(), 0.0, 1.0),
+            intervals: vec![stopgo_core::metrics::IntervalMetrics {
+                label: "Exp. start".into(),
+                start_s: 0.0,
+                end_s: 1.000001,
+                mean_velocity_mps: 5.0,
+                velocity_std_mps: 0.1,
+                fuel_l_per_100km: f64::NAN,
+                braking_events_per_veh_km: 0.0,
+                throughput_veh_per_h: 1.0,
+            }],
+            inst_mean_mps: vec![],
+            inst_std_mps: vec![],
+        };
+        let m = ViewerMarks::of_run(&a, Some(&sc), &tr, &p);
+        assert_eq!(m.intervals, vec![("Exp. start".to_string(), 0.0, 1.0)]);
+        assert_eq!(m.onset_s, Some(0.4));
+        assert_eq!(
+            m.av_controllers,
+            vec![(
+                2,
+                vec![
+                    (0.0, "human".to_string()),
+                    (0.5, "follower-stopper".to_string())
+                ]
+            )]
+        );
+        let first = &m.events[0];
+        assert_eq!(first.t_s, 126.0);
+        assert_eq!(first.controller.as_deref(), Some("follower-stopper"));
+        assert!((first.u_mps.unwrap() - 6.5).abs() < 0.01, "{first:?}");
+        let html = viewer_html(&p, &[4.5, 4.8], &[0.7, 0.7, 0.7], "x", 2.5, &m).unwrap();
+        assert!(html.contains("\"av_color\":\"#0040ff\""));
+        assert!(html.contains("\"onset_s\":0.4"));
     }
 }

@@ -26,12 +26,14 @@ pub fn run(a: Args) -> Result<()> {
     let (tr, prepared) = read_prepared(&a.traj, &ctx, &opts, &a.data.av_ids)?;
     let title = a.data.title.clone().unwrap_or_else(|| file_title(&a.traj));
     let lengths = viewer::vehicle_lengths_m(&prepared.panel, &tr);
+    let marks = viewer::ViewerMarks::of_run(&prepared.analysis, sc.as_ref(), &tr, &prepared.panel);
     let html = viewer::viewer_html(
         &prepared.panel,
         &lengths,
         &prepared.analysis.inst_std_mps,
         &title,
         a.data.wave_threshold_mps,
+        &marks,
     )
     .map_err(|e| anyhow!("{}: {e}", a.traj.display()))?;
     stopgo_io::write_atomically(&a.out, |w| std::io::Write::write_all(w, html.as_bytes()))?;
