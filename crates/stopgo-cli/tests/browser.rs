@@ -195,14 +195,45 @@ impl Drop for Browser {
     }
 }
 
-#[test]
-fn viewer_animates_in_headless_chromium() {
-    let Some(exe) = chromium() else {
+/// Chromium, or None where the tests are to be skipped (panics where it is missing and not skipped).
+fn chromium_or_skip() -> Option<PathBuf> {
+    let exe = chromium();
+    if exe.is_none() {
         if std::env::var_os("STOPGO_SKIP_BROWSER_TESTS").is_some() {
             eprintln!("skipped: no chromium and STOPGO_SKIP_BROWSER_TESTS is set");
-            return;
+            return None;
         }
         panic!("no chromium (install Debian's `chromium`, set STOPGO_CHROMIUM, or set STOPGO_SKIP_BROWSER_TESTS=1)");
+    }
+    exe
+}
+
+/// A browser with a fresh profile under `dir`, attached to a blank page: the browser and the session.
+fn attached_browser(exe: &Path, dir: &Path) -> (Browser, String) {
+    let profile = dir.join("profile");
+    std::fs::create_dir_all(&profile).unwrap();
+    let mut b = Browser::launch(exe, &profile);
+    let target = b.call(None, "Target.createTarget", json!({"url": "about:blank"}));
+    let target_id = target["targetId"].as_str().expect("targetId").to_string();
+    let attached = b.call(
+        None,
+        "Target.attachToTarget",
+        json!({"targetId": target_id, "flatten": true}),
+    );
+    let s = attached["sessionId"]
+        .as_str()
+        .expect("sessionId")
+        .to_string();
+    for m in ["Runtime.enable", "Log.enable", "Page.enable"] {
+        b.call(Some(&s), m, json!({}));
+    }
+    (b, s)
+}
+
+#[test]
+fn viewer_animates_in_headless_chromium() {
+    let Some(exe) = chromium_or_skip() else {
+        return;
     };
     let dir = tempfile::tempdir().unwrap();
     // The size the issue asks to stay smooth: 22 cars, 10 minutes at 30 Hz.
@@ -222,23 +253,7 @@ fn viewer_animates_in_headless_chromium() {
         "--out",
         page.to_str().unwrap(),
     ]);
-    let profile = dir.path().join("profile");
-    std::fs::create_dir_all(&profile).unwrap();
-    let mut b = Browser::launch(&exe, &profile);
-    let target = b.call(None, "Target.createTarget", json!({"url": "about:blank"}));
-    let target_id = target["targetId"].as_str().expect("targetId").to_string();
-    let attached = b.call(
-        None,
-        "Target.attachToTarget",
-        json!({"targetId": target_id, "flatten": true}),
-    );
-    let s = attached["sessionId"]
-        .as_str()
-        .expect("sessionId")
-        .to_string();
-    for m in ["Runtime.enable", "Log.enable", "Page.enable"] {
-        b.call(Some(&s), m, json!({}));
-    }
+    let (mut b, s) = attached_browser(&exe, dir.path());
     let url = format!("file://{}", page.display());
     b.open_viewer(&s, &url);
     let out = b.eval(&s, DRIVER);
@@ -249,6 +264,8 @@ fn viewer_animates_in_headless_chromium() {
             .unwrap_or_else(|| panic!("{k} missing: {out}"))
     };
     assert_eq!(num("vehicles"), 22.0);
+    // No AV in an all-human run: no note about one.
+    assert_eq!(out["av_note"], json!(""), "{out}");
     assert_eq!(num("frames"), 18001.0, "600 s at 30 Hz");
     // Cars moved while playing (they start at rest and pull away).
     assert!(num("t_after_play") > 1.0, "time did not advance: {out}");
@@ -296,4 +313,146 @@ fn viewer_animates_in_headless_chromium() {
         errors.len() == 1 && errors[0].contains("stopgo probe"),
         "{errors:?}"
     );
+}
+
+/// The driver of the marks test, evaluated in the page.
+const MARKS_DRIVER: &str = include_str!("browser/check_marks.js");
+
+#[test]
+fn viewer_marks_intervals_and_reads_out_the_controller_in_headless_chromium() {
+    let Some(exe) = chromium_or_skip() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("a.parquet");
+    let page = dir.path().join("a.html");
+    ok(&[
+        "run",
+        "experiment-a",
+        "--duration",
+        "300",
+        "--out",
+        traj.to_str().unwrap(),
+    ]);
+    ok(&[
+        "view",
+        traj.to_str().unwrap(),
+        "--scenario",
+        "experiment-a",
+        "--out",
+        page.to_str().unwrap(),
+    ]);
+    // What the page should mark: the analysis's interval starts, from a
+    // report of the same run (same scenario, seed and duration).
+    let report = dir.path().join("report");
+    ok(&[
+        "report",
+        "experiment-a",
+        "--duration",
+        "300",
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    let analysis: Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("analysis.json")).unwrap())
+            .unwrap();
+    let starts: Vec<f64> = analysis["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["start_s"].as_f64().unwrap())
+        .collect();
+    assert!(starts.len() >= 3, "{analysis}");
+    let (mut b, s) = attached_browser(&exe, dir.path());
+    b.open_viewer(&s, &format!("file://{}", page.display()));
+    let out = b.eval(&s, MARKS_DRIVER);
+    eprintln!("marks in chromium: {out}");
+    // Every interval start is drawn on the trace and under the slider, in purple.
+    let marked: Vec<f64> = out["trace_marks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["kind"] == "interval")
+        .map(|m| m["t"].as_f64().unwrap())
+        .collect();
+    assert_eq!(marked.len(), starts.len(), "{out}");
+    for (m, s0) in marked.iter().zip(&starts) {
+        assert!((m - s0).abs() < 1e-3, "mark {m} for start {s0}");
+    }
+    assert_eq!(out["slider_interval_marks"], json!(starts.len()), "{out}");
+    // The canvas itself shows them: purple pixels at each interval start after 0.
+    let purple = out["purple_columns"].as_array().unwrap();
+    assert_eq!(purple.len(), starts.len() - 1, "{out}");
+    assert!(purple.iter().all(|p| p == &json!(true)), "{out}");
+    // The onset is marked where the analysis found it.
+    let onset = analysis["onset_s"].as_f64().unwrap();
+    assert!(
+        (out["onset_mark_t"].as_f64().unwrap() - onset).abs() < 1e-3,
+        "{out}"
+    );
+    // The scenario's first event (FollowerStopper at 126 s) is marked.
+    assert!(
+        out["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["t"].as_f64() == Some(126.0) && e["label"] == "Autonomy 6.50m/s"),
+        "{out}"
+    );
+    // The readout follows the time: human driving before 126 s, FollowerStopper with its set point after.
+    let before = out["readout_100"].as_array().unwrap();
+    assert!(
+        before[0]
+            .as_str()
+            .unwrap()
+            .starts_with("interval: Waves start"),
+        "{out}"
+    );
+    assert!(before[1].as_str().unwrap().contains(": human"), "{out}");
+    let after = out["readout_200"].as_array().unwrap();
+    assert!(
+        after[0]
+            .as_str()
+            .unwrap()
+            .starts_with("interval: Autonomy 6.50m/s"),
+        "{out}"
+    );
+    let av = after[1].as_str().unwrap();
+    assert!(
+        av.contains("follower-stopper") && av.contains("set point U = 6.50 m/s"),
+        "{av}"
+    );
+    // Round ticks: steps of 1, 2, 2.5 or 5 times a power of ten, every tick a multiple of its step.
+    for axis in ["x", "y"] {
+        let step = out["ticks"][format!("{axis}_step")].as_f64().unwrap();
+        let mant = step / 10f64.powf(step.log10().floor());
+        assert!(
+            [1.0, 2.0, 2.5, 5.0].iter().any(|m| (m - mant).abs() < 1e-9),
+            "{axis} step {step}"
+        );
+        for t in out["ticks"][axis].as_array().unwrap() {
+            let t = t.as_f64().unwrap();
+            assert!(
+                ((t / step) - (t / step).round()).abs() < 1e-6,
+                "{axis} tick {t}"
+            );
+        }
+    }
+    assert_eq!(out["av_color"], json!("#0040ff"));
+    assert!(
+        out["av_note"].as_str().unwrap().contains("AV is outlined"),
+        "{out}"
+    );
+    // A click on the AV reads it out; zoom keeps the clicked car under the pointer.
+    let picked = out["picked"].as_str().unwrap();
+    assert!(
+        picked.contains("(AV)")
+            && picked.contains("gap")
+            && picked.contains("controller follower-stopper"),
+        "{picked}"
+    );
+    assert!(out["zoom"].as_f64().unwrap() > 1.0, "{out}");
+    assert_eq!(out["picked_after_zoom"], out["av_id"], "{out}");
+    let errors = b.errors();
+    assert!(errors.is_empty(), "script errors: {errors:?}");
 }

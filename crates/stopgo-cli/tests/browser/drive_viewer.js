@@ -8,6 +8,8 @@
   const changed = (a, b) => a.filter((x, i) => Math.abs(x - b[i]) > 0.01).length;
   const V = window.stopgoViewer;
   out.frames = V.frames();
+  out.av_note = $("avnote").textContent;
+  out.picked_note = $("picked").textContent;
   out.vehicles = V.positions().length;
   const p0 = V.positions();
   out.t_start = V.time();
