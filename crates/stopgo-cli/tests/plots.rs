@@ -151,11 +151,12 @@ fn text_y(svg: &str, label: &str) -> f64 {
         .1
 }
 
-const SIZES: [(&str, u32, u32); 6] = [
+const SIZES: [(&str, u32, u32); 7] = [
     ("trajectories", 1200, 600),
     ("spacetime", 1200, 600),
     ("velocity", 1200, 600),
     ("std", 1200, 600),
+    ("fuel-braking", 1200, 800),
     ("regions", 1000, 750),
     ("intervals", 1200, 1300),
 ];
@@ -444,6 +445,122 @@ fn small_faults_of_the_figures_and_files() {
     // The humans' lines stay grey: little of the plot is near black.
     let dark = png(&out.join("trajectories.png")).dark_share((100, 120, 1150, 520), 100);
     assert!(dark < 0.01, "{:.1} % of the plot near black", dark * 100.0);
+}
+
+#[test]
+fn fuel_braking_marks_every_braking_event_in_its_vehicles_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    let out = dir.path().join("fb");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--kind",
+        "fuel-braking",
+        "--scenario",
+        "experiment-a",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(out.join("fuel-braking.svg")).unwrap();
+    let legend = svg_texts(&svg)
+        .into_iter()
+        .map(|t| t.2)
+        .find(|t| t.starts_with("braking event"))
+        .expect("braking legend");
+    let n: usize = legend
+        .rsplit(", ")
+        .next()
+        .unwrap()
+        .trim_end_matches(" in all")
+        .parse()
+        .unwrap();
+    assert!(n > 20, "waves brake often: {legend}");
+    // One short vertical mark per event: the humans' red, the AV's blue.
+    let marks = |colour: &str| {
+        svg_polylines(&svg)
+            .into_iter()
+            .filter(|(c, p)| c == colour && p.len() == 2 && p[0].0 == p[1].0)
+            .count()
+    };
+    let (human, av) = (marks("#DC0000"), marks("#0040FF"));
+    // (the legend's swatch is one more red mark)
+    assert_eq!(
+        human + av,
+        n + 1,
+        "{human} human and {av} AV marks for {n} events"
+    );
+    assert!(human > 0);
+    // The mean fuel rate is drawn, and the AV's.
+    assert!(svg.contains(">mean fuel rate over vehicles</text>"));
+    assert!(svg_polylines(&svg)
+        .iter()
+        .any(|(c, p)| c == "#000000" && p.len() > 100));
+}
+
+#[test]
+fn regions_show_the_avs_own_path_while_follower_stopper_drives() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    // The samples the path is drawn from: the AV's rows under FollowerStopper with a gap.
+    let mut rd = csv::Reader::from_path(&traj).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+    let (role, ctrl, gap) = (col("role"), col("controller"), col("cam_leader_gap"));
+    let mut want = 0usize;
+    for r in rd.records() {
+        let r = r.unwrap();
+        if &r[role] == "av"
+            && &r[ctrl] == "follower-stopper"
+            && r[gap].parse::<f64>().is_ok_and(f64::is_finite)
+        {
+            want += 1;
+        }
+    }
+    assert!(want > 1000, "FollowerStopper drives from 126 s: {want}");
+    let out = dir.path().join("rg");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--kind",
+        "regions",
+        "--scenario",
+        "experiment-a",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(out.join("regions.svg")).unwrap();
+    assert!(
+        svg.contains(&format!("under FollowerStopper, {want} samples</text>")),
+        "{want} samples"
+    );
+    let path: Vec<(f64, f64)> = svg_polylines(&svg)
+        .into_iter()
+        .filter(|(c, _)| c == "#0040FF")
+        .flat_map(|(_, p)| p)
+        .collect();
+    assert!(path.len() > 500, "{} points of the AV's path", path.len());
+    // Without FollowerStopper (a recording without the controller column) there is no path.
+    let human = dir.path().join("h.csv");
+    ok(&[
+        "run",
+        "ring-human-22",
+        "--duration",
+        "30",
+        "--out",
+        human.to_str().unwrap(),
+    ]);
+    let out2 = dir.path().join("rh");
+    ok(&[
+        "plot",
+        human.to_str().unwrap(),
+        "--kind",
+        "regions",
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(out2.join("regions.svg")).unwrap();
+    assert!(!svg.contains("under FollowerStopper,"));
 }
 
 #[test]

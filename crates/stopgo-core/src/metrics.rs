@@ -55,9 +55,18 @@ pub fn wave_onset(times_s: &[f64], std_mps: &[f64], threshold_mps: f64) -> Optio
 /// and the nearest higher sample on each side (or the signal's end). NaN
 /// samples are skipped.
 pub fn count_peaks(signal: &[f64], height: f64, prominence: f64) -> usize {
-    let x: Vec<f64> = signal.iter().copied().filter(|v| v.is_finite()).collect();
+    peak_indices(signal, height, prominence).len()
+}
+
+/// Where the peaks [`count_peaks`] counts are: each one's index into `signal`
+/// (the first sample of a flat top), in order.
+pub fn peak_indices(signal: &[f64], height: f64, prominence: f64) -> Vec<usize> {
+    let at: Vec<usize> = (0..signal.len())
+        .filter(|&k| signal[k].is_finite())
+        .collect();
+    let x: Vec<f64> = at.iter().map(|&k| signal[k]).collect();
     let n = x.len();
-    let mut count = 0;
+    let mut peaks = Vec::new();
     let mut i = 1;
     while i + 1 < n {
         if x[i] > x[i - 1] {
@@ -88,7 +97,7 @@ pub fn count_peaks(signal: &[f64], height: f64, prominence: f64) -> usize {
                         right_min = right_min.min(x[k]);
                     }
                     if h - left_min.max(right_min) > prominence {
-                        count += 1;
+                        peaks.push(at[i]);
                     }
                 }
             }
@@ -97,7 +106,7 @@ pub fn count_peaks(signal: &[f64], height: f64, prominence: f64) -> usize {
             i += 1;
         }
     }
-    count
+    peaks
 }
 
 /// How mean fuel consumption is averaged.
@@ -576,6 +585,10 @@ mod tests {
         assert_eq!(count_peaks(&[0.0, 2.0, 1.5, 1.6, 0.0], 1.0, 1.0), 1);
         assert_eq!(count_peaks(&[0.0, 0.95, 0.0], 1.0, 0.5), 0);
         assert_eq!(count_peaks(&[], 1.0, 1.0), 0);
+        // Indices into the signal as given, NaN samples skipped but counted.
+        let y = [0.0, f64::NAN, 2.0, 0.0, 3.0, 3.0, 0.0];
+        assert_eq!(peak_indices(&y, 1.0, 1.0), vec![2, 4]);
+        assert_eq!(count_peaks(&y, 1.0, 1.0), 2);
     }
 
     #[test]

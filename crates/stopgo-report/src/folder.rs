@@ -88,13 +88,14 @@ pub fn write_report_folder(
 ) -> Result<Vec<PathBuf>> {
     create_folder(dir)?;
     let mut written: Vec<String> = Vec::new();
-    let input = FigureInput::for_run(
+    let mut input = FigureInput::for_run(
         &r.title,
         r.panel,
         r.analysis,
         r.scenario,
         r.wave_threshold_mps,
     );
+    input.av_path = figures::av_regions_path(r.trajectory, r.panel);
     let kinds: Vec<FigureKind> = FigureKind::ALL
         .into_iter()
         .filter(|k| k.applies(&input))

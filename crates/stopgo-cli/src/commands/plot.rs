@@ -167,7 +167,7 @@ pub fn run(a: Args) -> Result<()> {
                     t.display()
                 );
             }
-            Some(read?.1)
+            Some(read?)
         }
         None if kinds.iter().any(FigureKind::needs_trajectory) => bail!(
             "plot: --kind {} needs a trajectory file (only --kind regions draws without one)",
@@ -182,13 +182,17 @@ pub fn run(a: Args) -> Result<()> {
         .or_else(|| a.traj.as_deref().map(file_title))
         .unwrap_or_else(|| "FollowerStopper".into());
     let mut input = match &prepared {
-        Some(p) => FigureInput::for_run(
-            &title,
-            &p.panel,
-            &p.analysis,
-            sc.as_ref(),
-            a.data.wave_threshold_mps,
-        ),
+        Some((tr, p)) => {
+            let mut input = FigureInput::for_run(
+                &title,
+                &p.panel,
+                &p.analysis,
+                sc.as_ref(),
+                a.data.wave_threshold_mps,
+            );
+            input.av_path = figures::av_regions_path(tr, &p.panel);
+            input
+        }
         None => FigureInput::regions_only(fs, u),
     };
     input.follower_stopper = fs;

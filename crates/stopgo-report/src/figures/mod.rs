@@ -16,9 +16,11 @@ use stopgo_core::panel::Panel;
 use stopgo_core::paper::PaperRow;
 use stopgo_core::trajectory::Role;
 
+mod fuel_braking;
 mod intervals;
 mod pi;
 mod regions;
+pub use regions::av_regions_path;
 mod spacetime;
 mod std_dev;
 pub mod sweep;
@@ -42,17 +44,20 @@ pub enum FigureKind {
     Pi,
     /// Space-time diagram coloured by speed, the control intervals marked.
     Spacetime,
+    /// Fuel rate and braking events over time.
+    FuelBraking,
 }
 
 impl FigureKind {
     /// All figures, in the paper's order (each controller's own figure first).
-    pub const ALL: [FigureKind; 7] = [
+    pub const ALL: [FigureKind; 8] = [
         FigureKind::Regions,
         FigureKind::Pi,
         FigureKind::Trajectories,
         FigureKind::Spacetime,
         FigureKind::Velocity,
         FigureKind::Std,
+        FigureKind::FuelBraking,
         FigureKind::Intervals,
     ];
 
@@ -66,6 +71,7 @@ impl FigureKind {
             FigureKind::Intervals => "intervals",
             FigureKind::Pi => "pi",
             FigureKind::Spacetime => "spacetime",
+            FigureKind::FuelBraking => "fuel-braking",
         }
     }
 
@@ -84,6 +90,7 @@ impl FigureKind {
             FigureKind::Intervals => "Metrics per interval, simulated beside the paper's where it has them, each labelled with both spans (Tables 2-4).",
             FigureKind::Pi => "PI with saturation's target velocity against the gap, between g_l and g_u (section 3.2, equation 3).",
             FigureKind::Spacetime => "Space-time diagram coloured by speed; the control intervals marked.",
+            FigureKind::FuelBraking => "Mean fuel rate over vehicles and the AV's; every braking event (deceleration peak above tau) in its vehicle's row.",
         }
     }
 
@@ -92,6 +99,7 @@ impl FigureKind {
         match self {
             FigureKind::Regions => (1000, 750),
             FigureKind::Intervals => (1200, 1300),
+            FigureKind::FuelBraking => (1200, 800),
             _ => (1200, 600),
         }
     }
@@ -166,7 +174,7 @@ impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
     /// each figure's name, in the order of [`FigureKind`]'s variants, then
     /// `all`, then `sweep`.
-    pub const NAMES: [&'static str; 9] = [
+    pub const NAMES: [&'static str; 10] = [
         "trajectories",
         "velocity",
         "std",
@@ -174,6 +182,7 @@ impl FigureSelection {
         "intervals",
         "pi",
         "spacetime",
+        "fuel-braking",
         "all",
         "sweep",
     ];
@@ -244,6 +253,8 @@ pub struct FigureInput<'a> {
     pub regions_u_mps: f64,
     /// The controller the AV runs, which picks the controller's own figure.
     pub av_controller: AvController,
+    /// The AV's actual (Δv, Δx) under FollowerStopper, drawn over the regions ([`av_regions_path`]).
+    pub av_path: Vec<Vec<(f64, f64)>>,
 }
 
 impl<'a> FigureInput<'a> {
@@ -259,6 +270,7 @@ impl<'a> FigureInput<'a> {
             follower_stopper: params,
             regions_u_mps: u_mps,
             av_controller: AvController::FollowerStopper,
+            av_path: vec![],
         }
     }
 
@@ -360,6 +372,7 @@ impl Drawing for RunFigure<'_, '_> {
             FigureKind::Intervals => intervals::draw(root, input),
             FigureKind::Pi => pi::draw(root, input),
             FigureKind::Spacetime => spacetime::draw(root, input),
+            FigureKind::FuelBraking => fuel_braking::draw(root, input),
         }
     }
 }
@@ -870,6 +883,7 @@ impl<'a> FigureInput<'a> {
             av_controller: scenario
                 .map(AvController::of_scenario)
                 .unwrap_or(AvController::Unknown),
+            av_path: vec![],
         }
     }
 }

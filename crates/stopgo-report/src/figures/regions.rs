@@ -4,11 +4,13 @@
 //! lead velocity is U + dv) and the boundaries are
 //! [`FollowerStopperParams::boundaries`] (equation 1).
 
-use super::{anchored, text, DrawResult, FigureInput};
+use super::{anchored, text, DrawResult, FigureInput, AV_COLOR};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 use stopgo_core::controllers::FollowerStopperParams;
+use stopgo_core::panel::Panel;
+use stopgo_core::trajectory::{Role, Trajectory};
 
 /// Velocity-difference range drawn, m/s.
 const DV_RANGE_MPS: (f64, f64) = (-7.0, 3.0);
@@ -45,6 +47,62 @@ pub(crate) fn go_color(frac: f64) -> RGBColor {
     let u = (f - f0) / (f1 - f0);
     let mix = |a: f64, b: f64| (a + (b - a) * u).round() as u8;
     RGBColor(mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
+}
+
+/// The AV's actual (Δv, Δx) while FollowerStopper (or a trained human
+/// running it) drives it: Δv = v_lead − v_AV from the panel's velocities, Δx
+/// the trajectory's leader gap; one run of points per stretch of control
+/// (samples without a gap or a leader's velocity break a run).
+pub fn av_regions_path(tr: &Trajectory, p: &Panel) -> Vec<Vec<(f64, f64)>> {
+    let names: Vec<bool> = tr
+        .controller_names
+        .iter()
+        .map(|n| n == "follower-stopper" || n == "trained-human")
+        .collect();
+    let index_of = |id: u32| p.ids.iter().position(|x| *x == id);
+    let time_index = |t: f64| {
+        let j = p.times_s.partition_point(|x| *x < t - 1e-6);
+        (j < p.times_s.len() && (p.times_s[j] - t).abs() <= 1e-6).then_some(j)
+    };
+    let mut rows: Vec<usize> = (0..tr.len()).filter(|&k| tr.role[k] == Role::Av).collect();
+    rows.sort_by(|a, b| {
+        (tr.veh_id[*a], tr.timestamp_s[*a])
+            .partial_cmp(&(tr.veh_id[*b], tr.timestamp_s[*b]))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut last_id = None;
+    for k in rows {
+        let on = names
+            .get(tr.controller[k] as usize)
+            .copied()
+            .unwrap_or(false);
+        let point = on
+            .then(|| {
+                let j = time_index(tr.timestamp_s[k])?;
+                let lead = index_of(tr.leader_id[k]?)?;
+                let dv = p.velocity_mps[lead][j] - tr.velocity_mps[k];
+                let dx = tr.leader_gap_m[k];
+                (dv.is_finite() && dx.is_finite()).then_some((dv, dx))
+            })
+            .flatten();
+        if last_id != Some(tr.veh_id[k]) || point.is_none() {
+            if cur.len() > 1 {
+                out.push(std::mem::take(&mut cur));
+            } else {
+                cur.clear();
+            }
+        }
+        last_id = Some(tr.veh_id[k]);
+        if let Some(q) = point {
+            cur.push(q);
+        }
+    }
+    if cur.len() > 1 {
+        out.push(cur);
+    }
+    out
 }
 
 /// Gap range drawn for `params`, m.
@@ -128,6 +186,35 @@ pub(super) fn draw<DB: DrawingBackend>(
             format!("Δx{}", k + 1),
             (x_lab, fs.boundaries(x_lab)[k] + 0.035 * y1),
             text(16.0),
+        )))?;
+    }
+    // The AV's own path through the regions while FollowerStopper drives.
+    let n_path: usize = input.av_path.iter().map(Vec::len).sum();
+    if n_path > 0 {
+        let step = super::stride(n_path, 6000);
+        for run in &input.av_path {
+            let pts: Vec<(f64, f64)> = run.iter().step_by(step).copied().collect();
+            for seg in super::segments(
+                &pts.iter().map(|q| q.0).collect::<Vec<_>>(),
+                &pts.iter()
+                    .map(|q| {
+                        if q.0 >= x0 && q.0 <= x1 && q.1 <= y1 {
+                            q.1
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                    .collect::<Vec<_>>(),
+                1,
+                |_, _| false,
+            ) {
+                chart.draw_series(LineSeries::new(seg, AV_COLOR.mix(0.7).stroke_width(1)))?;
+            }
+        }
+        chart.draw_series(std::iter::once(Text::new(
+            format!("blue: the AV's actual (Δv, Δx) under FollowerStopper, {n_path} samples"),
+            (x0 + 0.45 * (x1 - x0), y1 * (0.93 - 0.045 * 6.0)),
+            text(15.0).color(&AV_COLOR),
         )))?;
     }
     let xa = x0 + 0.25 * (x1 - x0);
