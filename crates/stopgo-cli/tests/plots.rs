@@ -1141,6 +1141,81 @@ fn plot_sweep_errors_name_the_file_the_option_and_the_choices() {
 }
 
 #[test]
+fn study_figures_put_the_papers_values_beside_the_means() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("figs");
+    let printed = ok(&[
+        "study",
+        "experiment-a",
+        "--seeds",
+        "2",
+        "--duration",
+        "300",
+        "--threads",
+        "2",
+        "--format",
+        "json",
+        "--plots",
+        out.to_str().unwrap(),
+    ]);
+    let json: serde_json::Value = serde_json::from_str(&printed).unwrap();
+    let labels: Vec<String> = json["intervals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["label"].as_str().unwrap().to_string())
+        .collect();
+    // The paper's Table 2 values of these intervals, from the reference table.
+    let table = stopgo_core::paper::table("A");
+    let paper: Vec<f64> = labels
+        .iter()
+        .filter_map(|l| table.iter().find(|r| &r.interval == l))
+        .map(|r| r.velocity_std_mps.unwrap())
+        .collect();
+    assert_eq!(
+        paper.len(),
+        labels.len(),
+        "every interval up to 300 s is in Table 2"
+    );
+    let svg = std::fs::read_to_string(out.join("study-velocity_std_mps.svg")).unwrap();
+    assert!(svg.contains(">paper (Table 2)</text>"));
+    // One grey diamond per interval (and one in the legend), its centre on the paper's value.
+    let centres: Vec<(f64, f64)> = svg
+        .split("<polygon ")
+        .skip(1)
+        .filter(|p| p.contains("fill=\"#A5A5A5\""))
+        .map(|p| {
+            let pts: Vec<(f64, f64)> = p
+                .split("points=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap()
+                .split_whitespace()
+                .map(|q| {
+                    let (x, y) = q.split_once(',').unwrap();
+                    (x.parse().unwrap(), y.parse().unwrap())
+                })
+                .collect();
+            (pts[0].0, (pts[0].1 + pts[2].1) / 2.0)
+        })
+        .collect();
+    assert_eq!(centres.len(), paper.len() + 1, "{centres:?}");
+    let data = &centres[..paper.len()];
+    // y is linear in the value: the line through the first two predicts the rest.
+    let b = (data[1].1 - data[0].1) / (paper[1] - paper[0]);
+    let a = data[0].1 - b * paper[0];
+    assert!(b < 0.0, "larger values higher up");
+    for (c, v) in data.iter().zip(&paper) {
+        assert!((a + b * v - c.1).abs() < 1.5, "diamond at {} for {v}", c.1);
+    }
+    // mean velocity is not in the paper's tables: no diamonds there.
+    let mv = std::fs::read_to_string(out.join("study-mean_velocity_mps.svg")).unwrap();
+    assert!(!mv.contains("paper (Table"));
+}
+
+#[test]
 fn study_plots_one_figure_per_metric_over_the_intervals() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("figs");

@@ -264,7 +264,8 @@ figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{
     s
 }
 
-fn paper_table_number(exp: &str) -> &'static str {
+/// The number of the paper's table of an experiment (A: 2, B: 3, C: 4).
+pub(crate) fn paper_table_number(exp: &str) -> &'static str {
     match exp.to_ascii_uppercase().as_str() {
         "A" => "2",
         "B" => "3",

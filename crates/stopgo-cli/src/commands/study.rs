@@ -69,7 +69,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     let r = result?;
     if let Some(dir) = &a.plots {
-        write_study_figures(&sc.name, &r, dir).map_err(|e| anyhow!("--plots: {e}"))?;
+        write_study_figures(&sc.name, &r, sc.paper_experiment.as_deref(), dir)
+            .map_err(|e| anyhow!("--plots: {e}"))?;
         eprintln!(
             "figures: {} (study-METRIC.png and .svg of {})",
             dir.display(),

@@ -26,6 +26,11 @@ pub struct SweepFigure {
     pub stem: String,
     /// The means and sds drawn.
     pub stats: SeedStats,
+    /// The paper's value at each category (a study's intervals; NaN where
+    /// the paper has none; empty for none at all), drawn beside the means.
+    pub paper: Vec<f64>,
+    /// The legend label of the paper's values, e.g. "paper (Table 2)".
+    pub paper_label: String,
 }
 
 /// Size of a figure over a numeric axis, px (width, height).
@@ -46,6 +51,8 @@ impl SweepFigure {
             title: title.to_string(),
             stem: sweep_stem(&stats.y, x, interval),
             stats,
+            paper: vec![],
+            paper_label: String::new(),
         }
     }
 
@@ -55,7 +62,16 @@ impl SweepFigure {
             title: title.to_string(),
             stem: study_stem(&stats.y),
             stats,
+            paper: vec![],
+            paper_label: String::new(),
         }
+    }
+
+    /// The figure with the paper's value at each category beside the means.
+    pub fn with_paper(mut self, values: Vec<f64>, label: &str) -> SweepFigure {
+        self.paper = values;
+        self.paper_label = label.to_string();
+        self
     }
 
     /// Size in pixels (width, height).
@@ -87,14 +103,54 @@ impl SweepFigure {
     }
 }
 
+/// The paper's value of `metric` (one of [`STUDY_METRICS`]) at each of a
+/// study's intervals, matched by label as the tables match them (NaN where
+/// the paper has no such interval or metric); empty without a paper experiment.
+pub fn study_paper_values(
+    r: &StudyResult,
+    metric: &str,
+    paper_experiment: Option<&str>,
+) -> Vec<f64> {
+    let Some(exp) = paper_experiment else {
+        return vec![];
+    };
+    let rows = stopgo_core::paper::table(exp);
+    let k = match metric {
+        "velocity_std_mps" => 0,
+        "fuel_l_per_100km" => 1,
+        "braking_events_per_veh_km" => 2,
+        "throughput_veh_per_h" => 3,
+        _ => return vec![f64::NAN; r.intervals.len()],
+    };
+    let a = crate::tables::study_analysis(&r.intervals);
+    crate::tables::paper_matches(&a, &rows)
+        .into_iter()
+        .map(|m| m.map_or(f64::NAN, |row| crate::tables::paper_values(row)[k]))
+        .collect()
+}
+
 /// Writes the figure of each of [`STUDY_METRICS`] of a study into `dir`
-/// (created if missing), as `study-METRIC.png` and `.svg`; returns the paths.
-pub fn write_study_figures(title: &str, r: &StudyResult, dir: &Path) -> Result<Vec<PathBuf>> {
+/// (created if missing), as `study-METRIC.png` and `.svg`, with the paper's
+/// values beside the means for a paper experiment; returns the paths.
+pub fn write_study_figures(
+    title: &str,
+    r: &StudyResult,
+    paper_experiment: Option<&str>,
+    dir: &Path,
+) -> Result<Vec<PathBuf>> {
     crate::folder::create_folder(dir)?;
     let mut written = Vec::new();
     for metric in STUDY_METRICS {
         if let Some(stats) = study_stats(r, metric) {
-            written.extend(SweepFigure::of_study(title, stats).write(dir)?);
+            let mut fig = SweepFigure::of_study(title, stats);
+            let paper = study_paper_values(r, metric, paper_experiment);
+            if paper.iter().any(|x| x.is_finite()) {
+                let table = paper_experiment
+                    .map(crate::folder::paper_table_number)
+                    .unwrap_or_default();
+                fig = fig.with_paper(paper, &format!("paper (Table {table})"));
+            }
+            written.extend(fig.write(dir)?);
         }
     }
     Ok(written)
@@ -368,12 +424,35 @@ impl Drawing for SweepFigure {
             50
         };
         let labelled: Vec<&SeedSeries> = s.series.iter().filter(|x| x.label.is_some()).collect();
+        let has_paper = self.paper.iter().any(|x| x.is_finite());
+        // The paper's values count for the range like means without an sd.
+        let mut ranged = s.series.clone();
+        if has_paper {
+            ranged.push(SeedSeries {
+                label: None,
+                points: self
+                    .paper
+                    .iter()
+                    .enumerate()
+                    .map(|(k, v)| crate::seed_stats::SeedPoint {
+                        x: k as f64,
+                        seeds: 1,
+                        stat: stopgo_core::study::MeanSd {
+                            mean: *v,
+                            sd: f64::NAN,
+                        },
+                    })
+                    .collect(),
+            });
+        }
+        let legend_rows =
+            labelled.len() + usize::from(has_paper) + usize::from(has_paper && labelled.is_empty());
         let plot_px = h as f64 - 110.0 - x_label_area_px as f64;
         let (x0, x1) = match categories {
             Some(c) => (-0.5, c.len().max(1) as f64 - 0.5),
             None => x_range(&s.series),
         };
-        let (y0, y1) = y_range(&s.series, plot_px, labelled.len());
+        let (y0, y1) = y_range(&ranged, plot_px, legend_rows);
         let (dx, dy) = (decimals(x1 - x0), decimals(y1 - y0));
         let x_fmt = move |x: &f64| format!("{x:.dx$}");
         let y_fmt = move |y: &f64| format!("{y:.dy$}");
@@ -405,7 +484,40 @@ impl Drawing for SweepFigure {
         for (k, series) in s.series.iter().enumerate() {
             draw_means(&mut chart, series, color(k))?;
         }
-        if !labelled.is_empty() {
+        if has_paper {
+            // The paper's values: black-edged grey diamonds beside each mean.
+            let d = PAPER_OFFSET;
+            if labelled.is_empty() {
+                // Name the simulated markers too, so the legend reads both.
+                chart
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), u32>>())?
+                    .label("simulated: mean ± 1 sd over seeds")
+                    .legend(move |(x, y)| {
+                        EmptyElement::at((x, y))
+                            + PathElement::new(vec![(12, -7), (12, 7)], color(0).stroke_width(2))
+                            + Circle::new((12, 0), MARKER_PX - 1, color(0).filled())
+                    });
+            }
+            chart
+                .draw_series(
+                    self.paper
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, v)| v.is_finite())
+                        .map(|(k, v)| {
+                            EmptyElement::at((k as f64 + d, *v))
+                                + Polygon::new(diamond(), PAPER_GREY.filled())
+                                + PathElement::new(diamond(), BLACK.stroke_width(1))
+                        }),
+                )?
+                .label(self.paper_label.clone())
+                .legend(|(x, y)| {
+                    EmptyElement::at((x + 12, y))
+                        + Polygon::new(diamond(), PAPER_GREY.filled())
+                        + PathElement::new(diamond(), BLACK.stroke_width(1))
+                });
+        }
+        if !labelled.is_empty() || has_paper {
             draw_legend(&mut chart, 15.0)?;
         }
         let base = area.get_base_pixel();
@@ -421,6 +533,17 @@ impl Drawing for SweepFigure {
         }
         Ok(())
     }
+}
+
+/// How far right of its category the paper's marker sits (category widths).
+const PAPER_OFFSET: f64 = 0.18;
+/// Grey of the paper's markers (the intervals figure's paper bars).
+const PAPER_GREY: RGBColor = super::HUMAN_GREY;
+
+/// The corners of the paper's diamond marker, px from its centre (closed).
+fn diamond() -> Vec<(i32, i32)> {
+    let r = MARKER_PX as i32 + 2;
+    vec![(0, -r), (r, 0), (0, r), (-r, 0), (0, -r)]
 }
 
 /// One series' spread: a band over neighbours with an sd, else (and always
