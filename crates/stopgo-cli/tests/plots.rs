@@ -151,12 +151,13 @@ fn text_y(svg: &str, label: &str) -> f64 {
         .1
 }
 
-const SIZES: [(&str, u32, u32); 7] = [
+const SIZES: [(&str, u32, u32); 8] = [
     ("trajectories", 1200, 600),
     ("spacetime", 1200, 600),
     ("velocity", 1200, 600),
     ("std", 1200, 600),
     ("fuel-braking", 1200, 800),
+    ("av-control", 1200, 750),
     ("regions", 1000, 750),
     ("intervals", 1200, 1300),
 ];
@@ -251,7 +252,7 @@ fn a_run_without_an_av_has_no_red_in_its_trajectories() {
         "ring-human-22",
     ]);
     assert!(all.join("std.png").exists());
-    for own in ["regions", "pi"] {
+    for own in ["regions", "pi", "av-control"] {
         assert!(
             !all.join(format!("{own}.png")).exists(),
             "{own} drawn for an all-human run"
@@ -564,6 +565,76 @@ fn regions_show_the_avs_own_path_while_follower_stopper_drives() {
 }
 
 #[test]
+fn av_control_draws_the_trajectorys_command_and_set_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    // The file's v_cmd and u: the AV's under FollowerStopper (U = 6.5 m/s from 126 s), empty for humans.
+    let mut rd = csv::Reader::from_path(&traj).unwrap();
+    let h = rd.headers().unwrap().clone();
+    let col = |n: &str| {
+        h.iter()
+            .position(|c| c == n)
+            .unwrap_or_else(|| panic!("no column {n}"))
+    };
+    let (role, ctrl, t, vcmd, u) = (
+        col("role"),
+        col("controller"),
+        col("timestamp"),
+        col("v_cmd"),
+        col("u"),
+    );
+    let mut commanded = 0;
+    for r in rd.records() {
+        let r = r.unwrap();
+        if &r[role] == "human" || &r[ctrl] == "human" {
+            assert!(r[vcmd].is_empty() && r[u].is_empty(), "{r:?}");
+        } else {
+            let time: f64 = r[t].parse().unwrap();
+            assert!(time >= 126.0 - 1e-6, "{r:?}");
+            assert!(r[vcmd].parse::<f64>().unwrap() >= 0.0);
+            assert!((r[u].parse::<f64>().unwrap() - 6.5).abs() < 1e-9, "{r:?}");
+            commanded += 1;
+        }
+    }
+    assert!(commanded > 1000);
+    let out = dir.path().join("av");
+    ok(&[
+        "plot",
+        traj.to_str().unwrap(),
+        "--kind",
+        "av-control",
+        "--scenario",
+        "experiment-a",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(out.join("av-control.svg")).unwrap();
+    let lines = svg_polylines(&svg);
+    // Interval starts: 43.9 s (onset) and 126 s, in each panel.
+    let mut marks: Vec<f64> = lines
+        .iter()
+        .filter(|(c, p)| c == "#8232AA" && p.len() == 2 && p[0].0 == p[1].0)
+        .map(|(_, p)| p[0].0)
+        .collect();
+    marks.sort_by(f64::total_cmp);
+    marks.dedup();
+    assert_eq!(marks.len(), 2, "{marks:?}");
+    // The command (orange) starts where FollowerStopper does: at the 126 s mark.
+    let cmd: Vec<(f64, f64)> = lines
+        .iter()
+        .filter(|(c, p)| c == "#E68200" && p.len() > 2)
+        .flat_map(|(_, p)| p.clone())
+        .collect();
+    assert!(cmd.len() > 100, "{} points of v_cmd", cmd.len());
+    let first = cmd.iter().map(|p| p.0).fold(f64::MAX, f64::min);
+    assert!(
+        (first - marks[1]).abs() < 2.0,
+        "v_cmd from x {first}, control from {}",
+        marks[1]
+    );
+}
+
+#[test]
 fn scale_draws_larger_pngs() {
     let dir = tempfile::tempdir().unwrap();
     let traj = experiment_a_run(dir.path());
@@ -804,9 +875,9 @@ fn recorded_style(dir: &Path) -> PathBuf {
         "--out",
         sim.to_str().unwrap(),
     ]);
-    // The data set's own columns come first in stopgo's files; the last four are stopgo's.
+    // The data set's own columns come first in stopgo's files; the last six are stopgo's.
     let cols = &stopgo_core::trajectory::COLUMNS;
-    let keep = &cols[..cols.len() - 4];
+    let keep = &cols[..cols.len() - 6];
     assert_eq!(keep.last(), Some(&"obd_fuel_rate"));
     let mut rd = csv::Reader::from_path(&sim).unwrap();
     let h = rd.headers().unwrap().clone();
@@ -839,9 +910,9 @@ fn recorded_files_without_stopgo_columns_plot_and_view() {
         "260",
     ]);
     for (name, w, h) in SIZES {
-        if name == "regions" {
+        if name == "regions" || name == "av-control" {
             // No AV in the file: no controller, so no controller's figure.
-            assert!(!figs.join("regions.png").exists());
+            assert!(!figs.join(format!("{name}.png")).exists(), "{name}");
             continue;
         }
         let img = png(&figs.join(format!("{name}.png")));

@@ -205,6 +205,8 @@ struct Law {
     control_dt_s: f64,
     next_control_tick: u64,
     v_cmd_mps: f64,
+    /// The set point U given to the law at its last control tick, m/s.
+    u_mps: Option<f64>,
     /// Emergency braking is on (time to collision under `av.aeb_ttc_s`), as of the last control tick.
     emergency: bool,
     /// Own speeds at past control ticks (for laws that average).
@@ -282,6 +284,9 @@ struct Output {
     gap: Vec<f64>,
     v_lead: Vec<f64>,
     fuel_rate: Vec<f64>,
+    /// Commanded velocity and set point per vehicle (NaN without an AV controller).
+    v_cmd: Vec<f64>,
+    u: Vec<f64>,
 }
 
 impl Output {
@@ -400,6 +405,7 @@ impl Sim {
                     control_dt_s: control_dt,
                     next_control_tick: 0,
                     v_cmd_mps: 0.0,
+                    u_mps: None,
                     emergency: false,
                     history: VecDeque::with_capacity(cap + 1),
                     history_cap: cap,
@@ -493,6 +499,8 @@ impl Sim {
                 gap: vec![0.0; n],
                 v_lead: vec![0.0; n],
                 fuel_rate: vec![f64::NAN; n],
+                v_cmd: vec![f64::NAN; n],
+                u: vec![f64::NAN; n],
             },
             timings: StageTimings::default(),
             timings_enabled: false,
@@ -802,6 +810,17 @@ impl Sim {
                     out.fuel_rate[i] = m.rate_l_per_h(out.v[i], out.a[i]);
                 }
             }
+            for i in 0..st.len() {
+                let law = self
+                    .avs
+                    .slot_of
+                    .get(i)
+                    .and_then(|&k| self.avs.slots.get(k))
+                    .map(|s| &s.law)
+                    .filter(|l| l.controller.is_some());
+                out.v_cmd[i] = law.map_or(f64::NAN, |l| l.v_cmd_mps);
+                out.u[i] = law.and_then(|l| l.u_mps).unwrap_or(f64::NAN);
+            }
             let frame = Frame {
                 t_s: tick_t,
                 index: out.next_tick,
@@ -817,6 +836,8 @@ impl Sim {
                 fuel_l_per_h: &out.fuel_rate,
                 controller: &out.controller,
                 controller_names: &out.controller_names,
+                v_cmd_mps: &out.v_cmd,
+                u_mps: &out.u,
             };
             for o in observers.iter_mut() {
                 o.observe(&frame)?;
@@ -1012,6 +1033,7 @@ fn stage_av(
                 USource::Fixed => sp.u_mps,
                 USource::Observer => sp.last_lap_mean_mps.or(sp.u_mps).or(Some(mean_speed)),
             };
+            law.u_mps = u;
             let (g, dv) = slot.sensor.estimate(gap, vl - v);
             let input = AvInput {
                 t_s: t,

@@ -95,6 +95,10 @@ pub struct Frame<'a> {
     pub controller: &'a [u16],
     /// Names of the controllers indexed by `controller` ("human" is 0).
     pub controller_names: &'a [&'static str],
+    /// Each vehicle's AV controller's commanded velocity at its last control tick, m/s (NaN without one).
+    pub v_cmd_mps: &'a [f64],
+    /// Each vehicle's AV controller's set point U at its last control tick, m/s (NaN without one).
+    pub u_mps: &'a [f64],
 }
 
 impl Frame<'_> {
@@ -137,6 +141,8 @@ impl Frame<'_> {
             role: self.roles[i],
             controller: self.controller[i],
             position_m: self.position_m(i),
+            v_cmd_mps: self.v_cmd_mps[i],
+            u_mps: self.u_mps[i],
         }
     }
 }

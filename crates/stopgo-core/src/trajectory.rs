@@ -29,7 +29,7 @@ impl Role {
 }
 
 /// Column names, in file order (data set names, then stopgo's own).
-pub const COLUMNS: [&str; 16] = [
+pub const COLUMNS: [&str; 18] = [
     "exp_id",
     "veh_id",
     "length",
@@ -46,10 +46,13 @@ pub const COLUMNS: [&str; 16] = [
     "controller",
     "ring_position",
     "ring_length",
+    "v_cmd",
+    "u",
 ];
 
 /// A trajectory table, column by column. Missing values are NaN / None.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// Two tables are equal when every column holds the same bits (NaN equals NaN).
+#[derive(Debug, Clone, Default)]
 pub struct Trajectory {
     /// Experiment (run) identifier, one per table.
     pub exp_id: String,
@@ -86,6 +89,37 @@ pub struct Trajectory {
     pub controller_names: Vec<String>,
     /// Position on the road in m, in [0, L) on a ring (NaN where unknown).
     pub position_m: Vec<f64>,
+    /// The AV controller's commanded velocity in m/s (`v_cmd`; NaN for humans and manual driving).
+    pub v_cmd_mps: Vec<f64>,
+    /// The AV controller's set point U in m/s (`u`; NaN for humans, manual driving, or a law without one).
+    pub u_mps: Vec<f64>,
+}
+
+impl PartialEq for Trajectory {
+    fn eq(&self, o: &Self) -> bool {
+        let same = |a: &[f64], b: &[f64]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+        };
+        self.exp_id == o.exp_id
+            && self.ring_length_m.map(f64::to_bits) == o.ring_length_m.map(f64::to_bits)
+            && self.veh_id == o.veh_id
+            && same(&self.length_m, &o.length_m)
+            && same(&self.timestamp_s, &o.timestamp_s)
+            && same(&self.distance_m, &o.distance_m)
+            && same(&self.velocity_mps, &o.velocity_mps)
+            && same(&self.acceleration_mps2, &o.acceleration_mps2)
+            && self.leader_id == o.leader_id
+            && same(&self.leader_gap_m, &o.leader_gap_m)
+            && self.follower_id == o.follower_id
+            && same(&self.follower_gap_m, &o.follower_gap_m)
+            && same(&self.fuel_rate_l_per_h, &o.fuel_rate_l_per_h)
+            && self.role == o.role
+            && self.controller == o.controller
+            && self.controller_names == o.controller_names
+            && same(&self.position_m, &o.position_m)
+            && same(&self.v_cmd_mps, &o.v_cmd_mps)
+            && same(&self.u_mps, &o.u_mps)
+    }
 }
 
 impl Trajectory {
@@ -125,6 +159,8 @@ impl Trajectory {
         self.role.reserve(rows);
         self.controller.reserve(rows);
         self.position_m.reserve(rows);
+        self.v_cmd_mps.reserve(rows);
+        self.u_mps.reserve(rows);
     }
 
     /// The index of a controller name, added if new.
@@ -152,6 +188,8 @@ impl Trajectory {
         self.role.push(r.role);
         self.controller.push(r.controller);
         self.position_m.push(r.position_m);
+        self.v_cmd_mps.push(r.v_cmd_mps);
+        self.u_mps.push(r.u_mps);
     }
 
     /// The row at `k`.
@@ -171,6 +209,8 @@ impl Trajectory {
             role: self.role[k],
             controller: self.controller[k],
             position_m: self.position_m[k],
+            v_cmd_mps: self.v_cmd_mps[k],
+            u_mps: self.u_mps[k],
         }
     }
 
@@ -218,4 +258,8 @@ pub struct Row {
     pub controller: u16,
     /// Position on the road in m.
     pub position_m: f64,
+    /// Commanded velocity of the AV's controller in m/s (NaN without one).
+    pub v_cmd_mps: f64,
+    /// Set point U of the AV's controller in m/s (NaN without one).
+    pub u_mps: f64,
 }

@@ -83,6 +83,14 @@ impl<W: Write> CsvRows<W> {
         self.w.write_field(controller)?;
         self.field(|s| num(s, r.position_m))?;
         self.w.write_field(self.ring.as_bytes())?;
+        // The controller's command and set point: empty where there is none (humans).
+        for x in [r.v_cmd_mps, r.u_mps] {
+            self.field(|s| {
+                if !x.is_nan() {
+                    num(s, x)
+                }
+            })?;
+        }
         self.w.write_record(None::<&[u8]>)?;
         Ok(())
     }
@@ -177,6 +185,8 @@ pub fn read(path: &Path) -> Result<Trajectory> {
             role: role_or_human(get("role")),
             controller,
             position_m: number("ring_position")?,
+            v_cmd_mps: number("v_cmd")?,
+            u_mps: number("u")?,
         });
     }
     Ok(tr)

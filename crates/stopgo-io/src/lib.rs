@@ -242,6 +242,8 @@ mod tests {
                     role: if id == 3 { Role::Av } else { Role::Human },
                     controller: if id == 3 { av } else { 0 },
                     position_m: 12.5,
+                    v_cmd_mps: if id == 3 { 6.25 } else { f64::NAN },
+                    u_mps: if id == 3 { 7.0 } else { f64::NAN },
                 });
             }
         }

@@ -70,6 +70,8 @@ pub(crate) fn to_batch(tr: &Trajectory) -> std::result::Result<RecordBatch, Stri
             tr.ring_length_m,
             n,
         ))),
+        f64s(&tr.v_cmd_mps),
+        f64s(&tr.u_mps),
     ];
     RecordBatch::try_new(schema(), cols).map_err(|e| e.to_string())
 }
@@ -245,6 +247,7 @@ pub fn read(path: &Path) -> Result<Trajectory> {
             num("ring_position")?,
             num("ring_length")?,
         );
+        let (vcmd, u) = (num("v_cmd")?, num("u")?);
         let (exp, role, ctrl) = (text("exp_id"), text("role"), text("controller"));
         let to_id = |x: f64| (x.is_finite() && x >= 0.0).then_some(x as u32);
         for k in 0..n {
@@ -275,6 +278,8 @@ pub fn read(path: &Path) -> Result<Trajectory> {
                 role: role_or_human(&role[k]),
                 controller,
                 position_m: pos[k],
+                v_cmd_mps: vcmd[k],
+                u_mps: u[k],
             });
         }
     }

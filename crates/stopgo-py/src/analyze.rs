@@ -105,6 +105,8 @@ fn from_arrays(d: &Bound<'_, PyDict>) -> PyResult<Trajectory> {
                 role,
                 controller: c,
                 position_m: ring.map(|l| dist[[f, i]].rem_euclid(l)).unwrap_or(f64::NAN),
+                v_cmd_mps: f64::NAN,
+                u_mps: f64::NAN,
             });
         }
     }

@@ -96,6 +96,7 @@ pub fn write_report_folder(
         r.wave_threshold_mps,
     );
     input.av_path = figures::av_regions_path(r.trajectory, r.panel);
+    input.av_series = figures::av_series(r.trajectory);
     let kinds: Vec<FigureKind> = FigureKind::ALL
         .into_iter()
         .filter(|k| k.applies(&input))

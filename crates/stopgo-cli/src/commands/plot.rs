@@ -191,6 +191,7 @@ pub fn run(a: Args) -> Result<()> {
                 a.data.wave_threshold_mps,
             );
             input.av_path = figures::av_regions_path(tr, &p.panel);
+            input.av_series = figures::av_series(tr);
             input
         }
         None => FigureInput::regions_only(fs, u),

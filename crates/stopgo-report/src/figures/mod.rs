@@ -16,8 +16,10 @@ use stopgo_core::panel::Panel;
 use stopgo_core::paper::PaperRow;
 use stopgo_core::trajectory::Role;
 
+mod av_control;
 mod fuel_braking;
 mod intervals;
+pub use av_control::{av_series, AvSeries};
 mod pi;
 mod regions;
 pub use regions::av_regions_path;
@@ -46,13 +48,16 @@ pub enum FigureKind {
     Spacetime,
     /// Fuel rate and braking events over time.
     FuelBraking,
+    /// The AV's commanded velocity, set point and velocity over time, and its gap.
+    AvControl,
 }
 
 impl FigureKind {
     /// All figures, in the paper's order (each controller's own figure first).
-    pub const ALL: [FigureKind; 8] = [
+    pub const ALL: [FigureKind; 9] = [
         FigureKind::Regions,
         FigureKind::Pi,
+        FigureKind::AvControl,
         FigureKind::Trajectories,
         FigureKind::Spacetime,
         FigureKind::Velocity,
@@ -72,6 +77,7 @@ impl FigureKind {
             FigureKind::Pi => "pi",
             FigureKind::Spacetime => "spacetime",
             FigureKind::FuelBraking => "fuel-braking",
+            FigureKind::AvControl => "av-control",
         }
     }
 
@@ -90,6 +96,7 @@ impl FigureKind {
             FigureKind::Intervals => "Metrics per interval, simulated beside the paper's where it has them, each labelled with both spans (Tables 2-4).",
             FigureKind::Pi => "PI with saturation's target velocity against the gap, between g_l and g_u (section 3.2, equation 3).",
             FigureKind::Spacetime => "Space-time diagram coloured by speed; the control intervals marked.",
+            FigureKind::AvControl => "The AV's velocity, its controller's commanded velocity v_cmd and set point U (the trajectory's columns), and its gap.",
             FigureKind::FuelBraking => "Mean fuel rate over vehicles and the AV's; every braking event (deceleration peak above tau) in its vehicle's row.",
         }
     }
@@ -100,6 +107,7 @@ impl FigureKind {
             FigureKind::Regions => (1000, 750),
             FigureKind::Intervals => (1200, 1300),
             FigureKind::FuelBraking => (1200, 800),
+            FigureKind::AvControl => (1200, 750),
             _ => (1200, 600),
         }
     }
@@ -122,6 +130,7 @@ impl FigureKind {
                 _ => false,
             },
             FigureKind::Pi => matches!(input.av_controller, AvController::PiSaturation(_)),
+            FigureKind::AvControl => input.panel.is_some() && input.av_series.is_some(),
             _ => input.panel.is_some(),
         }
     }
@@ -174,7 +183,7 @@ impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
     /// each figure's name, in the order of [`FigureKind`]'s variants, then
     /// `all`, then `sweep`.
-    pub const NAMES: [&'static str; 10] = [
+    pub const NAMES: [&'static str; 11] = [
         "trajectories",
         "velocity",
         "std",
@@ -183,6 +192,7 @@ impl FigureSelection {
         "pi",
         "spacetime",
         "fuel-braking",
+        "av-control",
         "all",
         "sweep",
     ];
@@ -255,6 +265,8 @@ pub struct FigureInput<'a> {
     pub av_controller: AvController,
     /// The AV's actual (Δv, Δx) under FollowerStopper, drawn over the regions ([`av_regions_path`]).
     pub av_path: Vec<Vec<(f64, f64)>>,
+    /// The AV's velocity, command, set point and gap over time ([`av_series`]).
+    pub av_series: Option<AvSeries>,
 }
 
 impl<'a> FigureInput<'a> {
@@ -271,6 +283,7 @@ impl<'a> FigureInput<'a> {
             regions_u_mps: u_mps,
             av_controller: AvController::FollowerStopper,
             av_path: vec![],
+            av_series: None,
         }
     }
 
@@ -373,6 +386,7 @@ impl Drawing for RunFigure<'_, '_> {
             FigureKind::Pi => pi::draw(root, input),
             FigureKind::Spacetime => spacetime::draw(root, input),
             FigureKind::FuelBraking => fuel_braking::draw(root, input),
+            FigureKind::AvControl => av_control::draw(root, input),
         }
     }
 }
@@ -884,6 +898,7 @@ impl<'a> FigureInput<'a> {
                 .map(AvController::of_scenario)
                 .unwrap_or(AvController::Unknown),
             av_path: vec![],
+            av_series: None,
         }
     }
 }
