@@ -422,6 +422,8 @@ fn viewer_marks_intervals_and_reads_out_the_controller_in_headless_chromium() {
         av.contains("follower-stopper") && av.contains("set point U = 6.50 m/s"),
         "{av}"
     );
+    // The command, from the file's v_cmd column.
+    assert!(av.contains(", command v_cmd = "), "{av}");
     // Round ticks: steps of 1, 2, 2.5 or 5 times a power of ten, every tick a multiple of its step.
     for axis in ["x", "y"] {
         let step = out["ticks"][format!("{axis}_step")].as_f64().unwrap();

@@ -45,6 +45,9 @@ pub struct ViewerMarks {
     pub onset_s: Option<f64>,
     /// Per AV id, its controller from each change on.
     pub av_controllers: Vec<(u32, Vec<(f64, String)>)>,
+    /// Per AV id, its controller's commanded velocity `v_cmd` and set point
+    /// `u` at each of the panel's samples (base64 float32, NaN without one).
+    pub av_commands: Vec<(u32, String, String)>,
 }
 
 impl ViewerMarks {
@@ -119,11 +122,32 @@ impl ViewerMarks {
                 (id, changes)
             })
             .collect();
+        let time_index = |t: f64| {
+            let j = p.times_s.partition_point(|x| *x < t - 1e-6);
+            (j < p.times_s.len() && (p.times_s[j] - t).abs() <= 1e-6).then_some(j)
+        };
+        let av_commands = avs
+            .iter()
+            .map(|&id| {
+                let (mut cmd, mut u) = (
+                    vec![f64::NAN; p.times_s.len()],
+                    vec![f64::NAN; p.times_s.len()],
+                );
+                for k in (0..tr.len()).filter(|&k| tr.veh_id[k] == id) {
+                    if let Some(j) = time_index(tr.timestamp_s[k]) {
+                        cmd[j] = tr.v_cmd_mps.get(k).copied().unwrap_or(f64::NAN);
+                        u[j] = tr.u_mps.get(k).copied().unwrap_or(f64::NAN);
+                    }
+                }
+                (id, b64_f32(cmd.into_iter()), b64_f32(u.into_iter()))
+            })
+            .collect();
         ViewerMarks {
             intervals,
             events,
             onset_s: a.onset_s,
             av_controllers,
+            av_commands,
         }
     }
 }
