@@ -635,6 +635,67 @@ fn av_control_draws_the_trajectorys_command_and_set_point() {
 }
 
 #[test]
+fn view_frames_writes_a_film_of_the_ring() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("a.csv");
+    ok(&[
+        "run",
+        "experiment-a",
+        "--duration",
+        "20",
+        "--out",
+        traj.to_str().unwrap(),
+    ]);
+    let frames = dir.path().join("film");
+    let printed = ok(&[
+        "view",
+        traj.to_str().unwrap(),
+        "--out",
+        dir.path().join("a.html").to_str().unwrap(),
+        "--frames",
+        frames.to_str().unwrap(),
+        "--fps",
+        "5",
+        "--film-speed",
+        "2",
+    ]);
+    // 20 s at 2 s of run per s of film, 5 frames a second: 50 frames and the first.
+    let mut names: Vec<String> = std::fs::read_dir(&frames)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".png"))
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 51, "{printed}");
+    assert_eq!(names[0], "frame-00000.png");
+    assert_eq!(names[50], "frame-00050.png");
+    let first = png(&frames.join("frame-00000.png"));
+    assert_eq!((first.width, first.height), (600, 600));
+    assert!(first.av_pixels() > 20, "the AV outlined");
+    // Cars move between frames.
+    let last = png(&frames.join("frame-00050.png"));
+    assert_ne!(first.rgb, last.rgb);
+    let has_ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok();
+    assert_eq!(frames.join("ring.mp4").is_file(), has_ffmpeg, "{printed}");
+    fails_with(
+        &[
+            "view",
+            traj.to_str().unwrap(),
+            "--out",
+            dir.path().join("b.html").to_str().unwrap(),
+            "--frames",
+            frames.to_str().unwrap(),
+            "--fps",
+            "0",
+        ],
+        &["--fps"],
+    );
+}
+
+#[test]
 fn scale_draws_larger_pngs() {
     let dir = tempfile::tempdir().unwrap();
     let traj = experiment_a_run(dir.path());

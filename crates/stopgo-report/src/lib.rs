@@ -5,6 +5,7 @@
 //!   instantaneous std, FollowerStopper's regions, interval bars; a metric
 //!   over seeds against a swept parameter or a study's intervals);
 //! - [`viewer`]: a self-contained HTML animation of the ring seen from above;
+//! - [`film`]: the same ring as a PNG frame sequence, and an MP4 with ffmpeg;
 //! - [`tables`]: the interval tables in Markdown, CSV, JSON and HTML;
 //! - [`folder`]: a report folder with all of these and an index.html;
 //! - [`seed_stats`]: a metric's mean ± sd over seeds, from a sweep's rows or a
@@ -14,6 +15,7 @@
 use thiserror::Error;
 
 pub mod figures;
+pub mod film;
 pub mod folder;
 mod font;
 pub mod seed_stats;

@@ -1,10 +1,11 @@
 //! `stopgo view`: a self-contained HTML page animating the ring seen from above.
 
 use super::{file_title, read_prepared, DataArgs};
+use crate::progress::Progress;
 use anyhow::{anyhow, Result};
 use std::path::PathBuf;
 use stopgo_core::fuel::FillModel;
-use stopgo_report::viewer;
+use stopgo_report::{film, viewer};
 
 /// The arguments of this command.
 #[derive(clap::Args)]
@@ -16,6 +17,15 @@ pub struct Args {
     out: PathBuf,
     #[command(flatten)]
     data: DataArgs,
+    /// Also write the ring as a film: DIR/frame-00000.png, ... (and DIR/ring.mp4 where ffmpeg is installed).
+    #[arg(long)]
+    frames: Option<PathBuf>,
+    /// Frames per second of the film.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f64,
+    /// Seconds of the run per second of film.
+    #[arg(long, default_value_t = 4.0)]
+    film_speed: f64,
 }
 
 /// Runs this command.
@@ -43,5 +53,33 @@ pub fn run(a: Args) -> Result<()> {
         prepared.panel.n_vehicles(),
         prepared.panel.times_s.len()
     );
+    if let Some(dir) = &a.frames {
+        let o = film::FilmOptions {
+            fps: a.fps,
+            speed: a.film_speed,
+        };
+        film::frame_times_s(&prepared.panel, &o).map_err(|e| anyhow!("--fps/--film-speed: {e}"))?;
+        let mut p = Progress::new("{bar:40} {pos}/{len} film frames");
+        let written = film::write_frames(
+            &prepared.panel,
+            &lengths,
+            &prepared.analysis.inst_std_mps,
+            &title,
+            dir,
+            &o,
+            |k, n| p.set(k as u64, n as u64, ""),
+        )
+        .map_err(|e| anyhow!("--frames {}: {e}", dir.display()))?;
+        p.finish();
+        println!("{}: {} PNG frames", dir.display(), written.len());
+        match film::encode_mp4(dir, a.fps)
+            .map_err(|e| anyhow!("--frames {}: {e}", dir.display()))?
+        {
+            Some(mp4) => println!("{}", mp4.display()),
+            None => {
+                println!("no ffmpeg on the PATH: frames only (apt-get install ffmpeg for an MP4)")
+            }
+        }
+    }
     Ok(())
 }

@@ -23,6 +23,7 @@ pub use av_control::{av_series, AvSeries};
 mod pi;
 mod regions;
 pub use regions::av_regions_path;
+pub(crate) use regions::go_color as speed_color;
 mod spacetime;
 mod std_dev;
 pub mod sweep;
