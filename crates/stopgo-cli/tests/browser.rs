@@ -441,6 +441,14 @@ fn viewer_marks_intervals_and_reads_out_the_controller_in_headless_chromium() {
         }
     }
     assert_eq!(out["av_color"], json!("#0040ff"));
+    // "0 m" is written outside the road, beyond where any car (AV outline included) reaches.
+    let l = &out["layout"];
+    let (road, car, zero) = (
+        l["road_outer_px"].as_f64().unwrap(),
+        l["car_outer_px"].as_f64().unwrap(),
+        l["zero_label_offset_px"].as_f64().unwrap(),
+    );
+    assert!(zero > road && zero > car, "{l}");
     assert!(
         out["av_note"].as_str().unwrap().contains("AV is outlined"),
         "{out}"

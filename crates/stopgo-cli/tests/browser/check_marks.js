@@ -26,6 +26,7 @@
   out.readout_200 = V.readout();
   out.ticks = V.ticks();
   out.av_color = V.avColor();
+  out.layout = V.layout();
   // Click on the AV: mouse down and up on its car.
   const ring = $("ring");
   out.av_id = V.ids()[V.isAv().indexOf(true)];
