@@ -69,12 +69,15 @@ pub(super) fn draw<DB: DrawingBackend>(
             x_label_area_px: 50,
         },
     )?;
-    let n = 400;
-    let pts: Vec<(f64, f64)> = (0..=n)
-        .map(|i| {
-            let gap = x1 * i as f64 / n as f64;
-            (gap, p.target_velocity(u, gap))
-        })
+    // The target is linear in the gap between its breaks: evaluate it there
+    // (and at a few points between, so a law that were not linear would show).
+    let mut gaps: Vec<f64> = (0..=40).map(|i| x1 * i as f64 / 40.0).collect();
+    gaps.extend([p.g_lower_m, p.g_upper_m]);
+    gaps.retain(|g| (0.0..=x1).contains(g));
+    gaps.sort_by(f64::total_cmp);
+    let pts: Vec<(f64, f64)> = gaps
+        .into_iter()
+        .map(|gap| (gap, p.target_velocity(u, gap)))
         .collect();
     chart.draw_series(LineSeries::new(pts, AV_COLOR.stroke_width(3)))?;
     chart.draw_series(DashedLineSeries::new(
