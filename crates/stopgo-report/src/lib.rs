@@ -19,6 +19,7 @@ pub mod film;
 pub mod folder;
 mod font;
 pub mod seed_stats;
+pub mod stability;
 pub mod tables;
 pub mod viewer;
 

@@ -347,6 +347,7 @@ mod tests {
             }],
             inst_mean_mps: vec![],
             inst_std_mps: vec![],
+            wave_speed_mps: vec![],
         };
         let m = ViewerMarks::of_run(&a, Some(&sc), &tr, &p);
         assert_eq!(m.intervals, vec![("Exp. start".to_string(), 0.0, 1.0)]);
