@@ -4,11 +4,13 @@
 //! lead velocity is U + dv) and the boundaries are
 //! [`FollowerStopperParams::boundaries`] (equation 1).
 
-use super::{anchored, text, DrawResult, FigureInput};
+use super::{anchored, text, DrawResult, FigureInput, AV_COLOR};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 use stopgo_core::controllers::FollowerStopperParams;
+use stopgo_core::panel::Panel;
+use stopgo_core::trajectory::{Role, Trajectory};
 
 /// Velocity-difference range drawn, m/s.
 const DV_RANGE_MPS: (f64, f64) = (-7.0, 3.0);
@@ -18,6 +20,18 @@ const COLUMNS: usize = 200;
 const ROWS: usize = 240;
 /// Shading levels of v_cmd / U.
 const LEVELS: f64 = 24.0;
+
+/// Height of the colour bar's title, px from the top.
+const BAR_TITLE_Y_PX: i32 = 40;
+/// Top of the colour bar, px from the top (its top tick label is centred there).
+const BAR_TOP_PX: u32 = 75;
+
+/// A number in a title: at most two decimals, trailing zeros dropped (6.25856 gives 6.26).
+pub(crate) fn short_num(x: f64) -> String {
+    let s = format!("{x:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
 
 /// Red (stop) through yellow to green (v_cmd = U).
 pub(crate) fn go_color(frac: f64) -> RGBColor {
@@ -33,6 +47,62 @@ pub(crate) fn go_color(frac: f64) -> RGBColor {
     let u = (f - f0) / (f1 - f0);
     let mix = |a: f64, b: f64| (a + (b - a) * u).round() as u8;
     RGBColor(mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
+}
+
+/// The AV's actual (Δv, Δx) while FollowerStopper (or a trained human
+/// running it) drives it: Δv = v_lead − v_AV from the panel's velocities, Δx
+/// the trajectory's leader gap; one run of points per stretch of control
+/// (samples without a gap or a leader's velocity break a run).
+pub fn av_regions_path(tr: &Trajectory, p: &Panel) -> Vec<Vec<(f64, f64)>> {
+    let names: Vec<bool> = tr
+        .controller_names
+        .iter()
+        .map(|n| n == "follower-stopper" || n == "trained-human")
+        .collect();
+    let index_of = |id: u32| p.ids.iter().position(|x| *x == id);
+    let time_index = |t: f64| {
+        let j = p.times_s.partition_point(|x| *x < t - 1e-6);
+        (j < p.times_s.len() && (p.times_s[j] - t).abs() <= 1e-6).then_some(j)
+    };
+    let mut rows: Vec<usize> = (0..tr.len()).filter(|&k| tr.role[k] == Role::Av).collect();
+    rows.sort_by(|a, b| {
+        (tr.veh_id[*a], tr.timestamp_s[*a])
+            .partial_cmp(&(tr.veh_id[*b], tr.timestamp_s[*b]))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut last_id = None;
+    for k in rows {
+        let on = names
+            .get(tr.controller[k] as usize)
+            .copied()
+            .unwrap_or(false);
+        let point = on
+            .then(|| {
+                let j = time_index(tr.timestamp_s[k])?;
+                let lead = index_of(tr.leader_id[k]?)?;
+                let dv = p.velocity_mps[lead][j] - tr.velocity_mps[k];
+                let dx = tr.leader_gap_m[k];
+                (dv.is_finite() && dx.is_finite()).then_some((dv, dx))
+            })
+            .flatten();
+        if last_id != Some(tr.veh_id[k]) || point.is_none() {
+            if cur.len() > 1 {
+                out.push(std::mem::take(&mut cur));
+            } else {
+                cur.clear();
+            }
+        }
+        last_id = Some(tr.veh_id[k]);
+        if let Some(q) = point {
+            cur.push(q);
+        }
+    }
+    if cur.len() > 1 {
+        out.push(cur);
+    }
+    out
 }
 
 /// Gap range drawn for `params`, m.
@@ -53,7 +123,10 @@ pub(super) fn draw<DB: DrawingBackend>(
     let y1 = gap_max_m(&fs);
     let mut chart = ChartBuilder::on(&plot_area)
         .caption(
-            format!("FollowerStopper regions, shaded by v_cmd at v_AV = U = {u} m/s"),
+            format!(
+                "FollowerStopper regions, shaded by v_cmd at v_AV = U = {} m/s",
+                short_num(u)
+            ),
             text(21.0),
         )
         .margin(15)
@@ -115,6 +188,35 @@ pub(super) fn draw<DB: DrawingBackend>(
             text(16.0),
         )))?;
     }
+    // The AV's own path through the regions while FollowerStopper drives.
+    let n_path: usize = input.av_path.iter().map(Vec::len).sum();
+    if n_path > 0 {
+        let step = super::stride(n_path, 6000);
+        for run in &input.av_path {
+            let pts: Vec<(f64, f64)> = run.iter().step_by(step).copied().collect();
+            for seg in super::segments(
+                &pts.iter().map(|q| q.0).collect::<Vec<_>>(),
+                &pts.iter()
+                    .map(|q| {
+                        if q.0 >= x0 && q.0 <= x1 && q.1 <= y1 {
+                            q.1
+                        } else {
+                            f64::NAN
+                        }
+                    })
+                    .collect::<Vec<_>>(),
+                1,
+                |_, _| false,
+            ) {
+                chart.draw_series(LineSeries::new(seg, AV_COLOR.mix(0.7).stroke_width(1)))?;
+            }
+        }
+        chart.draw_series(std::iter::once(Text::new(
+            format!("blue: the AV's actual (Δv, Δx) under FollowerStopper, {n_path} samples"),
+            (x0 + 0.45 * (x1 - x0), y1 * (0.93 - 0.045 * 6.0)),
+            text(15.0).color(&AV_COLOR),
+        )))?;
+    }
     let xa = x0 + 0.25 * (x1 - x0);
     chart.draw_series(std::iter::once(Text::new(
         "stop: v_cmd = 0",
@@ -139,13 +241,18 @@ pub(super) fn draw<DB: DrawingBackend>(
             text(15.0),
         )))?;
     }
-    // Colour bar.
+    // Colour bar, its title well above its top tick label.
+    let (bw, _) = bar_area.dim_in_pixel();
+    bar_area.draw(&Text::new(
+        "v_cmd (m/s)",
+        (bw as i32 / 2, BAR_TITLE_Y_PX),
+        anchored(15.0, HPos::Center, VPos::Center),
+    ))?;
     let mut bar = ChartBuilder::on(&bar_area)
-        .margin_top(60)
+        .margin_top(BAR_TOP_PX)
         .margin_bottom(65)
         .margin_right(10)
         .y_label_area_size(45)
-        .caption("v_cmd (m/s)", text(15.0))
         .build_cartesian_2d(0.0..1.0, 0.0..u)?;
     bar.configure_mesh()
         .y_label_formatter(&|y| format!("{y:.1}"))
@@ -172,6 +279,18 @@ mod tests {
         assert_eq!(go_color(1.0), RGBColor(26, 150, 80));
         assert_eq!(go_color(0.5), RGBColor(250, 215, 110));
         assert_eq!(go_color(-1.0), go_color(0.0));
+    }
+
+    #[test]
+    fn titles_round_the_set_point() {
+        assert_eq!(short_num(6.25856), "6.26");
+        assert_eq!(short_num(7.0), "7");
+        assert_eq!(short_num(7.5), "7.5");
+        let input =
+            super::super::FigureInput::regions_only(FollowerStopperParams::default(), 6.25856);
+        let svg = super::super::render_svg(super::super::FigureKind::Regions, &input).unwrap();
+        assert!(svg.contains("v_AV = U = 6.26 m/s</text>"), "title");
+        assert!(!svg.contains("6.25856"));
     }
 
     #[test]
