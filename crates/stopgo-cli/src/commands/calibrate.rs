@@ -35,18 +35,6 @@ pub struct Args {
     out: Option<PathBuf>,
 }
 
-/// Parses `NAME=VALUE`.
-fn parse_param(s: &str) -> Result<(String, f64)> {
-    let (name, value) = s
-        .split_once('=')
-        .ok_or_else(|| anyhow!("--param `{s}`: expected NAME=VALUE"))?;
-    let v: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| anyhow!("--param `{name}`: `{value}` is not a number"))?;
-    Ok((name.trim().to_string(), v))
-}
-
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let ids: Option<Vec<u32>> = match a.vehicles.trim() {
@@ -64,7 +52,7 @@ pub fn run(a: Args) -> Result<()> {
     let params = a
         .params
         .iter()
-        .map(|s| parse_param(s))
+        .map(|s| super::parse_param(s))
         .collect::<Result<Vec<_>>>()?;
     let mut start = HumanModelSpec::from_name(&a.model)
         .ok_or_else(|| anyhow!("--model: unknown model `{}`", a.model))?;

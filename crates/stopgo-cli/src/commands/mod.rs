@@ -140,3 +140,15 @@ pub fn file_title(p: &Path) -> String {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| p.display().to_string())
 }
+
+/// Parses a model parameter flag `--param NAME=VALUE` (stability, calibrate).
+pub fn parse_param(s: &str) -> Result<(String, f64)> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| anyhow!("--param `{s}`: expected NAME=VALUE"))?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("--param `{name}`: `{value}` is not a number"))?;
+    Ok((name.trim().to_string(), v))
+}

@@ -42,24 +42,12 @@ pub struct Args {
     format: Format,
 }
 
-/// Parses `NAME=VALUE`.
-fn parse_param(s: &str) -> Result<(String, f64)> {
-    let (name, value) = s
-        .split_once('=')
-        .ok_or_else(|| anyhow!("--param `{s}`: expected NAME=VALUE"))?;
-    let v: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| anyhow!("--param `{name}`: `{value}` is not a number"))?;
-    Ok((name.trim().to_string(), v))
-}
-
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     let params = a
         .params
         .iter()
-        .map(|s| parse_param(s))
+        .map(|s| super::parse_param(s))
         .collect::<Result<Vec<_>>>()?;
     let sc = a.scenario.as_deref().map(Scenario::load).transpose()?;
     let base = match (&a.model, &sc) {

@@ -4,8 +4,8 @@
 
 use super::{
     draw_interval_marks, framed_chart, legend_row, nice_top, segments, stride, time_range,
-    titled_with_legend, DrawResult, FigureInput, FigureKind, Frame, Swatch, AV_COLOR,
-    INTERVAL_PURPLE, PLOT_LEFT_PX, STD_ORANGE,
+    titled_with_legend, DrawResult, FigureInput, FigureKind, Frame, Swatch, AV_COLOR, PLOT_LEFT_PX,
+    STD_ORANGE,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -137,9 +137,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         ("set point U".to_string(), Swatch::Dashed(BLACK)),
         ("gap (below)".to_string(), Swatch::Line(AV_COLOR, 2)),
     ];
-    if a.intervals.len() > 1 {
-        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
-    }
+    legend.extend(super::interval_legend(a));
     legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     Ok(())
 }

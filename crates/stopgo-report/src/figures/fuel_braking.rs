@@ -6,7 +6,7 @@
 use super::{
     draw_interval_marks, framed_chart, legend_row, nice_top, stride, time_range,
     titled_with_legend, DrawResult, FigureInput, FigureKind, Frame, Swatch, AV_COLOR, AV_RED,
-    INTERVAL_PURPLE, PLOT_LEFT_PX,
+    PLOT_LEFT_PX,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -144,9 +144,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         ),
         Swatch::Tick(BRAKE_RED),
     ));
-    if a.intervals.len() > 1 {
-        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
-    }
+    legend.extend(super::interval_legend(a));
     legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     Ok(())
 }

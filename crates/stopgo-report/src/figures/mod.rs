@@ -727,6 +727,16 @@ pub(crate) fn legend_row<DB: DrawingBackend>(
 /// Left edge of the plot in a framed chart, px (margin and the y label area).
 pub(crate) const PLOT_LEFT_PX: i32 = 85;
 
+/// The legend entry of [`draw_interval_marks`]' lines, where it draws any.
+pub(crate) fn interval_legend(a: &Analysis) -> Option<(String, Swatch)> {
+    (a.intervals.len() > 1).then(|| {
+        (
+            "interval start".to_string(),
+            Swatch::Dashed(INTERVAL_PURPLE),
+        )
+    })
+}
+
 /// Each interval's start after the first, as a purple dashed vertical line
 /// from `y0` to `y1` (apart from the grid's grey lines).
 pub(crate) fn draw_interval_marks<'a, DB: DrawingBackend + 'a>(

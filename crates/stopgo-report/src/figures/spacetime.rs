@@ -123,9 +123,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         "speed (m/s), colour bar at the right: red stopped, green fast".to_string(),
         Swatch::Bar(go_color(0.0)),
     )];
-    if a.intervals.len() > 1 {
-        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
-    }
+    legend.extend(super::interval_legend(a));
     legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     Ok(())
 }

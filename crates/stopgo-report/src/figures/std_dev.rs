@@ -3,8 +3,8 @@
 
 use super::{
     draw_interval_marks, finite_max, legend_row, nice_top, segments, time_chart, time_range,
-    titled_with_legend, DrawResult, FigureInput, FigureKind, Swatch, AV_RED, INTERVAL_PURPLE,
-    ONSET_GREEN, PLOT_LEFT_PX,
+    titled_with_legend, DrawResult, FigureInput, FigureKind, Swatch, AV_RED, ONSET_GREEN,
+    PLOT_LEFT_PX,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -53,9 +53,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         (format!("wave threshold {thr} m/s"), Swatch::Dashed(AV_RED)),
         (onset_label, Swatch::Tick(ONSET_GREEN)),
     ];
-    if a.intervals.len() > 1 {
-        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
-    }
+    legend.extend(super::interval_legend(a));
     legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     Ok(())
 }

@@ -5,7 +5,7 @@
 use super::{
     draw_interval_marks, draw_order, legend_row, segments, stride, time_chart, time_range,
     titled_with_legend, DrawResult, FigureInput, FigureKind, Swatch, AV_COLOR, HUMAN_GREY,
-    INTERVAL_PURPLE, PLOT_LEFT_PX,
+    PLOT_LEFT_PX,
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -52,9 +52,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         legend.push(("AV".to_string(), Swatch::Line(AV_COLOR, 3)));
         legend.push(("human-driven".to_string(), Swatch::Line(HUMAN_GREY, 2)));
     }
-    if a.intervals.len() > 1 {
-        legend.push(("interval start".into(), Swatch::Dashed(INTERVAL_PURPLE)));
-    }
+    legend.extend(super::interval_legend(a));
     legend_row(&strip, &legend, PLOT_LEFT_PX)?;
     Ok(())
 }
