@@ -12,9 +12,9 @@
 # It prints each one's minimum and median, ending with
 #   SUMO: X M vehicle updates/s / stopgo: Y M vehicle updates/s / ratio: R   (engine against SUMO)
 # then checks that SUMO and stopgo agree (every vehicle still running in SUMO, mean speed at the
-# end within 1 %) and exits 1 if not. Known: at the defaults the ring is linearly unstable
-# (`stopgo stability --model idm --ring-length-m 26000 --vehicles 2200 --vehicle-length-m 5`);
-# the two agree to 0.01 % at 60 s and 0.4 % at 200 s, and their jams differ at 600 s.
+# end within 1 %) and exits 1 if not. SUMO runs the same model as stopgo: every vehicle's
+# desired speed 30 m/s (speedDev="0"; SUMO's default draws one per vehicle) and the ballistic
+# position update (SUMO's default is Euler).
 # Needs Debian's `sumo` and `sumo-tools` (apt-get install -y sumo sumo-tools); .ci/run does not.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -41,12 +41,18 @@ cargo build --release -q -p stopgo -p stopgo-core --example throughput
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 cfg="$(python3 "$MAKE_RING" "$tmp/sumo" "$L" "$N" "$END" "$STEP")"
+# The same model in both: SUMO's vType draws each vehicle's desired speed from its default
+# speedDev of 0.1 (v0 from 20 to 30 m/s here), which starts the jams sooner; speedDev="0"
+# gives every vehicle v0 = 30 m/s. SUMO's default position update is Euler (x += v' dt);
+# --step-method.ballistic is stopgo's. Then SUMO and stopgo agree to 1e-4 m/s at 600 s.
+sed -i 's/<vType id="human" /<vType id="human" speedDev="0" /' "$tmp/sumo/ring.rou.xml"
+SUMO_OPTS=(--step-method.ballistic true)
 updates="$(python3 -c "print($N * round($END / $STEP))")"
 
 # The same ring as a stopgo scenario: SUMO's own lane lengths (its polyline ring is shorter than
 # L) and SUMO's starting positions, read from its first step (make_ring.py spaces the cars by
 # L / N, so the last cars of each edge start closer together), the IDM of make_ring.py.
-$PIN sumo -c "$cfg" --end "$STEP" --precision 6 --fcd-output "$tmp/fcd0.xml" >/dev/null
+$PIN sumo -c "$cfg" "${SUMO_OPTS[@]}" --end "$STEP" --precision 6 --fcd-output "$tmp/fcd0.xml" >/dev/null
 python3 - "$tmp/sumo/ring.net.xml" "$tmp/fcd0.xml" "$N" "$END" "$STEP" >"$tmp/ring.toml" <<'PY'
 import sys
 import xml.etree.ElementTree as ET
@@ -104,7 +110,7 @@ stopgo_s=()
 run_s=()
 for _ in $(seq "$REPEATS"); do
   t0="$(now)"
-  $PIN sumo -c "$cfg" --precision 6 --summary-output "$tmp/summary.xml" >/dev/null
+  $PIN sumo -c "$cfg" "${SUMO_OPTS[@]}" --precision 6 --summary-output "$tmp/summary.xml" >/dev/null
   t1="$(now)"
   sumo_s+=("$(python3 -c "print($t1 - $t0)")")
 

@@ -25,6 +25,7 @@ def run(
     output_hz: float | None = None,
     record: bool = True,
     overrides: Mapping[str, Any] | None = None,
+    threads: int = 1,
     **kwargs: Any,
 ) -> dict:
     """Runs a scenario to the end; returns its trajectories and metrics.
@@ -45,6 +46,8 @@ def run(
     metrics ``intervals`` (list of dicts), ``onset_s``, ``tau_mps2``,
     ``summary``; and ``scenario``, ``seed``, ``steps``, ``collisions``.
     The interpreter lock is released while it runs (unless ``controller`` is given).
+    ``threads`` steps the one run's vehicles on that many threads (the result is the
+    same bits for any count; worth it from about 100,000 vehicles).
     """
     return _stopgo.run(
         scenario,
@@ -53,6 +56,7 @@ def run(
         output_hz=output_hz,
         record=record,
         overrides=_overrides(overrides, kwargs),
+        threads=threads,
     )
 
 
@@ -95,7 +99,8 @@ def scenario_toml(
 
 class Sim(_stopgo.Sim):
     """A simulation driven step by step: ``Sim(scenario, seed=None, *,
-    metrics=True, overrides=None, **kwargs)`` (overrides as for :func:`run`).
+    metrics=True, overrides=None, threads=1, **kwargs)`` (overrides and threads as
+    for :func:`run`).
 
     ``step(n=1)`` advances n steps, ``run()`` to the end; ``speeds_mps``,
     ``gaps_m``, ``accels_mps2``, ``distances_m``, ``leader_speeds_mps`` and
@@ -113,8 +118,14 @@ class Sim(_stopgo.Sim):
         *,
         metrics: bool = True,
         overrides: Mapping[str, Any] | None = None,
+        threads: int = 1,
         **kwargs: Any,
     ):
         return super().__new__(
-            cls, scenario, seed, metrics=metrics, overrides=_overrides(overrides, kwargs)
+            cls,
+            scenario,
+            seed,
+            metrics=metrics,
+            overrides=_overrides(overrides, kwargs),
+            threads=threads,
         )

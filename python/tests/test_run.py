@@ -202,3 +202,19 @@ def test_analyze_gives_the_wave_speed_of_intervals_with_waves(stopgo_bin, tmp_pa
     # The metrics of a run are computed online, without wave speeds.
     r = stopgo.run("sugiyama", duration_s=100.0, record=False)
     assert "wave_speed_mps" not in r["intervals"][0]
+
+
+def test_threads_give_the_same_bits_and_bad_counts_are_errors():
+    a = stopgo.run("experiment-a", seed=2, duration_s=60.0)
+    b = stopgo.run("experiment-a", seed=2, duration_s=60.0, threads=3)
+    np.testing.assert_array_equal(a["speed_mps"], b["speed_mps"])
+    np.testing.assert_array_equal(a["gap_m"], b["gap_m"])
+    big = {"vehicles.count": 3000, "road.length_m": 35454.5, "duration_s": 5.0}
+    one = stopgo.Sim("ring-large", overrides=big, metrics=False)
+    two = stopgo.Sim("ring-large", overrides=big, metrics=False, threads=2)
+    one.run()
+    two.run()
+    np.testing.assert_array_equal(one.speeds_mps, two.speeds_mps)
+    for bad in [0, -1, 5000]:
+        with pytest.raises(stopgo.StopgoError, match="threads"):
+            stopgo.run("ring-human-22", duration_s=1.0, threads=bad)

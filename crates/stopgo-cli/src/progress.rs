@@ -78,10 +78,10 @@ pub fn simulate_online(
     sc: &Scenario,
     opts: &stopgo_core::metrics::AnalyzeOptions,
     extra: &mut [&mut dyn stopgo_core::Observer],
-    timings: bool,
+    engine: study::EngineSettings,
 ) -> Result<study::OnlineRun> {
     let mut p = Progress::new("{bar:40} {percent:>3}% simulated, eta {eta}");
-    let run = study::simulate_online(sc, opts, extra, timings, &mut |f: f64| {
+    let run = study::simulate_online_with(sc, opts, extra, engine, &mut |f: f64| {
         p.set((f * 1000.0) as u64, 1000, "")
     })?;
     p.finish();

@@ -20,14 +20,21 @@
 //! the state). The step allocates nothing. A run is a pure function of the
 //! scenario (its seed included); it keeps no output itself: observers
 //! ([`crate::observer`]) get one borrowed frame per output tick.
+//!
+//! Where every driver group is stateless, stages 2-5 run fused, block by block,
+//! and stage 8 as a second pass, both vectorised and split over
+//! [`Sim::set_threads`] threads ([`crate::pass`]); the result is the same bits as
+//! the staged step's, for any number of threads.
 
 use crate::controllers::{trained_human::speedometer_reading_mps, Actuation, AvInput, Controller};
+use crate::counter_rng::{self, STREAM_DRIVER_NOISE};
 use crate::error::{Result, StopgoError};
-use crate::fuel::FuelModel;
+use crate::fuel::FuelGroup;
 use crate::lowlevel::{Plant, TwoModePid};
 use crate::models::{DriverGroup, DriverInputs};
 use crate::noise::NoiseStepper;
 use crate::observer::{Frame, Observer, RunInfo};
+use crate::pass::{self, DriversPass, BLOCK};
 use crate::road::Road;
 use crate::scenario::{CollisionPolicy, EventSpec, Fleet, Scenario, StartKind, USource};
 use crate::sensing::GapSensor;
@@ -189,13 +196,14 @@ struct HumanDrivers {
     accel_max: f64,
 }
 
-/// Driver noise: per-vehicle state and random streams.
+/// Driver noise: per-vehicle state and the counter-based generator's key.
 struct DriverNoise {
     stepper: NoiseStepper,
+    /// Per vehicle: the acceleration noise term of this step (the OU state; white
+    /// noise's draw; the trained-human law adds it).
     state: Vec<f64>,
-    rngs: Vec<ChaCha8Rng>,
-    /// The acceleration noise term of this step (the trained-human law adds it).
-    term: Vec<f64>,
+    /// The run's key: vehicle `i` draws `counter_rng::normal(key, STREAM_DRIVER_NOISE, i, step)`.
+    key: [u32; 2],
 }
 
 /// An AV's law: the active controller and its tick.
@@ -303,7 +311,8 @@ struct Output {
     /// Frames of the whole run ([`Scenario::total_frames`]).
     frames: u64,
     next_tick: u64,
-    fuel: Option<Vec<Box<dyn FuelModel>>>,
+    /// The fuel models, grouped by model and parameters.
+    fuel: Option<Vec<FuelGroup>>,
     controller_names: Vec<&'static str>,
     /// Index into `controller_names` per vehicle.
     controller: Vec<u16>,
@@ -345,6 +354,17 @@ pub struct Sim {
     output: Output,
     timings: StageTimings,
     timings_enabled: bool,
+    /// Every driver group is stateless and the noise acts on the acceleration: the
+    /// fused passes apply.
+    fusable: bool,
+    /// Run the staged step even where the fused passes apply (tests compare the two).
+    force_staged: bool,
+    /// The last step's integrate pass found the whole state finite (the guard then has
+    /// nothing to look at).
+    state_finite: bool,
+    /// Threads for one step's passes, and their pool (none for 1).
+    threads: usize,
+    pool: Option<rayon::ThreadPool>,
 }
 
 /// The random stream `id` of a run with `seed`.
@@ -355,8 +375,8 @@ pub fn stream(seed: u64, id: u64) -> ChaCha8Rng {
 }
 
 /// Ballistic advance by `tau` with v >= 0: returns (x, v).
-#[inline]
-fn advance(x: f64, v: f64, a: f64, tau: f64) -> (f64, f64) {
+#[inline(always)]
+pub(crate) fn advance(x: f64, v: f64, a: f64, tau: f64) -> (f64, f64) {
     let vn = v + a * tau;
     if vn >= 0.0 {
         (x + v * tau + 0.5 * a * tau * tau, vn)
@@ -457,7 +477,7 @@ impl Sim {
                 }
             })
             .collect();
-        let fuel = sc.fuel.build(
+        let fuel = sc.fuel.build_groups(
             &ids,
             sc.vehicles.fleet == Some(Fleet::Paper) && sc.vehicles.lengths_m.is_none(),
         );
@@ -502,8 +522,7 @@ impl Sim {
             noise: DriverNoise {
                 stepper: NoiseStepper::new(sc.noise, dt),
                 state: vec![0.0; n],
-                rngs: (0..n).map(|i| stream(seed, i as u64)).collect(),
-                term: vec![0.0; n],
+                key: counter_rng::key_of(seed),
             },
             avs: AvStack {
                 slots,
@@ -538,7 +557,14 @@ impl Sim {
             },
             timings: StageTimings::default(),
             timings_enabled: false,
+            fusable: false,
+            force_staged: false,
+            state_finite: false,
+            threads: 1,
+            pool: None,
         };
+        sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
+            && !sim.noise.stepper.is_velocity_kick();
         sim.state.sense(&sim.road);
         Ok(sim)
     }
@@ -615,6 +641,43 @@ impl Sim {
     pub fn collisions(&self) -> &[CollisionRecord] {
         &self.collisions.records
     }
+    /// Steps each step's vehicles on `threads` threads (1: the calling thread alone), in
+    /// chunks of whole blocks: the run's result is the same bits for any count. Applies
+    /// where the fused passes do (stateless driver models, acceleration noise or none);
+    /// a model with memory steps on one thread. `Err` if the pool cannot be started.
+    pub fn set_threads(&mut self, threads: usize) -> Result<()> {
+        let threads = threads.max(1);
+        self.pool = if threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|k| format!("stopgo-step-{k}"))
+                    .build()
+                    .map_err(|e| StopgoError::Invalid(format!("--threads {threads}: {e}")))?,
+            )
+        } else {
+            None
+        };
+        self.threads = threads;
+        Ok(())
+    }
+
+    /// Threads per step ([`Sim::set_threads`]).
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// True where the fused passes apply to this run ([`crate::pass`]).
+    pub fn is_fused(&self) -> bool {
+        self.fusable && !self.force_staged
+    }
+
+    /// Runs the staged step even where the fused passes apply (for comparing the two).
+    #[doc(hidden)]
+    pub fn force_staged(&mut self, on: bool) {
+        self.force_staged = on;
+    }
+
     /// Turns the per-stage wall-time counters on or off.
     pub fn enable_timings(&mut self, on: bool) {
         self.timings_enabled = on;
@@ -708,8 +771,12 @@ impl Sim {
         let mut sw = Stopwatch::start(self.timings_enabled);
         let t = self.time_s();
         // The numeric guard, once a step: the state the last step left (a run that
-        // fails here writes no file: its temporary output is removed).
-        self.check_finite(t)?;
+        // fails here writes no file: its temporary output is removed). The fused
+        // integrate pass has already checked it.
+        if !self.state_finite {
+            self.check_finite(t)?;
+        }
+        self.state_finite = false;
         stage_timeline(
             &mut self.timeline,
             &mut self.avs,
@@ -718,19 +785,31 @@ impl Sim {
             t,
         );
         sw.lap(&mut self.timings, 0);
-        self.state.sense(&self.road);
-        sw.lap(&mut self.timings, 1);
-        stage_collisions(&mut self.collisions, &mut self.state, &self.road, t)?;
-        sw.lap(&mut self.timings, 2);
-        stage_humans(&mut self.humans, &mut self.state, t, self.clock.dt_s);
-        sw.lap(&mut self.timings, 3);
-        stage_noise(&mut self.noise, &self.humans, &mut self.state);
-        sw.lap(&mut self.timings, 4);
+        let fused = self.is_fused();
+        if fused {
+            // Stages sense, collisions, humans and noise in one pass (timed as `humans`).
+            self.drivers_pass(t)?;
+            sw.lap(&mut self.timings, 3);
+        } else {
+            self.state.sense(&self.road);
+            sw.lap(&mut self.timings, 1);
+            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t)?;
+            sw.lap(&mut self.timings, 2);
+            stage_humans(&mut self.humans, &mut self.state, t, self.clock.dt_s);
+            sw.lap(&mut self.timings, 3);
+            stage_noise(
+                &mut self.noise,
+                &self.humans,
+                &mut self.state,
+                self.clock.steps,
+            );
+            sw.lap(&mut self.timings, 4);
+        }
         if !self.avs.slots.is_empty() {
             stage_av(
                 &mut self.avs,
                 &mut self.state,
-                &self.noise.term,
+                &self.noise.state,
                 &self.road,
                 t,
                 self.clock.dt_s,
@@ -739,7 +818,17 @@ impl Sim {
         sw.lap(&mut self.timings, 5);
         self.observe(observers, false)?;
         sw.lap(&mut self.timings, 6);
-        stage_integrate(&mut self.state, &mut self.noise, &self.avs, self.clock.dt_s);
+        if fused {
+            self.integrate_pass();
+        } else {
+            stage_integrate(
+                &mut self.state,
+                &mut self.noise,
+                &self.avs,
+                self.clock.dt_s,
+                self.clock.steps,
+            );
+        }
         self.clock.steps += 1;
         sw.lap(&mut self.timings, 7);
         if self.finished() {
@@ -753,6 +842,110 @@ impl Sim {
             self.timings.steps += 1;
         }
         Ok(())
+    }
+
+    /// Chunks of whole blocks, one per thread: `(start, end)` vehicle ranges.
+    fn chunks(&self) -> Vec<(usize, usize)> {
+        let n = self.state.len();
+        let blocks = n.div_ceil(BLOCK);
+        let per = blocks.div_ceil(self.threads.max(1)).max(1) * BLOCK;
+        (0..n).step_by(per).map(|s| (s, (s + per).min(n))).collect()
+    }
+
+    /// The fused stages sense, collisions, humans and noise ([`crate::pass`]).
+    fn drivers_pass(&mut self, t: f64) -> Result<()> {
+        if self.state.len() == 0 {
+            return Ok(());
+        }
+        let chunks = self.chunks();
+        let (rho, scale) = self.noise.stepper.coefficients();
+        let VehicleState {
+            ids,
+            length_m,
+            x_m,
+            v_mps,
+            a_mps2,
+            gap_m,
+            v_lead_mps,
+            ..
+        } = &mut self.state;
+        let mut pass = DriversPass {
+            x_m,
+            v_mps,
+            length_m,
+            ids,
+            ring_m: self.road.length_m(),
+            groups: &self.humans.groups,
+            rho,
+            scale,
+            accel_noise: self.noise.stepper.is_accel_noise(),
+            key: self.noise.key,
+            step: self.clock.steps,
+            accel_min: self.humans.accel_min,
+            accel_max: self.humans.accel_max,
+            policy: self.collisions.policy,
+            t_s: t,
+            seam_fix: None,
+        };
+        pass.seam_fix = pass.vehicle_zero_fix();
+        let reports = match &self.pool {
+            Some(pool) if chunks.len() > 1 => {
+                use rayon::prelude::*;
+                let mut parts = Vec::with_capacity(chunks.len());
+                let (mut g, mut l, mut a, mut w) = (
+                    &mut gap_m[..],
+                    &mut v_lead_mps[..],
+                    &mut a_mps2[..],
+                    &mut self.noise.state[..],
+                );
+                for &(s, e) in &chunks {
+                    let (g1, g2) = g.split_at_mut(e - s);
+                    let (l1, l2) = l.split_at_mut(e - s);
+                    let (a1, a2) = a.split_at_mut(e - s);
+                    let (w1, w2) = w.split_at_mut(e - s);
+                    parts.push((s, g1, l1, a1, w1));
+                    (g, l, a, w) = (g2, l2, a2, w2);
+                }
+                let pass = &pass;
+                pool.install(|| {
+                    parts
+                        .into_par_iter()
+                        .map(|(s, g, l, a, w)| pass.run_chunk(s, g, l, a, w))
+                        .collect::<Vec<_>>()
+                })
+            }
+            _ => vec![pass.run_chunk(0, gap_m, v_lead_mps, a_mps2, &mut self.noise.state)],
+        };
+        for r in reports {
+            let r = r?;
+            self.collisions.records.extend(r.records);
+            for f in r.fixes {
+                self.state.x_m[f.vehicle] = f.x_m;
+                self.state.v_mps[f.vehicle] = f.v_mps;
+            }
+        }
+        Ok(())
+    }
+
+    /// The fused stage integrate, which also checks the new state is finite.
+    fn integrate_pass(&mut self) {
+        let dt = self.clock.dt_s;
+        let per = self.chunks().first().map_or(BLOCK, |c| c.1 - c.0);
+        let st = &mut self.state;
+        self.state_finite = match &self.pool {
+            Some(pool) if st.len() > per => {
+                use rayon::prelude::*;
+                pool.install(|| {
+                    st.x_m
+                        .par_chunks_mut(per)
+                        .zip(st.v_mps.par_chunks_mut(per))
+                        .zip(st.a_mps2.par_chunks(per))
+                        .map(|((x, v), a)| pass::integrate_chunk(x, v, a, dt))
+                        .reduce(|| true, |p, q| p & q)
+                })
+            }
+            _ => pass::integrate_chunk(&mut st.x_m, &mut st.v_mps, &st.a_mps2, dt),
+        };
     }
 
     /// The numeric guard: every position, speed and acceleration is finite, or the
@@ -873,33 +1066,31 @@ impl Sim {
             } else {
                 (tick_t - t).max(0.0)
             };
-            for i in 0..st.len() {
-                let (x, v) = advance(st.x_m[i], st.v_mps[i], st.a_mps2[i], tau);
-                out.x[i] = x;
-                out.v[i] = v;
-                out.a[i] = if v <= 0.0 && st.a_mps2[i] < 0.0 {
-                    0.0
-                } else {
-                    st.a_mps2[i]
-                };
+            pass::frame_state(
+                &st.x_m, &st.v_mps, &st.a_mps2, tau, &mut out.x, &mut out.v, &mut out.a,
+            );
+            if !st.x_m.is_empty() {
+                pass::sense_block(
+                    &out.x,
+                    &out.v,
+                    &st.length_m,
+                    self.road.length_m(),
+                    0,
+                    &mut out.gap,
+                    &mut out.v_lead,
+                );
             }
-            self.road
-                .compute_gaps(&out.x, &out.v, &st.length_m, &mut out.gap, &mut out.v_lead);
-            if let Some(models) = &out.fuel {
-                for (i, m) in models.iter().enumerate() {
-                    out.fuel_rate[i] = m.rate_l_per_h(out.v[i], out.a[i]);
+            if let Some(groups) = &out.fuel {
+                for g in groups {
+                    g.model
+                        .rates_l_per_h(&g.members, &out.v, &out.a, &mut out.fuel_rate);
                 }
             }
-            for i in 0..st.len() {
-                let law = self
-                    .avs
-                    .slot_of
-                    .get(i)
-                    .and_then(|&k| self.avs.slots.get(k))
-                    .map(|s| &s.law)
-                    .filter(|l| l.controller.is_some());
-                out.v_cmd[i] = law.map_or(f64::NAN, |l| l.v_cmd_mps);
-                out.u[i] = law.and_then(|l| l.u_mps).unwrap_or(f64::NAN);
+            // Commands and set points: only AVs have them (the rest stay NaN).
+            for slot in &self.avs.slots {
+                let law = Some(&slot.law).filter(|l| l.controller.is_some());
+                out.v_cmd[slot.vehicle] = law.map_or(f64::NAN, |l| l.v_cmd_mps);
+                out.u[slot.vehicle] = law.and_then(|l| l.u_mps).unwrap_or(f64::NAN);
             }
             let frame = Frame {
                 t_s: tick_t,
@@ -1047,20 +1238,15 @@ fn stage_humans(h: &mut HumanDrivers, st: &mut VehicleState, t: f64, dt: f64) {
     }
 }
 
-/// Stage `noise`: acceleration noise, then the human acceleration bounds.
-fn stage_noise(noise: &mut DriverNoise, h: &HumanDrivers, st: &mut VehicleState) {
+/// Stage `noise`: acceleration noise (vehicle `i`'s draw of step `step`), then the
+/// human acceleration bounds.
+fn stage_noise(noise: &mut DriverNoise, h: &HumanDrivers, st: &mut VehicleState, step: u64) {
     let (lo, hi) = (h.accel_min, h.accel_max);
     if noise.stepper.is_accel_noise() {
         let s = &noise.stepper;
-        for (((a, w), x), rng) in st
-            .a_mps2
-            .iter_mut()
-            .zip(&mut noise.term)
-            .zip(&mut noise.state)
-            .zip(&mut noise.rngs)
-        {
-            *w = s.accel_term(x, rng);
-            *a = (*a + *w).clamp(lo, hi);
+        for (i, (a, w)) in st.a_mps2.iter_mut().zip(&mut noise.state).enumerate() {
+            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, i as u32, step);
+            *a = (*a + s.accel_term(w, z)).clamp(lo, hi);
         }
     } else {
         for a in st.a_mps2.iter_mut() {
@@ -1199,8 +1385,15 @@ fn stage_av(
     }
 }
 
-/// Stage `integrate`: the ballistic update, then velocity-kick noise.
-fn stage_integrate(st: &mut VehicleState, noise: &mut DriverNoise, avs: &AvStack, dt: f64) {
+/// Stage `integrate`: the ballistic update, then velocity-kick noise (vehicle `i`'s
+/// draw of step `step`).
+fn stage_integrate(
+    st: &mut VehicleState,
+    noise: &mut DriverNoise,
+    avs: &AvStack,
+    dt: f64,
+    step: u64,
+) {
     for ((x, v), a) in st.x_m.iter_mut().zip(&mut st.v_mps).zip(&st.a_mps2) {
         let (xn, vn) = advance(*x, *v, *a, dt);
         *x = xn;
@@ -1214,7 +1407,8 @@ fn stage_integrate(st: &mut VehicleState, noise: &mut DriverNoise, avs: &AvStack
                     .controller
                     .as_ref()
                     .is_some_and(|c| c.actuation() == Actuation::Vehicle);
-            let kick = noise.stepper.velocity_kick(&mut noise.rngs[i]);
+            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, i as u32, step);
+            let kick = noise.stepper.velocity_kick(z);
             if !automated {
                 st.v_mps[i] = (st.v_mps[i] + kick).max(0.0);
             }
@@ -1234,6 +1428,8 @@ mod tests {
             sim.step(&mut []).unwrap();
         }
         sim.state.v_mps[4] = f64::NAN;
+        // Poisoned from outside the step: the fused pass's own check did not see it.
+        sim.state_finite = false;
         let t = sim.time_s();
         let e = sim.step(&mut []).unwrap_err();
         let StopgoError::NonFinite {
@@ -1265,6 +1461,7 @@ mod tests {
             sim.step(&mut []).unwrap();
         }
         sim.state.x_m[(id - 1) as usize] = f64::INFINITY;
+        sim.state_finite = false;
         let msg = sim.step(&mut []).unwrap_err().to_string();
         assert!(
             msg.contains(&format!("vehicle {id} ({})", sim.controller_of(id)))

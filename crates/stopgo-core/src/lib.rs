@@ -3,8 +3,10 @@
 #![warn(missing_docs)]
 
 pub mod controllers;
+pub mod counter_rng;
 pub mod engine;
 pub mod error;
+pub mod fastmath;
 pub mod fleet;
 pub mod fuel;
 pub mod lowlevel;
@@ -15,10 +17,12 @@ pub mod observer;
 pub mod online;
 pub mod panel;
 pub mod paper;
+pub mod pass;
 mod registry;
 pub mod road;
 pub mod scenario;
 pub mod sensing;
+pub mod simd;
 pub mod soak;
 pub mod stability;
 pub mod study;

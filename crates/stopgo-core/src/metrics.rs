@@ -13,30 +13,67 @@ pub const WAVE_THRESHOLD_MPS: f64 = 2.5;
 pub fn instantaneous_stats(p: &Panel) -> (Vec<f64>, Vec<f64>) {
     let nt = p.times_s.len();
     let (mut mean, mut std) = (vec![f64::NAN; nt], vec![f64::NAN; nt]);
+    let mut column = Vec::with_capacity(p.velocity_mps.len());
     for j in 0..nt {
-        let (mut k, mut s) = (0usize, 0.0);
-        for v in &p.velocity_mps {
-            if v[j].is_finite() {
-                k += 1;
-                s += v[j];
-            }
-        }
+        column.clear();
+        column.extend(p.velocity_mps.iter().map(|v| v[j]));
+        let (k, s, ss) = finite_sums(&column);
         if k == 0 {
             continue;
         }
-        let m = s / k as f64;
-        mean[j] = m;
+        mean[j] = s / k as f64;
         if k >= 2 {
-            let ss: f64 = p
-                .velocity_mps
-                .iter()
-                .filter(|v| v[j].is_finite())
-                .map(|v| (v[j] - m).powi(2))
-                .sum();
             std[j] = (ss / (k - 1) as f64).sqrt();
         }
     }
     (mean, std)
+}
+
+/// Lanes of [`finite_sums`]'s sums.
+const LANES: usize = 8;
+
+crate::simd::dispatched! {
+    /// The count, sum and sum of squared deviations from their mean of the finite values
+    /// of `xs` (two passes), each sum taken in eight lanes (element `i` in lane `i % 8`, the
+    /// lanes added in order), which vectorise: the same bits at every SIMD level.
+    pub fn finite_sums(xs: &[f64]) -> (usize, f64, f64) {
+        let mut count = [0u64; LANES];
+        let mut acc = [0.0f64; LANES];
+        let chunks = xs.chunks_exact(LANES);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for l in 0..LANES {
+                let f = c[l].is_finite();
+                count[l] += f as u64;
+                acc[l] += if f { c[l] } else { 0.0 };
+            }
+        }
+        for (l, &x) in tail.iter().enumerate() {
+            let f = x.is_finite();
+            count[l] += f as u64;
+            acc[l] += if f { x } else { 0.0 };
+        }
+        let k = count.iter().sum::<u64>() as usize;
+        let sum = acc.iter().fold(0.0, |s, x| s + x);
+        if k == 0 {
+            return (0, sum, 0.0);
+        }
+        let mean = sum / k as f64;
+        let mut acc = [0.0f64; LANES];
+        let chunks = xs.chunks_exact(LANES);
+        let tail = chunks.remainder();
+        for c in chunks {
+            for l in 0..LANES {
+                let d = c[l] - mean;
+                acc[l] += if c[l].is_finite() { d * d } else { 0.0 };
+            }
+        }
+        for (l, &x) in tail.iter().enumerate() {
+            let d = x - mean;
+            acc[l] += if x.is_finite() { d * d } else { 0.0 };
+        }
+        (k, sum, acc.iter().fold(0.0, |s, x| s + x))
+    }
 }
 
 /// First time the instantaneous std exceeds `threshold_mps` (appendix rule).

@@ -5,9 +5,6 @@
 //! noise drawn anew at every step makes the output acceleration a noise signal
 //! and inflates braking counts many times over (models.md).
 
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 /// A noise model for human drivers.
@@ -124,28 +121,31 @@ impl NoiseStepper {
         matches!(self.spec, NoiseSpec::VelocityKick { .. })
     }
 
-    /// Advances one vehicle's noise state and returns the acceleration term (m/s^2).
-    #[inline]
-    pub fn accel_term(&self, state: &mut f64, rng: &mut ChaCha8Rng) -> f64 {
-        match self.spec {
-            NoiseSpec::OuAccel { .. } => {
-                let z: f64 = rng.sample(StandardNormal);
-                *state = self.rho * *state + self.scale * z;
-                *state
-            }
-            NoiseSpec::WhiteAccel { .. } => {
-                let z: f64 = rng.sample(StandardNormal);
-                self.scale * z
-            }
-            _ => 0.0,
+    /// Advances one vehicle's noise state with the standard normal draw `z` and returns
+    /// the acceleration term (m/s^2). Branch-free for the engine's vectorised loop: `ou`
+    /// and `white` are the stepper's own [`NoiseStepper::coefficients`].
+    #[inline(always)]
+    pub fn accel_term(&self, state: &mut f64, z: f64) -> f64 {
+        let (rho, scale) = self.coefficients();
+        *state = rho * *state + scale * z;
+        *state
+    }
+
+    /// `(rho, scale)` of the acceleration noise's update `x = rho x + scale z` (white
+    /// noise: `rho = 0`; no acceleration noise: both 0).
+    #[inline(always)]
+    pub fn coefficients(&self) -> (f64, f64) {
+        if self.is_accel_noise() {
+            (self.rho, self.scale)
+        } else {
+            (0.0, 0.0)
         }
     }
 
-    /// A velocity kick in m/s (zero unless velocity-kick noise).
+    /// The velocity kick in m/s of the standard normal draw `z` (zero unless velocity-kick noise).
     #[inline]
-    pub fn velocity_kick(&self, rng: &mut ChaCha8Rng) -> f64 {
+    pub fn velocity_kick(&self, z: f64) -> f64 {
         if self.is_velocity_kick() {
-            let z: f64 = rng.sample(StandardNormal);
             self.scale * z
         } else {
             0.0
@@ -156,7 +156,7 @@ impl NoiseStepper {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
+    use crate::counter_rng::{key_of, normal};
 
     fn ou_std(dt: f64) -> (f64, f64) {
         let s = NoiseStepper::new(
@@ -166,14 +166,13 @@ mod tests {
             },
             dt,
         );
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut x = 0.0;
         let n = (4000.0 / dt) as usize;
         let (mut sum, mut sum2, mut lag) = (0.0, 0.0, 0.0);
         let lag_steps = (5.0 / dt) as usize;
         let mut hist = vec![0.0; n];
-        for h in hist.iter_mut() {
-            *h = s.accel_term(&mut x, &mut rng);
+        for (k, h) in hist.iter_mut().enumerate() {
+            *h = s.accel_term(&mut x, normal(key_of(7), 0, 0, k as u64));
             sum += *h;
             sum2 += *h * *h;
         }

@@ -523,6 +523,18 @@ impl Welford {
     }
 }
 
+crate::simd::dispatched! {
+    /// Each vehicle's distance grows by its finite speed times `dt`.
+    fn add_distances(dist_m: &mut [f64], v: &[f64], dt: f64) {
+        let n = dist_m.len().min(v.len());
+        let (dist_m, v) = (&mut dist_m[..n], &v[..n]);
+        for j in 0..n {
+            let x = v[j];
+            dist_m[j] = if x.is_finite() { dist_m[j] + x * dt } else { dist_m[j] };
+        }
+    }
+}
+
 /// Adds a frame's finite samples `a` (panel order) to the vehicles' accumulators.
 fn push_column(ws: &mut Vec<Welford>, a: &[f64]) {
     if ws.len() < a.len() {
@@ -1259,22 +1271,12 @@ impl OnlineMetrics {
     fn process_columns(&mut self, c: &Columns, dt: f64, last: bool) {
         let t = c.t_s;
         let nv = self.hot.len();
-        // Instantaneous statistics, as instantaneous_stats computes them.
-        let (mut k, mut sum) = (0usize, 0.0);
-        for &x in &c.v {
-            if x.is_finite() {
-                k += 1;
-                sum += x;
-            }
-        }
-        let (mut mean, mut ss, mut std) = (f64::NAN, 0.0, f64::NAN);
+        // Instantaneous statistics, as instantaneous_stats computes them (its sums in
+        // eight lanes, which vectorise, so they agree to rounding).
+        let (k, sum, ss) = crate::metrics::finite_sums(&c.v);
+        let (mut mean, mut std) = (f64::NAN, f64::NAN);
         if k > 0 {
             mean = sum / k as f64;
-            ss =
-                c.v.iter()
-                    .filter(|x| x.is_finite())
-                    .map(|x| (x - mean).powi(2))
-                    .sum();
             if k >= 2 {
                 std = (ss / (k - 1) as f64).sqrt();
             }
@@ -1379,10 +1381,10 @@ impl OnlineMetrics {
             let sums = &mut self.slots[p].sums;
             let (mut fuel_l, mut fuel_dist_m) = (sums.fuel_l, sums.fuel_dist_m);
             let (mut fuel_sum_c, mut fuel_samples) = (sums.fuel_sum_c, sums.fuel_samples);
-            for ((d, &v), &f) in self.dist_m.iter_mut().zip(&c.v).zip(&c.fuel) {
-                if v.is_finite() {
-                    *d += v * dt;
-                    if f.is_finite() {
+            add_distances(&mut self.dist_m, &c.v, dt);
+            if c.fuel.iter().any(|f| f.is_finite()) {
+                for (&v, &f) in c.v.iter().zip(&c.fuel) {
+                    if v.is_finite() && f.is_finite() {
                         fuel_l += f / 3600.0 * dt;
                         fuel_dist_m += v * dt;
                         if v >= 1.0 {

@@ -76,7 +76,42 @@ pub fn simulate_online(
     timings: bool,
     progress: &mut dyn FnMut(f64),
 ) -> Result<OnlineRun> {
+    let engine = EngineSettings {
+        timings,
+        ..EngineSettings::default()
+    };
+    simulate_online_with(sc, opts, extra_observers, engine, progress)
+}
+
+/// How the engine runs one simulation: settings that never change its result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EngineSettings {
+    /// Time each engine stage ([`crate::engine::StageTimings`]).
+    pub timings: bool,
+    /// Threads for one run's steps ([`Sim::set_threads`]; 1: the calling thread).
+    pub threads: usize,
+}
+
+impl Default for EngineSettings {
+    fn default() -> Self {
+        EngineSettings {
+            timings: false,
+            threads: 1,
+        }
+    }
+}
+
+/// [`simulate_online`] with the engine's settings (threads per run, timings).
+pub fn simulate_online_with(
+    sc: &Scenario,
+    opts: &AnalyzeOptions,
+    extra_observers: &mut [&mut dyn Observer],
+    engine: EngineSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<OnlineRun> {
+    let timings = engine.timings;
     let mut sim = Sim::new(sc)?;
+    sim.set_threads(engine.threads)?;
     sim.enable_timings(timings);
     let mut online = OnlineMetrics::new(sc, opts);
     let outcome = {

@@ -23,15 +23,22 @@ fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {
     (means, runs.iter().map(|r| r.analysis.onset_s).collect())
 }
 
+/// Seeds of the calibration's checks: 200. The checks are about the model's means, and
+/// over 10 seeds their sampling error is as large as the margins: the waves std's standard
+/// error is about 0.1 m/s (4 % of the paper's B, whose mean is 22 % above it), C's controlled
+/// braking's about 8 % of the waves interval's (its mean is 24 %, the check 26 %). Over 200
+/// seeds both are below 1 % (docs/calibration.md, "What holds").
+const SEEDS: u64 = 200;
+
 fn check_experiment(name: &str, exp: &str, control_start_s: f64) -> Vec<IntervalMetrics> {
-    let (t, onsets) = mean_tables(name, 10);
+    let (t, onsets) = mean_tables(name, SEEDS);
     let before = onsets
         .iter()
         .filter(|o| o.is_some_and(|t| t < control_start_s))
         .count();
     assert!(
-        before >= 9,
-        "{name}: waves before control in {before}/10 seeds ({onsets:?})"
+        before as u64 * 10 >= 9 * SEEDS,
+        "{name}: waves before control in {before}/{SEEDS} seeds ({onsets:?})"
     );
     let ws = t.iter().find(|m| is_waves_label(&m.label)).unwrap();
     let best = t

@@ -81,15 +81,16 @@ fn delayed_ov_ftl_acts_on_the_state_a_reaction_time_ago_in_the_engine() {
         );
         let j = seen.len() - 1;
         let old = &seen[j.saturating_sub(k)];
+        let c = OvFtl::coef(&p.ov_ftl);
         for (i, &a) in sim.accels_mps2().iter().enumerate() {
             let (g, v, vl) = old[i];
             assert_eq!(
                 a,
-                OvFtl::accel(&p.ov_ftl, g, v, vl),
+                OvFtl::accel_kernel(&c, g, v, vl),
                 "step {j}, vehicle {i}"
             );
             let (g, v, vl) = seen[j][i];
-            differs |= a != OvFtl::accel(&p.ov_ftl, g, v, vl);
+            differs |= a != OvFtl::accel_kernel(&c, g, v, vl);
         }
     }
     assert!(differs, "the reaction time never mattered");
@@ -157,12 +158,28 @@ fn a_mixed_idm_ov_ftl_ring_runs_each_vehicle_on_its_model() {
         }
         let st = sim.state();
         for (i, &a) in sim.accels_mps2().iter().enumerate() {
-            let want = if st.ids[i].is_multiple_of(2) {
-                stopgo_core::models::Idm::accel(&idm, st.gap_m[i], v[i], st.v_lead_mps[i])
+            // The engine runs each model's fast kernel (within a few ulp of the formula,
+            // `kernels_match_the_formulas`): bit for bit against the kernel, closely
+            // against the formula.
+            let (want, formula) = if st.ids[i].is_multiple_of(2) {
+                use stopgo_core::models::Idm;
+                (
+                    Idm::accel_kernel(&Idm::coef(&idm), st.gap_m[i], v[i], st.v_lead_mps[i]),
+                    Idm::accel(&idm, st.gap_m[i], v[i], st.v_lead_mps[i]),
+                )
             } else {
-                OvFtl::accel(&OvFtlParams::default(), st.gap_m[i], v[i], st.v_lead_mps[i])
+                let p = OvFtlParams::default();
+                (
+                    OvFtl::accel_kernel(&OvFtl::coef(&p), st.gap_m[i], v[i], st.v_lead_mps[i]),
+                    OvFtl::accel(&p, st.gap_m[i], v[i], st.v_lead_mps[i]),
+                )
             };
             assert_eq!(a, want, "vehicle {} at step {steps}", st.ids[i]);
+            assert!(
+                (a - formula).abs() < 1e-13,
+                "vehicle {}: {a} vs {formula}",
+                st.ids[i]
+            );
         }
         steps += 1;
     }

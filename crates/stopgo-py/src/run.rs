@@ -140,7 +140,8 @@ pub fn av_observation(sim: &Sim, i: usize) -> [f64; 3] {
 /// (obs = `[v_av_mps, gap_m, dv_mps]` as a numpy array) drives every AV
 /// wherever the scenario switches one to a controller.
 #[pyfunction]
-#[pyo3(signature = (scenario_, seed=None, *, controller=None, output_hz=None, record=true, overrides=None))]
+#[pyo3(signature = (scenario_, seed=None, *, controller=None, output_hz=None, record=true, overrides=None, threads=1))]
+#[allow(clippy::too_many_arguments)]
 pub fn run<'py>(
     py: Python<'py>,
     scenario_: &Bound<'py, PyAny>,
@@ -149,7 +150,9 @@ pub fn run<'py>(
     output_hz: Option<f64>,
     record: bool,
     overrides: Option<&Bound<'py, PyDict>>,
+    threads: i64,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let threads = crate::sim::check_threads(threads)?;
     let mut sc = scenario(scenario_, overrides)?;
     if let Some(s) = seed {
         sc.seed = s;
@@ -168,7 +171,11 @@ pub fn run<'py>(
             let result = py.detach(|| {
                 let extra: &mut [&mut dyn Observer] =
                     if record { &mut [&mut rec] } else { &mut [] };
-                stopgo_core::study::simulate_online(&sc, &opts, extra, false, &mut |_| {})
+                let engine = stopgo_core::study::EngineSettings {
+                    timings: false,
+                    threads,
+                };
+                stopgo_core::study::simulate_online_with(&sc, &opts, extra, engine, &mut |_| {})
             });
             let r = result.map_err(py_err)?;
             (r.analysis, r.summary, r.outcome, sc)
@@ -182,6 +189,7 @@ pub fn run<'py>(
                 policy.call_method0("reset")?;
             }
             let mut sim = Sim::new(&sc).map_err(py_err)?;
+            sim.set_threads(threads).map_err(py_err)?;
             let mut online = OnlineMetrics::new(&sc, &opts);
             let avs: Vec<(usize, u32)> = sim
                 .roles()

@@ -94,21 +94,35 @@ fn view<'py>(owner: &Bound<'py, Sim>, data: &[f64]) -> PyResult<Bound<'py, PyArr
 
 use pyo3::types::IntoPyDict;
 
+/// `threads` checked: a whole number from 1 to 1024.
+pub fn check_threads(threads: i64) -> PyResult<usize> {
+    if (1..=1024).contains(&threads) {
+        Ok(threads as usize)
+    } else {
+        Err(crate::StopgoError::new_err(format!(
+            "threads: must be a whole number from 1 to 1024, got {threads}"
+        )))
+    }
+}
+
 #[pymethods]
 impl Sim {
     #[new]
-    #[pyo3(signature = (scenario_, seed=None, *, metrics=true, overrides=None))]
+    #[pyo3(signature = (scenario_, seed=None, *, metrics=true, overrides=None, threads=1))]
     fn new(
         scenario_: &Bound<'_, PyAny>,
         seed: Option<u64>,
         metrics: bool,
         overrides: Option<&Bound<'_, PyDict>>,
+        threads: i64,
     ) -> PyResult<Self> {
+        let threads = check_threads(threads)?;
         let mut sc = scenario(scenario_, overrides)?;
         if let Some(s) = seed {
             sc.seed = s;
         }
-        let sim = stopgo_core::Sim::new(&sc).map_err(py_err)?;
+        let mut sim = stopgo_core::Sim::new(&sc).map_err(py_err)?;
+        sim.set_threads(threads).map_err(py_err)?;
         let online = if metrics {
             let mut o = OnlineMetrics::new(&sc, &AnalyzeOptions::default());
             o.start(&sim.run_info()).map_err(py_err)?;

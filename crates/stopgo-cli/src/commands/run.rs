@@ -40,10 +40,20 @@ pub struct Args {
     /// Print the wall time of each engine stage.
     #[arg(long)]
     timings: bool,
+    /// Threads that step this one run's vehicles (the result is the same bits for any
+    /// count; worth it from about 100,000 vehicles; models with memory use one).
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
+    threads: i64,
 }
 
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
+    if !(1..=1024).contains(&a.threads) {
+        anyhow::bail!(
+            "--threads: must be a whole number from 1 to 1024, got {}",
+            a.threads
+        );
+    }
     let sc = Scenario::load(&a.scenario)?.with_overrides(a.seed, a.duration, &a.scenario)?;
     let every = a
         .output_hz
@@ -68,7 +78,11 @@ pub fn run(a: Args) -> Result<()> {
         extra.push(r);
     }
     let opts = AnalyzeOptions::default();
-    let run = progress::simulate_online(&sc, &opts, &mut extra, a.timings)?;
+    let engine = stopgo_core::study::EngineSettings {
+        timings: a.timings,
+        threads: a.threads as usize,
+    };
+    let run = progress::simulate_online(&sc, &opts, &mut extra, engine)?;
     drop(extra);
     print!("{}", tables::run_summary(&sc, &run.outcome, &run.summary));
     if let (Some(o), Some(w)) = (&a.out, &writer) {

@@ -25,6 +25,19 @@ pub trait FuelModel: Send + Sync {
     fn rate_l_per_h(&self, v_mps: f64, a_mps2: f64) -> f64 {
         3600.0 * self.rate_l_per_s(v_mps, a_mps2)
     }
+    /// Writes the rate in l/h of each vehicle `i` of `members` at `v_mps[i]`, `a_mps2[i]`
+    /// into `out[i]`: one call per group of vehicles sharing this model, the loop inside
+    /// monomorphised ([`FuelGroup`]).
+    fn rates_l_per_h(&self, members: &[usize], v_mps: &[f64], a_mps2: &[f64], out: &mut [f64]) {
+        for &i in members {
+            out[i] = self.rate_l_per_h(v_mps[i], a_mps2[i]);
+        }
+    }
+    /// What identifies the model and its parameters: vehicles with equal keys share one
+    /// [`FuelGroup`] (default: the name).
+    fn key(&self) -> String {
+        self.name()
+    }
     /// Consumption in l/100 km at a steady speed.
     fn steady_l_per_100km(&self, v_mps: f64) -> f64 {
         self.rate_l_per_s(v_mps, 0.0) / v_mps * 1e5
@@ -91,6 +104,18 @@ impl<M: FuelModel> FuelModel for Scaled<M> {
     fn rate_l_per_s(&self, v: f64, a: f64) -> f64 {
         self.factor * self.inner.rate_l_per_s(v, a)
     }
+    fn key(&self) -> String {
+        format!("{} x{:?}", self.inner.key(), self.factor)
+    }
+}
+
+/// Vehicles that share one fuel model and its parameters (as drivers share a model
+/// group): the engine evaluates each group with one call per frame.
+pub struct FuelGroup {
+    /// The model.
+    pub model: Box<dyn FuelModel>,
+    /// Vehicle indices (in driving order, increasing).
+    pub members: Vec<usize>,
 }
 
 /// The CIRCLES class of a fleet vehicle, by make and model.
@@ -183,9 +208,69 @@ impl FuelSpec {
     }
 }
 
+impl FuelSpec {
+    /// The models of [`FuelSpec::build`] grouped by [`FuelModel::key`], in order of first
+    /// member (`None` without a fuel model).
+    pub fn build_groups(&self, vehicle_ids: &[u32], paper_fleet: bool) -> Option<Vec<FuelGroup>> {
+        let models = self.build(vehicle_ids, paper_fleet)?;
+        let mut groups: Vec<(String, FuelGroup)> = Vec::new();
+        for (i, m) in models.into_iter().enumerate() {
+            let key = m.key();
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, g)) => g.members.push(i),
+                None => groups.push((
+                    key,
+                    FuelGroup {
+                        model: m,
+                        members: vec![i],
+                    },
+                )),
+            }
+        }
+        Some(groups.into_iter().map(|(_, g)| g).collect())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn vehicles_sharing_a_model_share_a_group() {
+        let ids: Vec<u32> = (1..=22).collect();
+        let g = FuelSpec::default().build_groups(&ids, true).unwrap();
+        assert_eq!(g.len(), 1);
+        assert_eq!(g[0].members, (0..22).collect::<Vec<_>>());
+        let g = FuelSpec::PaperFleet { scale_by_epa: true }
+            .build_groups(&ids, true)
+            .unwrap();
+        let per_vehicle = FuelSpec::PaperFleet { scale_by_epa: true }
+            .build(&ids, true)
+            .unwrap();
+        // Every vehicle is in exactly one group, whose model gives its own rates.
+        let mut seen = [0; 22];
+        for grp in &g {
+            for &i in &grp.members {
+                seen[i] += 1;
+                let (v, a) = (7.0, 0.3);
+                assert_eq!(
+                    grp.model.rate_l_per_h(v, a).to_bits(),
+                    per_vehicle[i].rate_l_per_h(v, a).to_bits()
+                );
+            }
+        }
+        assert!(seen.iter().all(|&k| k == 1));
+        assert!(g.len() > 1 && g.len() < 22, "{} groups", g.len());
+        let v: Vec<f64> = (0..22).map(|i| i as f64 * 0.5).collect();
+        let a: Vec<f64> = (0..22).map(|i| (i as f64 - 11.0) * 0.1).collect();
+        let mut out = vec![f64::NAN; 22];
+        for grp in &g {
+            grp.model.rates_l_per_h(&grp.members, &v, &a, &mut out);
+        }
+        for i in 0..22 {
+            assert_eq!(out[i], per_vehicle[i].rate_l_per_h(v[i], a[i]));
+        }
+    }
 
     #[test]
     fn fleet_classes_and_scaling() {

@@ -3,7 +3,7 @@
 //! `a = amax [1 - (v/v0)^delta - (s*/s)^2]`,
 //! `s* = s0 + max(0, v T + v (v - vl) / (2 sqrt(amax b)))`.
 
-use super::{positive, CarFollowing};
+use super::{each_driver, positive, CarFollowing, Coefs};
 use serde::{Deserialize, Serialize};
 
 /// The IDM.
@@ -56,10 +56,87 @@ pub fn pow_delta(x: f64, delta: f64) -> f64 {
     }
 }
 
+/// The IDM's kernel coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IdmCoef {
+    /// amax in m/s^2.
+    pub a_max_mps2: f64,
+    /// 1 / v0 in s/m.
+    pub inv_v0_s_per_m: f64,
+    /// T in s.
+    pub t_headway_s: f64,
+    /// 1 / (2 sqrt(amax b)) in s^2/m.
+    pub inv_2_sqrt_ab: f64,
+    /// s0 in m.
+    pub s0_m: f64,
+    /// delta.
+    pub delta: f64,
+}
+
+impl Idm {
+    /// The kernel with `(v / v0)^delta` computed by `pow`.
+    #[inline(always)]
+    fn kernel_with(
+        c: &IdmCoef,
+        gap_m: f64,
+        v_mps: f64,
+        v_lead_mps: f64,
+        pow: impl Fn(f64, f64) -> f64,
+    ) -> f64 {
+        let s = gap_m.max(0.01);
+        let s_star = c.s0_m
+            + (v_mps * c.t_headway_s + v_mps * (v_mps - v_lead_mps) * c.inv_2_sqrt_ab).max(0.0);
+        let r = s_star / s;
+        c.a_max_mps2 * (1.0 - pow(v_mps * c.inv_v0_s_per_m, c.delta) - r * r)
+    }
+}
+
 impl CarFollowing for Idm {
     type Params = IdmParams;
     type State = ();
+    type Coef = IdmCoef;
     const NAME: &'static str = "idm";
+
+    fn coef(p: &IdmParams) -> IdmCoef {
+        IdmCoef {
+            a_max_mps2: p.a_max_mps2,
+            inv_v0_s_per_m: 1.0 / p.v0_mps,
+            t_headway_s: p.t_headway_s,
+            inv_2_sqrt_ab: 1.0 / (2.0 * (p.a_max_mps2 * p.b_comf_mps2).sqrt()),
+            s0_m: p.s0_m,
+            delta: p.delta,
+        }
+    }
+
+    /// `accel` with reciprocals multiplied instead of divisions: within a few ulp of
+    /// `amax` times each term.
+    #[inline(always)]
+    fn accel_kernel(c: &IdmCoef, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
+        Self::kernel_with(c, gap_m, v_mps, v_lead_mps, pow_delta)
+    }
+
+    /// The usual delta = 4 for every driver runs a loop with `(x^2)^2` and no branch.
+    #[inline(always)]
+    fn accel_block(
+        coefs: &Coefs<IdmCoef>,
+        k0: usize,
+        gap_m: &[f64],
+        v_mps: &[f64],
+        v_lead_mps: &[f64],
+        out: &mut [f64],
+    ) {
+        if coefs.all(|c| c.delta == 4.0) {
+            let pow4 = |x: f64, _d: f64| {
+                let x2 = x * x;
+                x2 * x2
+            };
+            each_driver(coefs, k0, gap_m, v_mps, v_lead_mps, out, |c, g, v, vl| {
+                Self::kernel_with(c, g, v, vl, pow4)
+            });
+        } else {
+            each_driver(coefs, k0, gap_m, v_mps, v_lead_mps, out, Self::accel_kernel);
+        }
+    }
 
     #[inline]
     fn accel(p: &IdmParams, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {

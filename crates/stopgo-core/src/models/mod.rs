@@ -23,7 +23,7 @@ pub mod ovftl_delayed;
 pub mod ovm;
 
 pub use idm::{Idm, IdmParams};
-pub use optimal_velocity::OptimalVelocity;
+pub use optimal_velocity::{OptimalVelocity, OvCoef};
 pub use ovftl::{OvFtl, OvFtlParams};
 pub use ovftl_delayed::{OvFtlDelayed, OvFtlDelayedParams, OvFtlDelayedState};
 pub use ovm::{Ovm, OvmParams};
@@ -50,9 +50,38 @@ pub trait CarFollowing: Send + Sync + 'static {
     /// The model's name as used in scenarios (`kind = NAME`); the kebab-case of its
     /// registry variant (checked at compile time).
     const NAME: &'static str;
+    /// Per-driver coefficients of the fast kernel, precomputed from the parameters
+    /// (reciprocals, `tanh(d*)`, ...).
+    type Coef: Copy + PartialEq + Send + Sync + std::fmt::Debug + 'static;
+    /// True for a law without memory or chance (it keeps the provided `accel_step`): the
+    /// engine then runs it through [`CarFollowing::accel_block`], on any block of
+    /// vehicles and from any thread. A law with state sets it to false.
+    const STATELESS: bool = true;
     /// Acceleration in m/s^2 for bumper-to-bumper `gap_m`, own speed and leader speed,
     /// acting on the present (the nominal law, also used for stability analysis).
     fn accel(p: &Self::Params, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64;
+    /// The kernel's coefficients of parameters `p`.
+    fn coef(p: &Self::Params) -> Self::Coef;
+    /// [`CarFollowing::accel`] from precomputed coefficients, without branches or calls
+    /// that stop a loop from vectorising (the fast `tanh` of [`crate::fastmath`], whole
+    /// powers as products). Each model documents how far it may be from `accel`
+    /// (tested in `kernels_match_the_formulas`).
+    fn accel_kernel(c: &Self::Coef, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64;
+    /// The kernel over a block of drivers: `out[j]` is the acceleration of the group's
+    /// driver `k0 + j` at `gap_m[j]`, `v_mps[j]`, `v_lead_mps[j]`. The default is
+    /// [`CarFollowing::accel_kernel`] in [`each_driver`]'s loop; a model overrides it to
+    /// pick a specialised loop once per block (the IDM's delta = 4).
+    #[inline(always)]
+    fn accel_block(
+        coefs: &Coefs<Self::Coef>,
+        k0: usize,
+        gap_m: &[f64],
+        v_mps: &[f64],
+        v_lead_mps: &[f64],
+        out: &mut [f64],
+    ) {
+        each_driver(coefs, k0, gap_m, v_mps, v_lead_mps, out, Self::accel_kernel);
+    }
     /// Speed of uniform flow at constant gap `gap_m` (where `accel` is zero).
     fn equilibrium_speed(p: &Self::Params, gap_m: f64) -> f64;
     /// Validates a parameter set, naming the offending field.
@@ -80,6 +109,85 @@ pub trait CarFollowing: Send + Sync + 'static {
         _rng: &mut ChaCha8Rng,
     ) -> f64 {
         Self::accel(p, view.gap_m, view.v_mps, view.v_lead_mps)
+    }
+}
+
+/// The kernel coefficients of a group's drivers: one set for all (no heterogeneity) or
+/// one per driver.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Coefs<C> {
+    /// Every driver has the same parameters.
+    Uniform(C),
+    /// Driver `k` of the group has `coefs[k]`.
+    PerDriver(Vec<C>),
+}
+
+impl<C: Copy + PartialEq> Coefs<C> {
+    /// The coefficients of one set per driver, collapsed to one when all are equal.
+    pub fn new(per_driver: Vec<C>) -> Self {
+        match per_driver.first() {
+            Some(&c) if per_driver.iter().all(|d| *d == c) => Coefs::Uniform(c),
+            _ => Coefs::PerDriver(per_driver),
+        }
+    }
+    /// The coefficients of driver `k`.
+    #[inline(always)]
+    pub fn get(&self, k: usize) -> &C {
+        match self {
+            Coefs::Uniform(c) => c,
+            Coefs::PerDriver(cs) => &cs[k],
+        }
+    }
+    /// True when every driver's coefficients satisfy `f`.
+    pub fn all(&self, f: impl Fn(&C) -> bool) -> bool {
+        match self {
+            Coefs::Uniform(c) => f(c),
+            Coefs::PerDriver(cs) => cs.iter().all(f),
+        }
+    }
+}
+
+/// The kernels' loop: `out[j] = f(coefficients of driver k0 + j, gap_m[j], v_mps[j],
+/// v_lead_mps[j])`, over slices of one length, so that the compiler vectorises it.
+#[inline(always)]
+pub fn each_driver<C: Copy + PartialEq>(
+    coefs: &Coefs<C>,
+    k0: usize,
+    gap_m: &[f64],
+    v_mps: &[f64],
+    v_lead_mps: &[f64],
+    out: &mut [f64],
+    f: impl Fn(&C, f64, f64, f64) -> f64,
+) {
+    let n = out.len();
+    let (gap_m, v_mps, v_lead_mps) = (&gap_m[..n], &v_mps[..n], &v_lead_mps[..n]);
+    match coefs {
+        Coefs::Uniform(c) => {
+            for j in 0..n {
+                out[j] = f(c, gap_m[j], v_mps[j], v_lead_mps[j]);
+            }
+        }
+        Coefs::PerDriver(cs) => {
+            let cs = &cs[k0..k0 + n];
+            for j in 0..n {
+                out[j] = f(&cs[j], gap_m[j], v_mps[j], v_lead_mps[j]);
+            }
+        }
+    }
+}
+
+crate::simd::dispatched! {
+    /// [`CarFollowing::accel_block`] of model `M`, compiled for the CPU's widest vectors
+    /// ([`crate::simd`]).
+    pub fn run_kernel<M: CarFollowing>(
+        coefs: &Coefs<M::Coef>,
+        k0: usize,
+        gap_m: &[f64],
+        v_mps: &[f64],
+        v_lead_mps: &[f64],
+        out: &mut [f64],
+    ) {
+        M::accel_block(coefs, k0, gap_m, v_mps, v_lead_mps, out)
     }
 }
 
@@ -142,6 +250,22 @@ pub trait DriverGroup: Send + Sync {
     fn accelerate(&mut self, inputs: &DriverInputs, accel_mps2: &mut [f64]);
     /// Equilibrium speed of vehicle `vehicle` (must be a member) at `gap_m`.
     fn equilibrium_speed_of(&self, vehicle: usize, gap_m: f64) -> f64;
+    /// True when the model has no memory or chance ([`CarFollowing::STATELESS`]): then
+    /// [`DriverGroup::accelerate_range`] may run on any block, from any thread.
+    fn stateless(&self) -> bool;
+    /// For a stateless group: writes `out[i - lo]` for every member `i` in `lo..hi`, from
+    /// the block's sensed inputs `gap_m[i - lo]`, `v_mps[i - lo]`, `v_lead_mps[i - lo]`
+    /// (the vectorised kernel where the members are consecutive, the same kernel per
+    /// member otherwise). A group with state writes nothing.
+    fn accelerate_range(
+        &self,
+        lo: usize,
+        hi: usize,
+        gap_m: &[f64],
+        v_mps: &[f64],
+        v_lead_mps: &[f64],
+        out: &mut [f64],
+    );
 }
 
 /// Vehicles of one model with their parameters and states (struct of arrays) and
@@ -152,6 +276,9 @@ pub struct ModelGroup<M: CarFollowing> {
     params: Vec<M::Params>,
     states: Vec<M::State>,
     rng: ChaCha8Rng,
+    coefs: Coefs<M::Coef>,
+    /// `(first, last + 1)` when the members are consecutive vehicles.
+    span: Option<(usize, usize)>,
 }
 
 impl<M: CarFollowing> ModelGroup<M> {
@@ -161,11 +288,18 @@ impl<M: CarFollowing> ModelGroup<M> {
         assert_eq!(members.len(), params.len());
         debug_assert!(members.windows(2).all(|w| w[0] < w[1]));
         let states = params.iter().map(|p| M::init_state(p, dt_s)).collect();
+        let coefs = Coefs::new(params.iter().map(M::coef).collect());
+        let span = match (members.first(), members.last()) {
+            (Some(&a), Some(&b)) if b - a + 1 == members.len() => Some((a, b + 1)),
+            _ => None,
+        };
         Self {
             members,
             params,
             states,
             rng,
+            coefs,
+            span,
         }
     }
 
@@ -189,14 +323,62 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
     }
     #[inline]
     fn accelerate(&mut self, inp: &DriverInputs, accel_mps2: &mut [f64]) {
+        if M::STATELESS {
+            let n = accel_mps2.len();
+            self.accelerate_range(0, n, inp.gap_m, inp.v_mps, inp.v_lead_mps, accel_mps2);
+            return;
+        }
         let Self {
             members,
             params,
             states,
             rng,
+            ..
         } = self;
         for ((&i, p), s) in members.iter().zip(params.iter()).zip(states.iter_mut()) {
             accel_mps2[i] = M::accel_step(p, s, &inp.view(i), rng);
+        }
+    }
+    fn stateless(&self) -> bool {
+        M::STATELESS
+    }
+    fn accelerate_range(
+        &self,
+        lo: usize,
+        hi: usize,
+        gap_m: &[f64],
+        v_mps: &[f64],
+        v_lead_mps: &[f64],
+        out: &mut [f64],
+    ) {
+        if !M::STATELESS {
+            return;
+        }
+        match self.span {
+            Some((a, b)) => {
+                let (s, e) = (a.max(lo), b.min(hi));
+                if s < e {
+                    let r = s - lo..e - lo;
+                    run_kernel::<M>(
+                        &self.coefs,
+                        s - a,
+                        &gap_m[r.clone()],
+                        &v_mps[r.clone()],
+                        &v_lead_mps[r.clone()],
+                        &mut out[r],
+                    );
+                }
+            }
+            None => {
+                let k0 = self.members.partition_point(|&i| i < lo);
+                for (k, &i) in self.members.iter().enumerate().skip(k0) {
+                    if i >= hi {
+                        break;
+                    }
+                    let j = i - lo;
+                    out[j] = M::accel_kernel(self.coefs.get(k), gap_m[j], v_mps[j], v_lead_mps[j]);
+                }
+            }
         }
     }
     fn equilibrium_speed_of(&self, vehicle: usize, gap_m: f64) -> f64 {
@@ -417,9 +599,15 @@ mod tests {
     impl CarFollowing for LateDawdler {
         type Params = LateParams;
         type State = LateState;
+        type Coef = ();
+        const STATELESS: bool = false;
         const NAME: &'static str = "late-dawdler";
         fn accel(_p: &LateParams, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
             OvFtl::accel(&OvFtlParams::default(), gap_m, v_mps, v_lead_mps)
+        }
+        fn coef(_p: &LateParams) {}
+        fn accel_kernel(_c: &(), gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
+            Self::accel(&LateParams::default(), gap_m, v_mps, v_lead_mps)
         }
         fn equilibrium_speed(_p: &LateParams, gap_m: f64) -> f64 {
             OvFtl::equilibrium_speed(&OvFtlParams::default(), gap_m)
@@ -482,18 +670,94 @@ mod tests {
     const GAPS: [f64; 6] = [10.0, 9.0, 8.0, 7.5, 7.0, 6.0];
 
     #[test]
-    fn stateless_models_step_as_their_plain_law() {
+    fn stateless_models_step_as_their_kernel() {
         let p = OvFtlParams::default();
-        let mut g = ModelGroup::<OvFtl>::new(vec![0, 1, 2], vec![p; 3], 0.1, stream(1, 7));
-        let out = run(&mut g, &GAPS);
-        for (j, a) in out.iter().enumerate() {
-            let vl = [5.5, 6.0, 5.0];
-            for (i, ai) in a.iter().enumerate() {
-                let v = 5.0 + 0.5 * i as f64;
-                let want = OvFtl::accel(&p, GAPS[j] + i as f64, v, vl[i]);
-                assert_eq!(ai.to_bits(), want.to_bits());
+        let c = OvFtl::coef(&p);
+        for members in [vec![0, 1, 2], vec![0, 2]] {
+            let params = vec![p; members.len()];
+            let mut g = ModelGroup::<OvFtl>::new(members.clone(), params, 0.1, stream(1, 7));
+            let out = run(&mut g, &GAPS);
+            for (j, a) in out.iter().enumerate() {
+                let vl = [5.5, 6.0, 5.0];
+                for (i, ai) in a.iter().enumerate() {
+                    if !members.contains(&i) {
+                        assert!(ai.is_nan());
+                        continue;
+                    }
+                    let v = 5.0 + 0.5 * i as f64;
+                    let want = OvFtl::accel_kernel(&c, GAPS[j] + i as f64, v, vl[i]);
+                    assert_eq!(ai.to_bits(), want.to_bits());
+                }
             }
         }
+    }
+
+    /// Inputs over the ring's range: gaps 0-80 m (some below 0.01 m), speeds 0-35 m/s.
+    fn inputs(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut u = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let gap = (0..n)
+            .map(|k| if k % 97 == 0 { 0.005 } else { 80.0 * u() * u() })
+            .collect();
+        let v = (0..n).map(|_| 35.0 * u()).collect();
+        let vl = (0..n).map(|_| 35.0 * u()).collect();
+        (gap, v, vl)
+    }
+
+    /// The worst error of `M`'s vectorised kernel against its formula, in units of
+    /// f64::EPSILON times `scale(gap, v, vl)` (the size of the law's terms).
+    fn kernel_error<M: CarFollowing>(p: &M::Params, scale: impl Fn(f64, f64, f64) -> f64) -> f64 {
+        let n = 20_000;
+        let (gap, v, vl) = inputs(n);
+        let mut out = vec![0.0; n];
+        run_kernel::<M>(&Coefs::Uniform(M::coef(p)), 0, &gap, &v, &vl, &mut out);
+        let mut worst = 0.0f64;
+        for k in 0..n {
+            let want = M::accel(p, gap[k], v[k], vl[k]);
+            let e = (out[k] - want).abs() / (f64::EPSILON * scale(gap[k], v[k], vl[k]));
+            worst = worst.max(e);
+        }
+        worst
+    }
+
+    /// The documented tolerances of docs/engine.md ("Kernels"): the fast kernels give the
+    /// formulas' accelerations to within a few ulp of the terms they add.
+    #[test]
+    fn kernels_match_the_formulas() {
+        let p = OvFtlParams::default();
+        let ov = |p: &OvFtlParams, g: f64, v: f64, vl: f64| {
+            let s = g.max(0.01);
+            p.alpha_per_s * (p.vm_mps + v) + p.beta_m2_per_s * (vl - v).abs() / (s * s)
+        };
+        let e = kernel_error::<OvFtl>(&p, |g, v, vl| ov(&p, g, v, vl));
+        assert!(e <= 8.0, "ov-ftl: {e} ulp");
+        let p = OvmParams::default();
+        let e = kernel_error::<Ovm>(&p, |_, v, _| p.alpha_per_s * (p.vm_mps + v));
+        assert!(e <= 8.0, "ovm: {e} ulp");
+        for delta in [4.0, 3.0, 1.5] {
+            let p = IdmParams {
+                delta,
+                ..IdmParams::default()
+            };
+            let idm = |g: f64, v: f64, vl: f64| {
+                let s = g.max(0.01);
+                let s_star = p.s0_m
+                    + (v * p.t_headway_s
+                        + v * (v - vl) / (2.0 * (p.a_max_mps2 * p.b_comf_mps2).sqrt()))
+                    .max(0.0);
+                p.a_max_mps2 * (1.0 + (v / p.v0_mps).powf(delta) + (s_star / s).powi(2))
+            };
+            let e = kernel_error::<Idm>(&p, idm);
+            assert!(e <= 16.0, "idm delta {delta}: {e} ulp");
+        }
+        let p = OvFtlDelayedParams::default();
+        let e = kernel_error::<OvFtlDelayed>(&p, |g, v, vl| ov(&p.ov_ftl, g, v, vl));
+        assert!(e <= 8.0, "ov-ftl-delayed (nominal law): {e} ulp");
     }
 
     #[test]

@@ -21,10 +21,45 @@ impl OptimalVelocity {
         self.vm_mps * ((gap_m / self.d0_m - self.d_star).tanh() + t) / (1.0 + t)
     }
 
+    /// The coefficients of the fast kernel's `V`.
+    pub fn coef(&self) -> OvCoef {
+        let t = self.d_star.tanh();
+        OvCoef {
+            scale_mps: self.vm_mps / (1.0 + t),
+            inv_d0_per_m: 1.0 / self.d0_m,
+            d_star: self.d_star,
+            tanh_d_star: t,
+        }
+    }
+
     /// dV/ds at `gap_m`.
     pub fn slope(&self, gap_m: f64) -> f64 {
         let c = (gap_m / self.d0_m - self.d_star).cosh();
         self.vm_mps / (self.d0_m * (1.0 + self.d_star.tanh()) * c * c)
+    }
+}
+
+/// `V(s) = scale (tanh(s / d0 - d*) + tanh(d*))` precomputed for the kernels, with
+/// [`crate::fastmath::tanh`]: within 4e-15 m/s of [`OptimalVelocity::speed`] at the
+/// paper's parameters (`Vm` times a few ulp).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OvCoef {
+    /// `Vm / (1 + tanh(d*))` in m/s.
+    pub scale_mps: f64,
+    /// `1 / d0` in 1/m.
+    pub inv_d0_per_m: f64,
+    /// `d*`.
+    pub d_star: f64,
+    /// `tanh(d*)`.
+    pub tanh_d_star: f64,
+}
+
+impl OvCoef {
+    /// The optimal velocity at `gap_m`, branch-free.
+    #[inline(always)]
+    pub fn speed(&self, gap_m: f64) -> f64 {
+        self.scale_mps
+            * (crate::fastmath::tanh(gap_m * self.inv_d0_per_m - self.d_star) + self.tanh_d_star)
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! `a = alpha (V(s) - v) + beta (vl - v) / s^2`.
 
-use super::{positive, CarFollowing, OptimalVelocity};
+use super::{positive, CarFollowing, OptimalVelocity, OvCoef};
 use serde::{Deserialize, Serialize};
 
 /// The OV-FTL model.
@@ -62,10 +62,38 @@ impl Default for OvFtlParams {
     }
 }
 
+/// OV-FTL's kernel coefficients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OvFtlCoef {
+    /// alpha in 1/s.
+    pub alpha_per_s: f64,
+    /// beta in m^2/s.
+    pub beta_m2_per_s: f64,
+    /// The optimal velocity function.
+    pub ov: OvCoef,
+}
+
 impl CarFollowing for OvFtl {
     type Params = OvFtlParams;
     type State = ();
+    type Coef = OvFtlCoef;
     const NAME: &'static str = "ov-ftl";
+
+    fn coef(p: &OvFtlParams) -> OvFtlCoef {
+        OvFtlCoef {
+            alpha_per_s: p.alpha_per_s,
+            beta_m2_per_s: p.beta_m2_per_s,
+            ov: p.ov().coef(),
+        }
+    }
+
+    /// Within `alpha` times [`OvCoef`]'s error of `accel` plus a few ulp of each term.
+    #[inline(always)]
+    fn accel_kernel(c: &OvFtlCoef, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
+        let s = gap_m.max(0.01);
+        c.alpha_per_s * (c.ov.speed(gap_m) - v_mps)
+            + c.beta_m2_per_s * (v_lead_mps - v_mps) / (s * s)
+    }
 
     #[inline]
     fn accel(p: &OvFtlParams, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {

@@ -38,11 +38,13 @@ impl Default for OvFtlDelayedParams {
     }
 }
 
-/// What one driver saw in the last `delay_steps + 1` steps: (gap, own speed, leader speed).
+/// What one driver saw in the last `delay_steps + 1` steps: (gap, own speed, leader speed),
+/// and the driver's OV-FTL kernel coefficients.
 #[derive(Debug, Clone, Default)]
 pub struct OvFtlDelayedState {
     seen: VecDeque<(f64, f64, f64)>,
     delay_steps: usize,
+    coef: Option<super::ovftl::OvFtlCoef>,
 }
 
 impl OvFtlDelayedState {
@@ -55,7 +57,19 @@ impl OvFtlDelayedState {
 impl CarFollowing for OvFtlDelayed {
     type Params = OvFtlDelayedParams;
     type State = OvFtlDelayedState;
+    type Coef = super::ovftl::OvFtlCoef;
+    const STATELESS: bool = false;
     const NAME: &'static str = "ov-ftl-delayed";
+
+    fn coef(p: &OvFtlDelayedParams) -> Self::Coef {
+        OvFtl::coef(&p.ov_ftl)
+    }
+
+    /// The nominal (present-acting) law's kernel; the engine steps this model by
+    /// `accel_step`, in order.
+    fn accel_kernel(c: &Self::Coef, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
+        OvFtl::accel_kernel(c, gap_m, v_mps, v_lead_mps)
+    }
 
     fn accel(p: &OvFtlDelayedParams, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64 {
         OvFtl::accel(&p.ov_ftl, gap_m, v_mps, v_lead_mps)
@@ -92,6 +106,7 @@ impl CarFollowing for OvFtlDelayed {
         OvFtlDelayedState {
             seen: VecDeque::with_capacity(delay_steps + 1),
             delay_steps,
+            coef: Some(OvFtl::coef(&p.ov_ftl)),
         }
     }
 
@@ -107,7 +122,9 @@ impl CarFollowing for OvFtlDelayed {
         }
         s.seen.push_back((view.gap_m, view.v_mps, view.v_lead_mps));
         let (gap_m, v_mps, v_lead_mps) = s.seen[0];
-        OvFtl::accel(&p.ov_ftl, gap_m, v_mps, v_lead_mps)
+        // OV-FTL's own kernel: with no reaction time, bit for bit the engine's OV-FTL.
+        let c = s.coef.unwrap_or_else(|| OvFtl::coef(&p.ov_ftl));
+        OvFtl::accel_kernel(&c, gap_m, v_mps, v_lead_mps)
     }
 }
 
@@ -138,9 +155,10 @@ mod tests {
         for k in 0..10 {
             let a = OvFtlDelayed::accel_step(&p, &mut s, &view(k), &mut rng);
             let old = view(k.saturating_sub(3));
+            let c = OvFtl::coef(&p.ov_ftl);
             assert_eq!(
                 a,
-                OvFtl::accel(&p.ov_ftl, old.gap_m, old.v_mps, old.v_lead_mps),
+                OvFtl::accel_kernel(&c, old.gap_m, old.v_mps, old.v_lead_mps),
                 "step {k}"
             );
             assert!(s.seen.len() <= 4);
@@ -158,7 +176,8 @@ mod tests {
         for k in 0..5 {
             let v = view(k);
             let a = OvFtlDelayed::accel_step(&p, &mut s, &v, &mut rng);
-            let want = OvFtl::accel(&p.ov_ftl, v.gap_m, v.v_mps, v.v_lead_mps);
+            // OV-FTL's kernel, as the engine runs OV-FTL.
+            let want = OvFtl::accel_kernel(&OvFtl::coef(&p.ov_ftl), v.gap_m, v.v_mps, v.v_lead_mps);
             assert_eq!(a.to_bits(), want.to_bits());
         }
     }

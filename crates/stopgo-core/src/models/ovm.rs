@@ -44,10 +44,33 @@ impl OvmParams {
     }
 }
 
+/// OVM's kernel coefficients: alpha in 1/s and the optimal velocity function.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OvmCoef {
+    /// alpha in 1/s.
+    pub alpha_per_s: f64,
+    /// The optimal velocity function.
+    pub ov: super::OvCoef,
+}
+
 impl CarFollowing for Ovm {
     type Params = OvmParams;
     type State = ();
+    type Coef = OvmCoef;
     const NAME: &'static str = "ovm";
+
+    fn coef(p: &OvmParams) -> OvmCoef {
+        OvmCoef {
+            alpha_per_s: p.alpha_per_s,
+            ov: p.ov().coef(),
+        }
+    }
+
+    /// Within `alpha` times [`super::OvCoef`]'s error of `accel`.
+    #[inline(always)]
+    fn accel_kernel(c: &OvmCoef, gap_m: f64, v_mps: f64, _v_lead_mps: f64) -> f64 {
+        c.alpha_per_s * (c.ov.speed(gap_m) - v_mps)
+    }
 
     #[inline]
     fn accel(p: &OvmParams, gap_m: f64, v_mps: f64, _v_lead_mps: f64) -> f64 {

@@ -1,0 +1,358 @@
+//! The engine's fused passes over vehicles (docs/engine.md, "The fused step").
+//!
+//! Where every driver group is stateless, [`Sim::step`](crate::Sim::step) runs the
+//! stages `sense`, `collisions`, `humans` and `noise` as one pass over blocks of
+//! [`BLOCK`] vehicles (the block's arrays stay in the L1 cache between the stages),
+//! and `integrate` as a second pass. Each block's work is a few loops over slices
+//! that the compiler vectorises ([`crate::simd`]); a vehicle's result depends only on
+//! the state at the step's start, its own noise state and its counter-based draw
+//! ([`crate::counter_rng`]), so the passes split over threads in chunks and give the
+//! same bits for any number of threads. The stages' order and arithmetic are those
+//! of the staged step, which the engine keeps for models with memory or chance and
+//! for velocity-kick noise (tested bit for bit against it).
+
+use crate::counter_rng::{normal, normal_pair, STREAM_DRIVER_NOISE};
+use crate::engine::CollisionRecord;
+use crate::error::{Result, StopgoError};
+use crate::models::DriverGroup;
+use crate::scenario::CollisionPolicy;
+use crate::simd::dispatched;
+
+/// Vehicles per block: 512 doubles are 4 KiB per array, so the block's seven arrays
+/// stay in a 48 KiB L1 data cache.
+pub const BLOCK: usize = 512;
+
+/// What every block reads: the state at the step's start and the step's parameters.
+pub struct DriversPass<'a> {
+    /// Positions, m.
+    pub x_m: &'a [f64],
+    /// Speeds, m/s.
+    pub v_mps: &'a [f64],
+    /// Lengths, m.
+    pub length_m: &'a [f64],
+    /// Ids (for collision records).
+    pub ids: &'a [u32],
+    /// Ring length, m.
+    pub ring_m: f64,
+    /// The driver groups (all stateless).
+    pub groups: &'a [Box<dyn DriverGroup>],
+    /// Noise update `x = rho x + scale z` (both 0 without acceleration noise).
+    pub rho: f64,
+    /// See `rho`.
+    pub scale: f64,
+    /// Draw the acceleration noise.
+    pub accel_noise: bool,
+    /// The run's key and the step number (the draws' counter).
+    pub key: [u32; 2],
+    /// Step number.
+    pub step: u64,
+    /// Human acceleration bounds, m/s^2.
+    pub accel_min: f64,
+    /// See `accel_min`.
+    pub accel_max: f64,
+    /// Collision policy and the step's time.
+    pub policy: CollisionPolicy,
+    /// Time at the step's start, s.
+    pub t_s: f64,
+    /// Vehicle 0's position and speed after its own collision is resolved, if it collides
+    /// (the last vehicle's resolution uses them, as the staged loop does).
+    pub seam_fix: Option<(f64, f64)>,
+}
+
+/// A collision resolved in a block (`on_collision = "continue"`): the follower's new
+/// position and speed, applied after the pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fix {
+    /// Vehicle index.
+    pub vehicle: usize,
+    /// New position, m.
+    pub x_m: f64,
+    /// New speed, m/s.
+    pub v_mps: f64,
+}
+
+/// What a chunk of blocks saw.
+#[derive(Debug, Default)]
+pub struct ChunkReport {
+    /// Collisions in vehicle order.
+    pub records: Vec<CollisionRecord>,
+    /// Their resolutions.
+    pub fixes: Vec<Fix>,
+}
+
+impl DriversPass<'_> {
+    /// The collision of vehicle `i` with gap `gap_m`, and its resolution (as
+    /// `stage_collisions` does it).
+    fn collide(&self, i: usize, gap_m: f64) -> (CollisionRecord, Fix) {
+        let n = self.x_m.len();
+        let l = if i + 1 < n { i + 1 } else { 0 };
+        let (xl, vl) = match (l, self.seam_fix) {
+            (0, Some(f)) if i != 0 => f,
+            _ => (self.x_m[l], self.v_mps[l]),
+        };
+        let wrap = if l < i { self.ring_m } else { 0.0 };
+        (
+            CollisionRecord {
+                t_s: self.t_s,
+                follower_id: self.ids[i],
+                leader_id: self.ids[l],
+                gap_m,
+            },
+            Fix {
+                vehicle: i,
+                x_m: xl + wrap - self.length_m[l] - 0.01,
+                v_mps: self.v_mps[i].min(vl),
+            },
+        )
+    }
+
+    /// Vehicle 0's resolution, if it collides (for [`DriversPass::seam_fix`]).
+    pub fn vehicle_zero_fix(&self) -> Option<(f64, f64)> {
+        let n = self.x_m.len();
+        if n == 0 {
+            return None;
+        }
+        let (l, wrap) = if n > 1 { (1, 0.0) } else { (0, self.ring_m) };
+        let gap = self.x_m[l] + wrap - self.x_m[0] - self.length_m[l];
+        (gap.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)).then(|| {
+            let (_, f) = self.collide(0, gap);
+            (f.x_m, f.v_mps)
+        })
+    }
+
+    /// Stages sense, collisions, humans and noise for vehicles `start..start + a.len()`,
+    /// block by block: writes their gaps, leader speeds, accelerations and noise states.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_chunk(
+        &self,
+        start: usize,
+        gap_m: &mut [f64],
+        v_lead_mps: &mut [f64],
+        accel_mps2: &mut [f64],
+        noise: &mut [f64],
+    ) -> Result<ChunkReport> {
+        let mut report = ChunkReport::default();
+        let mut v_own = [0.0f64; BLOCK];
+        let len = accel_mps2.len();
+        let mut off = 0;
+        while off < len {
+            let m = BLOCK.min(len - off);
+            let lo = start + off;
+            let r = off..off + m;
+            let (gap, vl, a, w) = (
+                &mut gap_m[r.clone()],
+                &mut v_lead_mps[r.clone()],
+                &mut accel_mps2[r.clone()],
+                &mut noise[r],
+            );
+            sense_block(
+                self.x_m,
+                self.v_mps,
+                self.length_m,
+                self.ring_m,
+                lo,
+                gap,
+                vl,
+            );
+            let mut v = &self.v_mps[lo..lo + m];
+            if any_not_positive(gap) {
+                // Resolved followers drive on at their new speed: a copy of the block's
+                // speeds to patch.
+                let own = &mut v_own[..m];
+                own.copy_from_slice(v);
+                for j in 0..m {
+                    if gap[j] > 0.0 {
+                        continue;
+                    }
+                    let (rec, fix) = self.collide(lo + j, gap[j]);
+                    if self.policy == CollisionPolicy::Stop {
+                        return Err(StopgoError::Collision {
+                            t_s: rec.t_s,
+                            follower_id: rec.follower_id,
+                            leader_id: rec.leader_id,
+                            gap_m: rec.gap_m,
+                        });
+                    }
+                    report.records.push(rec);
+                    report.fixes.push(fix);
+                    own[j] = fix.v_mps;
+                    gap[j] = 0.01;
+                }
+                v = own;
+            }
+            for g in self.groups {
+                g.accelerate_range(lo, lo + m, gap, v, vl, a);
+            }
+            if self.accel_noise {
+                noise_clamp_block(
+                    a,
+                    w,
+                    self.rho,
+                    self.scale,
+                    self.key,
+                    lo as u32,
+                    self.step,
+                    self.accel_min,
+                    self.accel_max,
+                );
+            } else {
+                clamp_block(a, self.accel_min, self.accel_max);
+            }
+            off += m;
+        }
+        Ok(report)
+    }
+}
+
+dispatched! {
+    /// Stage `sense` for vehicles `lo..lo + gap.len()`: gaps and leader speeds, as
+    /// [`crate::road::Road::compute_gaps`] computes them.
+    pub fn sense_block(
+        x: &[f64],
+        v: &[f64],
+        length: &[f64],
+        ring: f64,
+        lo: usize,
+        gap: &mut [f64],
+        vl: &mut [f64],
+    ) {
+        let n = x.len();
+        let m = gap.len();
+        // Vehicles whose leader is the next index.
+        let inner = m.min(n - 1 - lo.min(n - 1));
+        let (xs, xn, ln, vn) = (
+            &x[lo..lo + inner],
+            &x[lo + 1..lo + 1 + inner],
+            &length[lo + 1..lo + 1 + inner],
+            &v[lo + 1..lo + 1 + inner],
+        );
+        let (g, l) = (&mut gap[..inner], &mut vl[..inner]);
+        for j in 0..inner {
+            g[j] = xn[j] - xs[j] - ln[j];
+            l[j] = vn[j];
+        }
+        if inner < m {
+            // The last vehicle follows the first around the ring.
+            gap[inner] = x[0] + ring - x[n - 1] - length[0];
+            vl[inner] = v[0];
+        }
+    }
+}
+
+dispatched! {
+    /// Any gap at or below zero (or NaN), as the collisions stage tests it.
+    pub fn any_not_positive(gap: &[f64]) -> bool {
+        let mut bad = false;
+        for &g in gap {
+            // Not above 0, NaN included.
+            bad |= g <= 0.0 || g.is_nan();
+        }
+        bad
+    }
+}
+
+dispatched! {
+    /// Stage `noise` for a block of vehicles from `lo` (even): each draws its standard
+    /// normal of this step (a pair of neighbours per Philox block), advances its noise
+    /// state and adds it; then the acceleration bounds.
+    pub fn noise_clamp_block(
+        a: &mut [f64],
+        w: &mut [f64],
+        rho: f64,
+        scale: f64,
+        key: [u32; 2],
+        lo: u32,
+        step: u64,
+        lo_mps2: f64,
+        hi_mps2: f64,
+    ) {
+        let m = a.len().min(BLOCK);
+        let mut z = [0.0f64; BLOCK];
+        let pairs = m / 2;
+        let p0 = lo / 2;
+        {
+            let (zc, zs) = z.split_at_mut(BLOCK / 2);
+            for p in 0..pairs {
+                let (c, s) = normal_pair(key, STREAM_DRIVER_NOISE, p0 + p as u32, step);
+                zc[p] = c;
+                zs[p] = s;
+            }
+        }
+        let w = &mut w[..m];
+        let a = &mut a[..m];
+        for p in 0..pairs {
+            for (k, off) in [(2 * p, 0), (2 * p + 1, BLOCK / 2)] {
+                w[k] = rho * w[k] + scale * z[off + p];
+                a[k] = clamp(a[k] + w[k], lo_mps2, hi_mps2);
+            }
+        }
+        if m % 2 == 1 {
+            let k = m - 1;
+            let zk = normal(key, STREAM_DRIVER_NOISE, lo + k as u32, step);
+            w[k] = rho * w[k] + scale * zk;
+            a[k] = clamp(a[k] + w[k], lo_mps2, hi_mps2);
+        }
+    }
+}
+
+dispatched! {
+    /// The human acceleration bounds alone (no acceleration noise).
+    pub fn clamp_block(a: &mut [f64], lo_mps2: f64, hi_mps2: f64) {
+        for x in a.iter_mut() {
+            *x = clamp(*x, lo_mps2, hi_mps2);
+        }
+    }
+}
+
+dispatched! {
+    /// Stage `integrate` (ballistic, stopping at v = 0) over a chunk; true when every
+    /// new position and speed and every acceleration is finite (the next step's guard).
+    pub fn integrate_chunk(x: &mut [f64], v: &mut [f64], a: &[f64], dt: f64) -> bool {
+        let m = x.len();
+        let (v, a) = (&mut v[..m], &a[..m]);
+        let mut finite = true;
+        for j in 0..m {
+            let (xn, vn) = crate::engine::advance(x[j], v[j], a[j], dt);
+            x[j] = xn;
+            v[j] = vn;
+            finite &= xn.is_finite() & vn.is_finite() & a[j].is_finite();
+        }
+        finite
+    }
+}
+
+dispatched! {
+    /// The state at an output tick `tau` after the step's start (stage `observe`): each
+    /// vehicle advanced ballistically, its acceleration 0 once it has stopped braking.
+    pub fn frame_state(
+        x: &[f64],
+        v: &[f64],
+        a: &[f64],
+        tau: f64,
+        out_x: &mut [f64],
+        out_v: &mut [f64],
+        out_a: &mut [f64],
+    ) {
+        let m = x.len();
+        let (v, a) = (&v[..m], &a[..m]);
+        let (out_x, out_v, out_a) = (&mut out_x[..m], &mut out_v[..m], &mut out_a[..m]);
+        for j in 0..m {
+            let (xn, vn) = crate::engine::advance(x[j], v[j], a[j], tau);
+            out_x[j] = xn;
+            out_v[j] = vn;
+            out_a[j] = if vn <= 0.0 && a[j] < 0.0 { 0.0 } else { a[j] };
+        }
+    }
+}
+
+/// `f64::clamp` without its check of the bounds (validated up front), which keeps a
+/// loop from vectorising: NaN stays NaN, so the numeric guard sees it.
+#[inline(always)]
+pub fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}

@@ -1,0 +1,221 @@
+//! The fused, vectorised, threaded step against the staged one (docs/engine.md): the
+//! same bits for every scenario kind, for 1, 2 and 3 threads and at every SIMD level.
+
+use stopgo_core::models::{HumanModelSpec, IdmParams, OvmParams};
+use stopgo_core::noise::NoiseSpec;
+use stopgo_core::scenario::{CollisionPolicy, HumanGroupSpec};
+use stopgo_core::{Scenario, Sim};
+
+/// Everything a run's state holds, as bits.
+fn fingerprint(sim: &Sim) -> Vec<u64> {
+    let st = sim.state();
+    let mut out: Vec<u64> = [&st.x_m, &st.v_mps, &st.a_mps2, &st.gap_m, &st.v_lead_mps]
+        .iter()
+        .flat_map(|xs| xs.iter().map(|x| x.to_bits()))
+        .collect();
+    for c in sim.collisions() {
+        out.extend([
+            c.t_s.to_bits(),
+            c.follower_id as u64,
+            c.leader_id as u64,
+            c.gap_m.to_bits(),
+        ]);
+    }
+    out
+}
+
+/// Runs `sc` to the end (or `steps` steps) with `threads` threads, staged or not.
+fn run(sc: &Scenario, threads: usize, staged: bool, steps: usize) -> (Vec<u64>, bool) {
+    let mut sim = Sim::new(sc).expect("valid scenario");
+    sim.set_threads(threads).unwrap();
+    sim.force_staged(staged);
+    let fused = sim.is_fused();
+    for _ in 0..steps {
+        if sim.finished() {
+            break;
+        }
+        sim.step(&mut []).expect("runs");
+    }
+    (fingerprint(&sim), fused)
+}
+
+/// `ring-large` resized to `n` vehicles (one FollowerStopper AV per 22).
+fn large(n: usize) -> Scenario {
+    let mut sc = Scenario::built_in("ring-large").unwrap();
+    sc.vehicles.count = n;
+    sc.road = stopgo_core::road::Road::Ring {
+        length_m: n as f64 * 11.8181818,
+    };
+    sc.duration_s = 60.0;
+    sc
+}
+
+/// A ring of plain optimal-velocity drivers (no follow-the-leader term): they collide.
+fn crashing() -> Scenario {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.human.model = HumanModelSpec::Ovm(OvmParams::default());
+    sc.duration_s = 100.0;
+    sc
+}
+
+/// The scenario kinds the fused pass covers: noise kinds, models, groups that are not
+/// consecutive, heterogeneity, collisions resolved, AV laws.
+fn cases() -> Vec<(&'static str, Scenario)> {
+    let mut out = Vec::new();
+    for name in [
+        "experiment-a",
+        "experiment-b",
+        "experiment-c",
+        "ring-human-22",
+    ] {
+        let mut sc = Scenario::built_in(name).unwrap();
+        sc.duration_s = sc.duration_s.min(150.0);
+        out.push((name, sc));
+    }
+    let mut idm = Scenario::built_in("ring-human-22").unwrap();
+    idm.human.model = HumanModelSpec::Idm(IdmParams::default());
+    idm.noise = NoiseSpec::WhiteAccel { sigma: 0.2 };
+    idm.duration_s = 100.0;
+    out.push(("idm white noise", idm));
+    let mut mixed = Scenario::built_in("ring-human-22").unwrap();
+    mixed.human.groups.push(HumanGroupSpec {
+        ids: None,
+        every: Some(3),
+        first: None,
+        heterogeneity: Some(0.05),
+        model: HumanModelSpec::Ovm(OvmParams::default()),
+    });
+    mixed.duration_s = 100.0;
+    mixed.on_collision = CollisionPolicy::Continue;
+    out.push(("mixed groups", mixed));
+    let mut crash = crashing();
+    crash.on_collision = CollisionPolicy::Continue;
+    out.push(("collisions resolved", crash));
+    out.push(("ring-large 3000", large(3000)));
+    out
+}
+
+#[test]
+fn fused_and_staged_steps_give_the_same_bits() {
+    let mut crashed = false;
+    for (name, sc) in cases() {
+        let (staged, was_fused) = run(&sc, 1, true, usize::MAX);
+        assert!(!was_fused, "{name}");
+        let (fused, is_fused) = run(&sc, 1, false, usize::MAX);
+        assert!(is_fused, "{name}: the fused pass should apply");
+        assert_eq!(staged, fused, "{name}: fused and staged steps differ");
+        if name == "collisions resolved" {
+            let sim = {
+                let mut s = Sim::new(&sc).unwrap();
+                s.run(&mut [], &mut |_| {}).unwrap();
+                s
+            };
+            crashed = !sim.collisions().is_empty();
+        }
+    }
+    assert!(crashed, "the collision case should collide");
+}
+
+#[test]
+fn a_run_is_bit_identical_on_1_2_and_3_threads() {
+    // 3000 vehicles: six blocks, split unevenly over 2 and 3 threads.
+    let mut cases = cases();
+    let mut crash = large(3000);
+    crash.human.model = HumanModelSpec::Ovm(OvmParams::default());
+    crash.on_collision = CollisionPolicy::Continue;
+    cases.push(("ring-large 3000 with collisions", crash.clone()));
+    let mut sim = Sim::new(&crash).unwrap();
+    for _ in 0..600 {
+        sim.step(&mut []).unwrap();
+    }
+    assert!(
+        !sim.collisions().is_empty(),
+        "the large crash case should collide"
+    );
+    for (name, sc) in cases {
+        let one = run(&sc, 1, false, 600).0;
+        for threads in [2, 3] {
+            assert_eq!(
+                one,
+                run(&sc, threads, false, 600).0,
+                "{name}: {threads} threads"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_model_with_memory_falls_back_to_the_staged_step() {
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.human.model = HumanModelSpec::from_name("ov-ftl-delayed").unwrap();
+    let mut sim = Sim::new(&sc).unwrap();
+    assert!(!sim.is_fused());
+    sim.set_threads(2).unwrap();
+    sim.run(&mut [], &mut |_| {}).unwrap();
+    let mut kick = Scenario::built_in("ring-human-22").unwrap();
+    kick.noise = NoiseSpec::VelocityKick { sigma: 0.1 };
+    assert!(!Sim::new(&kick).unwrap().is_fused());
+}
+
+/// A stop-policy collision in the fused pass is the staged step's error.
+#[test]
+fn a_collision_stops_the_fused_run_as_the_staged_one() {
+    let sc = crashing();
+    let err = |staged: bool| {
+        let mut sim = Sim::new(&sc).unwrap();
+        sim.force_staged(staged);
+        sim.run(&mut [], &mut |_| {}).unwrap_err().to_string()
+    };
+    let e = err(false);
+    assert!(e.contains("collision"), "{e}");
+    assert_eq!(e, err(true));
+}
+
+/// Prints the fingerprint's hash when run as the probe of
+/// `runs_are_bit_identical_at_every_simd_level` (which sets STOPGO_SIMD_PROBE).
+#[test]
+fn simd_probe() {
+    if std::env::var("STOPGO_SIMD_PROBE").is_err() {
+        return;
+    }
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for (_, sc) in cases() {
+        for x in run(&sc, 1, false, 400).0 {
+            h = (h ^ x).wrapping_mul(0x100_0000_01b3);
+        }
+    }
+    println!("PROBE {h:016x} {}", stopgo_core::simd::level().name());
+}
+
+#[test]
+fn runs_are_bit_identical_at_every_simd_level() {
+    let exe = std::env::current_exe().unwrap();
+    let mut seen = Vec::new();
+    for level in ["baseline", "avx2", "avx512"] {
+        let out = std::process::Command::new(&exe)
+            .args([
+                "--exact",
+                "simd_probe",
+                "--nocapture",
+                "--test-threads",
+                "1",
+            ])
+            .env("STOPGO_SIMD_PROBE", "1")
+            .env("STOPGO_SIMD", level)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text
+            .lines()
+            .find_map(|l| l.split_once("PROBE ").map(|(_, p)| p))
+            .unwrap_or_else(|| panic!("no probe output: {text}"))
+            .to_string();
+        seen.push(line);
+    }
+    let hashes: Vec<&str> = seen.iter().map(|l| &l[..16]).collect();
+    assert!(
+        hashes.iter().all(|h| *h == hashes[0]),
+        "levels differ: {seen:?}"
+    );
+    assert!(seen[0].ends_with("baseline"), "{seen:?}");
+}
