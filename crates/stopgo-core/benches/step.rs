@@ -3,7 +3,8 @@
 //! noise and for IDM without noise, humans only and with one FollowerStopper AV per 22
 //! (4.5 %), and `experiment-a` end to end with its online metrics, as `stopgo run` runs it.
 //! `cargo bench -p stopgo-core --bench step` (filter: `-- ovftl_noise`); divan reports the
-//! time per step, so ns per vehicle-step is that over the vehicle count.
+//! time per step and the vehicles per second (`Mitem/s`: M vehicle updates/s). OV-FTL with OU
+//! noise also runs on 2 threads at 100,000 and 1,000,000 vehicles.
 
 use stopgo_core::metrics::AnalyzeOptions;
 use stopgo_core::models::{HumanModelSpec, IdmParams};
@@ -52,7 +53,12 @@ fn warm(n: usize, drivers: Drivers, avs: bool) -> Sim {
 }
 
 fn bench_step(b: divan::Bencher, n: usize, drivers: Drivers, avs: bool) {
+    bench_step_threads(b, n, drivers, avs, 1);
+}
+
+fn bench_step_threads(b: divan::Bencher, n: usize, drivers: Drivers, avs: bool, threads: usize) {
     let mut sim = warm(n, drivers, avs);
+    sim.set_threads(threads).expect("thread pool");
     b.counter(divan::counter::ItemsCount::new(n))
         .bench_local(|| sim.step(&mut []).expect("no collision"));
 }
@@ -75,6 +81,12 @@ fn idm_humans(b: divan::Bencher, n: usize) {
 #[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
 fn idm_with_avs(b: divan::Bencher, n: usize) {
     bench_step(b, n, Drivers::IdmNoNoise, true);
+}
+
+/// OV-FTL with OU noise on 2 threads (`Sim::set_threads`; the same bits as on one).
+#[divan::bench(args = [100_000, 1_000_000], sample_count = 20, sample_size = 1)]
+fn ovftl_noise_humans_2_threads(b: divan::Bencher, n: usize) {
+    bench_step_threads(b, n, Drivers::OvFtlNoise, false, 2);
 }
 
 /// `stopgo run experiment-a` without a file: the whole run with its online metrics.

@@ -17,12 +17,13 @@
 //! State is grouped in parts with one job each: [`VehicleState`] (struct of
 //! arrays in driving order), `HumanDrivers`, `DriverNoise`, `AvStack`,
 //! `Timeline`, `CollisionLog` and `Output` (its scratch buffers apart from
-//! the state). The step allocates nothing. A run is a pure function of the
+//! the state). On one thread the step allocates nothing. A run is a pure function of the
 //! scenario (its seed included); it keeps no output itself: observers
 //! ([`crate::observer`]) get one borrowed frame per output tick.
 //!
 //! Where every driver group is stateless, stages 2-5 run fused, block by block,
-//! and stage 8 as a second pass, both vectorised and split over
+//! and stage 8 as a second pass (or in the same pass, in a step with no AV and no
+//! frame due), vectorised and split over
 //! [`Sim::set_threads`] threads ([`crate::pass`]); the result is the same bits as
 //! the staged step's, for any number of threads.
 
@@ -362,8 +363,12 @@ pub struct Sim {
     /// The last step's integrate pass found the whole state finite (the guard then has
     /// nothing to look at).
     state_finite: bool,
-    /// Threads for one step's passes, and their pool (none for 1).
+    /// The last one-pass step found every new gap positive (the next need not look for a
+    /// collision before it moves anything).
+    gaps_positive: bool,
+    /// Threads for one step's passes, their chunks of vehicles and their pool (none for 1).
     threads: usize,
+    chunks: Vec<(usize, usize)>,
     pool: Option<rayon::ThreadPool>,
 }
 
@@ -560,7 +565,9 @@ impl Sim {
             fusable: false,
             force_staged: false,
             state_finite: false,
+            gaps_positive: false,
             threads: 1,
+            chunks: Self::chunks_of(n, 1),
             pool: None,
         };
         sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
@@ -659,6 +666,7 @@ impl Sim {
             None
         };
         self.threads = threads;
+        self.chunks = Self::chunks_of(self.state.len(), threads);
         Ok(())
     }
 
@@ -785,7 +793,53 @@ impl Sim {
             t,
         );
         sw.lap(&mut self.timings, 0);
-        let fused = self.is_fused();
+        // A collision that stops the run is looked for before the fused passes (unless the
+        // last one-pass step saw every gap positive): the staged step then stops before
+        // anything is written, as it always does.
+        let fused = self.is_fused()
+            && (self.collisions.policy == CollisionPolicy::Continue
+                || self.gaps_positive
+                || !pass::any_collision(
+                    &self.state.x_m,
+                    &self.state.length_m,
+                    self.road.length_m(),
+                ));
+        self.gaps_positive = false;
+        // Nothing between the stages (no AV, no frame due): one pass reads and writes the
+        // state once.
+        let one_pass =
+            fused && self.avs.slots.is_empty() && (observers.is_empty() || !self.tick_due());
+        if one_pass {
+            // Only the output clock moves: no frame is due, or nobody watches.
+            self.observe(observers, false)?;
+            self.one_pass(t)?;
+            sw.lap(&mut self.timings, 3);
+        } else {
+            self.staged_or_fused(observers, t, fused, &mut sw)?;
+        }
+        self.clock.steps += 1;
+        if self.finished() {
+            let t_end = self.time_s();
+            self.check_finite(t_end)?;
+            self.state.sense(&self.road);
+            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
+            self.observe(observers, true)?;
+        }
+        if self.timings_enabled {
+            self.timings.steps += 1;
+        }
+        Ok(())
+    }
+
+    /// Stages sense to integrate, fused where they can be, with the AV and observe stages
+    /// between.
+    fn staged_or_fused(
+        &mut self,
+        observers: &mut [&mut dyn Observer],
+        t: f64,
+        fused: bool,
+        sw: &mut Stopwatch,
+    ) -> Result<()> {
         if fused {
             // Stages sense, collisions, humans and noise in one pass (timed as `humans`).
             self.drivers_pass(t)?;
@@ -829,36 +883,24 @@ impl Sim {
                 self.clock.steps,
             );
         }
-        self.clock.steps += 1;
         sw.lap(&mut self.timings, 7);
-        if self.finished() {
-            let t_end = self.time_s();
-            self.check_finite(t_end)?;
-            self.state.sense(&self.road);
-            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
-            self.observe(observers, true)?;
-        }
-        if self.timings_enabled {
-            self.timings.steps += 1;
-        }
         Ok(())
     }
 
-    /// Chunks of whole blocks, one per thread: `(start, end)` vehicle ranges.
-    fn chunks(&self) -> Vec<(usize, usize)> {
-        let n = self.state.len();
-        let blocks = n.div_ceil(BLOCK);
-        let per = blocks.div_ceil(self.threads.max(1)).max(1) * BLOCK;
-        (0..n).step_by(per).map(|s| (s, (s + per).min(n))).collect()
+    /// An output tick falls in this step (the observe stage would build a frame).
+    fn tick_due(&self) -> bool {
+        let t = self.time_s();
+        let tick_t = self.output.next_tick as f64 / self.output.hz;
+        tick_t < t + self.clock.dt_s - 1e-9 && tick_t <= self.duration_s() + 1e-9
     }
 
-    /// The fused stages sense, collisions, humans and noise ([`crate::pass`]).
-    fn drivers_pass(&mut self, t: f64) -> Result<()> {
-        if self.state.len() == 0 {
+    /// The one-pass step ([`pass::OnePass`]): stages sense to noise and integrate.
+    fn one_pass(&mut self, t: f64) -> Result<()> {
+        let n = self.state.len();
+        if n == 0 {
             return Ok(());
         }
-        let chunks = self.chunks();
-        let (rho, scale) = self.noise.stepper.coefficients();
+        let chunks = &self.chunks;
         let VehicleState {
             ids,
             length_m,
@@ -869,24 +911,150 @@ impl Sim {
             v_lead_mps,
             ..
         } = &mut self.state;
-        let mut pass = DriversPass {
+        let seam_fix = drivers_inputs(
             x_m,
             v_mps,
             length_m,
             ids,
-            ring_m: self.road.length_m(),
-            groups: &self.humans.groups,
-            rho,
-            scale,
-            accel_noise: self.noise.stepper.is_accel_noise(),
-            key: self.noise.key,
-            step: self.clock.steps,
-            accel_min: self.humans.accel_min,
-            accel_max: self.humans.accel_max,
-            policy: self.collisions.policy,
-            t_s: t,
-            seam_fix: None,
+            &self.road,
+            &self.humans,
+            &self.noise,
+            &self.collisions,
+            self.clock.steps,
+            t,
+        )
+        .vehicle_zero_fix();
+        // Each chunk's last leader, as the step starts.
+        let leader_after = |e: usize| {
+            let e = if e < n { e } else { 0 };
+            (x_m[e], v_mps[e])
         };
+        let first = leader_after(n);
+        let next: Vec<(f64, f64)> = if self.pool.is_some() && chunks.len() > 1 {
+            chunks.iter().map(|&(_, e)| leader_after(e)).collect()
+        } else {
+            Vec::new()
+        };
+        let mut drivers = drivers_inputs(
+            &[],
+            &[],
+            length_m,
+            ids,
+            &self.road,
+            &self.humans,
+            &self.noise,
+            &self.collisions,
+            self.clock.steps,
+            t,
+        );
+        drivers.seam_fix = seam_fix;
+        let one = pass::OnePass {
+            drivers,
+            dt_s: self.clock.dt_s,
+        };
+        let (mut finite, mut inner_positive) = (true, true);
+        match &self.pool {
+            Some(pool) if chunks.len() > 1 => {
+                use rayon::prelude::*;
+                let mut parts = Vec::with_capacity(chunks.len());
+                let (mut x, mut v, mut g, mut l, mut a, mut w) = (
+                    &mut x_m[..],
+                    &mut v_mps[..],
+                    &mut gap_m[..],
+                    &mut v_lead_mps[..],
+                    &mut a_mps2[..],
+                    &mut self.noise.state[..],
+                );
+                for (k, &(s, e)) in chunks.iter().enumerate() {
+                    let (x1, x2) = x.split_at_mut(e - s);
+                    let (v1, v2) = v.split_at_mut(e - s);
+                    let (g1, g2) = g.split_at_mut(e - s);
+                    let (l1, l2) = l.split_at_mut(e - s);
+                    let (a1, a2) = a.split_at_mut(e - s);
+                    let (w1, w2) = w.split_at_mut(e - s);
+                    parts.push((s, x1, v1, next[k], g1, l1, a1, w1));
+                    (x, v, g, l, a, w) = (x2, v2, g2, l2, a2, w2);
+                }
+                let one = &one;
+                let reports = pool.install(|| {
+                    parts
+                        .into_par_iter()
+                        .map(|(s, x, v, nx, g, l, a, w)| one.run_chunk(s, x, v, nx, g, l, a, w))
+                        .collect::<Vec<_>>()
+                });
+                for r in reports {
+                    let (report, f, g) = r?;
+                    self.collisions.records.extend(report.records);
+                    finite &= f;
+                    inner_positive &= g;
+                }
+            }
+            _ => {
+                // One thread: no lists (the step allocates nothing).
+                let (report, f, g) = one.run_chunk(
+                    0,
+                    x_m,
+                    v_mps,
+                    first,
+                    gap_m,
+                    v_lead_mps,
+                    a_mps2,
+                    &mut self.noise.state,
+                )?;
+                self.collisions.records.extend(report.records);
+                (finite, inner_positive) = (f, g);
+            }
+        }
+        self.state_finite = finite;
+        // The gaps the blocks could not see: each block's last vehicle (the ring's last
+        // follows vehicle 0), as the sense stage computes them.
+        if inner_positive {
+            let st = &self.state;
+            let ring = self.road.length_m();
+            let positive = |g: f64| g > 0.0;
+            self.gaps_positive = (BLOCK..n)
+                .step_by(BLOCK)
+                .all(|e| positive(st.x_m[e] - st.x_m[e - 1] - st.length_m[e]))
+                && positive(st.x_m[0] + ring - st.x_m[n - 1] - st.length_m[0]);
+        }
+        Ok(())
+    }
+
+    /// Chunks of whole blocks, at most one per thread: `(start, end)` vehicle ranges.
+    fn chunks_of(n: usize, threads: usize) -> Vec<(usize, usize)> {
+        let blocks = n.div_ceil(BLOCK);
+        let per = blocks.div_ceil(threads.max(1)).max(1) * BLOCK;
+        (0..n).step_by(per).map(|s| (s, (s + per).min(n))).collect()
+    }
+
+    /// The fused stages sense, collisions, humans and noise ([`crate::pass`]).
+    fn drivers_pass(&mut self, t: f64) -> Result<()> {
+        if self.state.len() == 0 {
+            return Ok(());
+        }
+        let chunks = &self.chunks;
+        let VehicleState {
+            ids,
+            length_m,
+            x_m,
+            v_mps,
+            a_mps2,
+            gap_m,
+            v_lead_mps,
+            ..
+        } = &mut self.state;
+        let mut pass = drivers_inputs(
+            x_m,
+            v_mps,
+            length_m,
+            ids,
+            &self.road,
+            &self.humans,
+            &self.noise,
+            &self.collisions,
+            self.clock.steps,
+            t,
+        );
         pass.seam_fix = pass.vehicle_zero_fix();
         let reports = match &self.pool {
             Some(pool) if chunks.len() > 1 => {
@@ -898,7 +1066,7 @@ impl Sim {
                     &mut a_mps2[..],
                     &mut self.noise.state[..],
                 );
-                for &(s, e) in &chunks {
+                for &(s, e) in chunks.iter() {
                     let (g1, g2) = g.split_at_mut(e - s);
                     let (l1, l2) = l.split_at_mut(e - s);
                     let (a1, a2) = a.split_at_mut(e - s);
@@ -914,7 +1082,16 @@ impl Sim {
                         .collect::<Vec<_>>()
                 })
             }
-            _ => vec![pass.run_chunk(0, gap_m, v_lead_mps, a_mps2, &mut self.noise.state)],
+            _ => {
+                // One thread: no lists (the step allocates nothing).
+                let r = pass.run_chunk(0, gap_m, v_lead_mps, a_mps2, &mut self.noise.state)?;
+                self.collisions.records.extend(r.records);
+                for f in r.fixes {
+                    self.state.x_m[f.vehicle] = f.x_m;
+                    self.state.v_mps[f.vehicle] = f.v_mps;
+                }
+                return Ok(());
+            }
         };
         for r in reports {
             let r = r?;
@@ -930,7 +1107,7 @@ impl Sim {
     /// The fused stage integrate, which also checks the new state is finite.
     fn integrate_pass(&mut self) {
         let dt = self.clock.dt_s;
-        let per = self.chunks().first().map_or(BLOCK, |c| c.1 - c.0);
+        let per = self.chunks.first().map_or(BLOCK, |c| c.1 - c.0);
         let st = &mut self.state;
         self.state_finite = match &self.pool {
             Some(pool) if st.len() > per => {
@@ -1115,6 +1292,43 @@ impl Sim {
             }
             out.next_tick += 1;
         }
+    }
+}
+
+/// What the fused passes read besides the arrays they write: positions and speeds
+/// (empty for the one-pass step, which owns them chunk by chunk), lengths, ids, the
+/// drivers, the noise and the collision policy at step `step`, time `t`.
+#[allow(clippy::too_many_arguments)]
+fn drivers_inputs<'a>(
+    x_m: &'a [f64],
+    v_mps: &'a [f64],
+    length_m: &'a [f64],
+    ids: &'a [u32],
+    road: &Road,
+    humans: &'a HumanDrivers,
+    noise: &DriverNoise,
+    collisions: &CollisionLog,
+    step: u64,
+    t: f64,
+) -> DriversPass<'a> {
+    let (rho, scale) = noise.stepper.coefficients();
+    DriversPass {
+        x_m,
+        v_mps,
+        length_m,
+        ids,
+        ring_m: road.length_m(),
+        groups: &humans.groups,
+        rho,
+        scale,
+        accel_noise: noise.stepper.is_accel_noise(),
+        key: noise.key,
+        step,
+        accel_min: humans.accel_min,
+        accel_max: humans.accel_max,
+        policy: collisions.policy,
+        t_s: t,
+        seam_fix: None,
     }
 }
 
@@ -1449,6 +1663,49 @@ mod tests {
             msg.contains("vehicle 5") && msg.contains(model.as_str()),
             "{msg}"
         );
+    }
+
+    /// Vehicles 0 and n - 1 collide in the same step: the last one's resolution uses
+    /// vehicle 0's resolved position and speed, in the fused passes as in the staged step.
+    #[test]
+    fn a_collision_at_the_ring_seam_resolves_as_the_staged_step() {
+        let mut sc = Scenario::built_in("ring-human-22").unwrap();
+        sc.on_collision = CollisionPolicy::Continue;
+        let run = |staged: bool, threads: usize| {
+            let mut sim = Sim::new(&sc).unwrap();
+            sim.force_staged(staged);
+            sim.set_threads(threads).unwrap();
+            for _ in 0..20 {
+                sim.step(&mut []).unwrap();
+            }
+            let n = sim.len();
+            let ring = sim.road.length_m();
+            // Vehicle 0 onto vehicle 1, and vehicle n - 1 onto vehicle 0 (around the ring).
+            let st = &mut sim.state;
+            st.x_m[0] = st.x_m[1] - st.length_m[1] + 0.3;
+            st.x_m[n - 1] = st.x_m[0] + ring - st.length_m[0] + 0.2;
+            st.v_mps[0] = 1.0;
+            st.v_mps[n - 1] = 6.0;
+            sim.state_finite = false;
+            sim.step(&mut []).unwrap();
+            let c: Vec<(u32, u32)> = sim
+                .collisions()
+                .iter()
+                .map(|c| (c.follower_id, c.leader_id))
+                .collect();
+            assert!(c.contains(&(1, 2)) && c.contains(&(n as u32, 1)), "{c:?}");
+            for _ in 0..20 {
+                sim.step(&mut []).unwrap();
+            }
+            let st = &sim.state;
+            [&st.x_m, &st.v_mps, &st.a_mps2, &st.gap_m]
+                .iter()
+                .flat_map(|xs| xs.iter().map(|x| x.to_bits()))
+                .collect::<Vec<u64>>()
+        };
+        let staged = run(true, 1);
+        assert_eq!(staged, run(false, 1));
+        assert_eq!(staged, run(false, 2));
     }
 
     #[test]

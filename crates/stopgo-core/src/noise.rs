@@ -122,8 +122,8 @@ impl NoiseStepper {
     }
 
     /// Advances one vehicle's noise state with the standard normal draw `z` and returns
-    /// the acceleration term (m/s^2). Branch-free for the engine's vectorised loop: `ou`
-    /// and `white` are the stepper's own [`NoiseStepper::coefficients`].
+    /// the acceleration term (m/s^2): `x = rho x + scale z` with the stepper's
+    /// [`NoiseStepper::coefficients`] (white noise: `rho = 0`).
     #[inline(always)]
     pub fn accel_term(&self, state: &mut f64, z: f64) -> f64 {
         let (rho, scale) = self.coefficients();

@@ -511,7 +511,8 @@ struct Welford {
 }
 
 impl Welford {
-    #[inline]
+    /// One sample (the reference of [`push_finite`], tested against it).
+    #[cfg(test)]
     fn push(&mut self, x: f64) {
         self.n += 1;
         let d = x - self.mean;
@@ -540,9 +541,22 @@ fn push_column(ws: &mut Vec<Welford>, a: &[f64]) {
     if ws.len() < a.len() {
         ws.resize(a.len(), Welford::default());
     }
-    for (w, &x) in ws.iter_mut().zip(a) {
-        if x.is_finite() {
-            w.push(x);
+    push_finite(ws, a);
+}
+
+crate::simd::dispatched! {
+    /// [`Welford::push`] of each finite `a[i]` into `ws[i]`, branch-free so that it
+    /// vectorises (the same operations, so the same bits).
+    fn push_finite(ws: &mut [Welford], a: &[f64]) {
+        for (w, &x) in ws.iter_mut().zip(a) {
+            let f = x.is_finite();
+            let n = w.n + f as usize;
+            let d = x - w.mean;
+            let mean = w.mean + d / n as f64;
+            let m2 = w.m2 + d * (x - mean);
+            w.n = n;
+            w.mean = if f { mean } else { w.mean };
+            w.m2 = if f { m2 } else { w.m2 };
         }
     }
 }
@@ -1814,6 +1828,32 @@ mod tests {
         let m = xs.iter().sum::<f64>() / xs.len() as f64;
         let ss: f64 = xs.iter().map(|x| (x - m).powi(2)).sum();
         (m, (ss / (xs.len() - 1) as f64).sqrt())
+    }
+
+    #[test]
+    fn the_branch_free_column_push_is_the_plain_push() {
+        let a: Vec<f64> = (0..37)
+            .map(|k| match k % 9 {
+                4 => f64::NAN,
+                7 => f64::INFINITY,
+                _ => (k as f64 * 0.37).sin() * 3.0,
+            })
+            .collect();
+        let (mut fast, mut plain) = (Vec::new(), vec![Welford::default(); 37]);
+        for step in 0..5 {
+            let col: Vec<f64> = a.iter().map(|x| x * (step as f64 + 1.0)).collect();
+            push_column(&mut fast, &col);
+            for (w, &x) in plain.iter_mut().zip(&col) {
+                if x.is_finite() {
+                    w.push(x);
+                }
+            }
+        }
+        for (f, p) in fast.iter().zip(&plain) {
+            assert_eq!(f.n, p.n);
+            assert_eq!(f.mean.to_bits(), p.mean.to_bits());
+            assert_eq!(f.m2.to_bits(), p.m2.to_bits());
+        }
     }
 
     #[test]

@@ -6,7 +6,8 @@
 //! and `integrate` as a second pass. Each block's work is a few loops over slices
 //! that the compiler vectorises ([`crate::simd`]); a vehicle's result depends only on
 //! the state at the step's start, its own noise state and its counter-based draw
-//! ([`crate::counter_rng`]), so the passes split over threads in chunks and give the
+//! ([`crate::counter_rng`]) (the last vehicle's resolved collision also on vehicle 0's,
+//! worked out before the pass), so the passes split over threads in chunks and give the
 //! same bits for any number of threads. The stages' order and arithmetic are those
 //! of the staged step, which the engine keeps for models with memory or chance and
 //! for velocity-kick noise (tested bit for bit against it).
@@ -354,5 +355,195 @@ pub fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
         hi
     } else {
         x
+    }
+}
+
+/// The one-pass step: stages sense to noise and integrate in one pass over each block,
+/// for steps where nothing runs between them (no AV, no output tick): each vehicle is
+/// integrated as soon as its follower has sensed it, so the state is read and written
+/// once (docs/engine.md, "The fused step").
+pub struct OnePass<'a> {
+    /// What stages sense to noise read besides positions and speeds.
+    pub drivers: DriversPass<'a>,
+    /// Step size, s.
+    pub dt_s: f64,
+}
+
+impl OnePass<'_> {
+    /// Runs vehicles `start..start + x.len()` (`x`, `v` their positions and speeds, updated
+    /// in place); `next` is the position and speed at the step's start of the vehicle after
+    /// the last (vehicle 0 for the last chunk). Returns the collisions, whether the new
+    /// state is finite and whether every new gap inside a block is positive.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_chunk(
+        &self,
+        start: usize,
+        x: &mut [f64],
+        v: &mut [f64],
+        next: (f64, f64),
+        gap_m: &mut [f64],
+        v_lead_mps: &mut [f64],
+        accel_mps2: &mut [f64],
+        noise: &mut [f64],
+    ) -> Result<(ChunkReport, bool, bool)> {
+        let d = &self.drivers;
+        let n = d.length_m.len();
+        let len = x.len();
+        let mut report = ChunkReport::default();
+        let mut finite = true;
+        let mut gaps_positive = true;
+        let mut xb = [0.0f64; BLOCK + 1];
+        let mut vb = [0.0f64; BLOCK + 1];
+        let mut lb = [0.0f64; BLOCK];
+        let mut off = 0;
+        while off < len {
+            let m = BLOCK.min(len - off);
+            let lo = start + off;
+            let wraps = lo + m == n;
+            xb[..m].copy_from_slice(&x[off..off + m]);
+            vb[..m].copy_from_slice(&v[off..off + m]);
+            let (xn, vn) = if off + m < len {
+                (x[off + m], v[off + m])
+            } else {
+                next
+            };
+            // The last vehicle's leader is vehicle 0, a ring's length ahead.
+            xb[m] = if wraps { xn + d.ring_m } else { xn };
+            vb[m] = vn;
+            let inner = if wraps { m - 1 } else { m };
+            lb[..inner].copy_from_slice(&d.length_m[lo + 1..lo + 1 + inner]);
+            if wraps {
+                lb[m - 1] = d.length_m[0];
+            }
+            let r = off..off + m;
+            let (gap, vl, a, w) = (
+                &mut gap_m[r.clone()],
+                &mut v_lead_mps[r.clone()],
+                &mut accel_mps2[r.clone()],
+                &mut noise[r],
+            );
+            sense_local(&xb[..m + 1], &vb[..m + 1], &lb[..m], gap, vl);
+            if any_not_positive(gap) {
+                for j in 0..m {
+                    if gap[j] > 0.0 {
+                        continue;
+                    }
+                    let i = lo + j;
+                    let l = if i + 1 < n { i + 1 } else { 0 };
+                    // The leader as the staged loop sees it: vehicle 0 after its own
+                    // resolution, a ring's length ahead of the last.
+                    let (xl, vl0) = match (j + 1 == m && wraps, d.seam_fix) {
+                        (true, Some((sx, sv))) if i != 0 => (sx + d.ring_m, sv),
+                        _ => (xb[j + 1], vb[j + 1]),
+                    };
+                    let rec = CollisionRecord {
+                        t_s: d.t_s,
+                        follower_id: d.ids[i],
+                        leader_id: d.ids[l],
+                        gap_m: gap[j],
+                    };
+                    if d.policy == CollisionPolicy::Stop {
+                        return Err(StopgoError::Collision {
+                            t_s: rec.t_s,
+                            follower_id: rec.follower_id,
+                            leader_id: rec.leader_id,
+                            gap_m: rec.gap_m,
+                        });
+                    }
+                    let fix = Fix {
+                        vehicle: i,
+                        x_m: xl - d.length_m[l] - 0.01,
+                        v_mps: vb[j].min(vl0),
+                    };
+                    report.records.push(rec);
+                    x[off + j] = fix.x_m;
+                    v[off + j] = fix.v_mps;
+                    vb[j] = fix.v_mps;
+                    gap[j] = 0.01;
+                }
+            }
+            for g in d.groups {
+                g.accelerate_range(lo, lo + m, gap, &vb[..m], vl, a);
+            }
+            if d.accel_noise {
+                noise_clamp_block(
+                    a,
+                    w,
+                    d.rho,
+                    d.scale,
+                    d.key,
+                    lo as u32,
+                    d.step,
+                    d.accel_min,
+                    d.accel_max,
+                );
+            } else {
+                clamp_block(a, d.accel_min, d.accel_max);
+            }
+            finite &= integrate_chunk(&mut x[off..off + m], &mut v[off..off + m], a, self.dt_s);
+            // The next step's gaps inside the block (its last vehicle's leader moves later:
+            // the engine checks those after the pass).
+            if m > 1 {
+                gaps_positive &= !any_collision_in(&x[off..off + m], &lb[..m - 1]);
+            }
+            off += m;
+        }
+        Ok((report, finite, gaps_positive))
+    }
+}
+
+dispatched! {
+    /// Stage `sense` over a block's own copy: `x`, `v` hold the block and its last
+    /// vehicle's leader (a ring's length ahead where it wraps), `leader_length` each
+    /// vehicle's leader's length.
+    pub fn sense_local(
+        x: &[f64],
+        v: &[f64],
+        leader_length: &[f64],
+        gap: &mut [f64],
+        vl: &mut [f64],
+    ) {
+        let m = gap.len();
+        let (xs, xn, vn, ln) = (&x[..m], &x[1..m + 1], &v[1..m + 1], &leader_length[..m]);
+        let vl = &mut vl[..m];
+        for j in 0..m {
+            gap[j] = xn[j] - xs[j] - ln[j];
+            vl[j] = vn[j];
+        }
+    }
+}
+
+dispatched! {
+    /// True when some gap between consecutive vehicles of `x` (`leader_length[j]` the length
+    /// of vehicle `j + 1`) is at or below zero (or NaN), as the sense stage computes it.
+    pub fn any_collision_in(x: &[f64], leader_length: &[f64]) -> bool {
+        let m = leader_length.len().min(x.len().saturating_sub(1));
+        let (xs, xn, ln) = (&x[..m], &x[1..m + 1], &leader_length[..m]);
+        let mut bad = false;
+        for j in 0..m {
+            let g = xn[j] - xs[j] - ln[j];
+            bad |= g <= 0.0 || g.is_nan();
+        }
+        bad
+    }
+}
+
+dispatched! {
+    /// True when some gap of the state is at or below zero (or NaN): the collisions stage
+    /// would see it (a scan before the one-pass step, whose stop on a collision must come
+    /// before any vehicle moves).
+    pub fn any_collision(x: &[f64], length: &[f64], ring: f64) -> bool {
+        let n = x.len();
+        if n == 0 {
+            return false;
+        }
+        let mut bad = false;
+        let (xs, xn, ln) = (&x[..n - 1], &x[1..], &length[1..n]);
+        for j in 0..n - 1 {
+            let g = xn[j] - xs[j] - ln[j];
+            bad |= g <= 0.0 || g.is_nan();
+        }
+        let g = x[0] + ring - x[n - 1] - length[0];
+        bad | (g <= 0.0 || g.is_nan())
     }
 }

@@ -124,6 +124,19 @@ fn a_run_is_bit_identical_on_1_2_and_3_threads() {
     crash.human.model = HumanModelSpec::Ovm(OvmParams::default());
     crash.on_collision = CollisionPolicy::Continue;
     cases.push(("ring-large 3000 with collisions", crash.clone()));
+    // Humans only: the one-pass step, split over threads, with collisions resolved.
+    let mut humans = crash.clone();
+    humans.groups.clear();
+    humans.events.clear();
+    cases.push(("ring-large 3000 humans with collisions", humans.clone()));
+    let mut sim = Sim::new(&humans).unwrap();
+    for _ in 0..600 {
+        sim.step(&mut []).unwrap();
+    }
+    assert!(
+        !sim.collisions().is_empty(),
+        "the humans-only crash case should collide"
+    );
     let mut sim = Sim::new(&crash).unwrap();
     for _ in 0..600 {
         sim.step(&mut []).unwrap();
@@ -141,6 +154,26 @@ fn a_run_is_bit_identical_on_1_2_and_3_threads() {
                 "{name}: {threads} threads"
             );
         }
+    }
+}
+
+/// With observers (frames at 10 Hz, steps at 20 Hz: the one-pass and two-pass steps
+/// alternate), the recorded trajectory is the staged step's.
+#[test]
+fn observed_runs_give_the_staged_steps_frames() {
+    use stopgo_core::observer::TrajectoryRecorder;
+    for (name, sc) in cases() {
+        let record = |staged: bool, threads: usize| {
+            let mut sim = Sim::new(&sc).unwrap();
+            sim.force_staged(staged);
+            sim.set_threads(threads).unwrap();
+            let mut rec = TrajectoryRecorder::new();
+            sim.run(&mut [&mut rec], &mut |_| {}).unwrap();
+            rec.into_trajectory()
+        };
+        let staged = record(true, 1);
+        assert_eq!(staged, record(false, 1), "{name}");
+        assert_eq!(staged, record(false, 2), "{name}: 2 threads");
     }
 }
 
@@ -211,6 +244,15 @@ fn runs_are_bit_identical_at_every_simd_level() {
             .unwrap_or_else(|| panic!("no probe output: {text}"))
             .to_string();
         seen.push(line);
+    }
+    // Each level ran as asked where the CPU has it.
+    let cpu = stopgo_core::simd::detected();
+    for (line, want) in seen.iter().zip([
+        stopgo_core::simd::Level::Baseline,
+        stopgo_core::simd::Level::Avx2,
+        stopgo_core::simd::Level::Avx512,
+    ]) {
+        assert!(line.ends_with(want.min(cpu).name()), "{line} for {want:?}");
     }
     let hashes: Vec<&str> = seen.iter().map(|l| &l[..16]).collect();
     assert!(

@@ -101,6 +101,9 @@ impl Circles {
 }
 
 impl FuelModel for Circles {
+    fn key(&self) -> String {
+        format!("{} {:?}", self.name(), self)
+    }
     fn name(&self) -> String {
         match self.class {
             CirclesClass::MidsizeSedan => "circles-midsize-sedan",

@@ -34,10 +34,8 @@ pub trait FuelModel: Send + Sync {
         }
     }
     /// What identifies the model and its parameters: vehicles with equal keys share one
-    /// [`FuelGroup`] (default: the name).
-    fn key(&self) -> String {
-        self.name()
-    }
+    /// [`FuelGroup`] (so it must name every parameter).
+    fn key(&self) -> String;
     /// Consumption in l/100 km at a steady speed.
     fn steady_l_per_100km(&self, v_mps: f64) -> f64 {
         self.rate_l_per_s(v_mps, 0.0) / v_mps * 1e5

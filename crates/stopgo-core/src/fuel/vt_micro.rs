@@ -48,6 +48,12 @@ impl FuelModel for VtMicro {
     fn name(&self) -> String {
         "vt-micro".into()
     }
+    fn key(&self) -> String {
+        format!(
+            "vt-micro {:?} {:?}",
+            self.min_accel_kmh_per_s, self.max_accel_kmh_per_s
+        )
+    }
     fn rate_l_per_s(&self, v_mps: f64, a_mps2: f64) -> f64 {
         let s = v_mps.max(0.0) * 3.6;
         let a = (a_mps2 * 3.6).clamp(self.min_accel_kmh_per_s, self.max_accel_kmh_per_s);

@@ -96,6 +96,7 @@ impl CarFollowing for Idm {
     type State = ();
     type Coef = IdmCoef;
     const NAME: &'static str = "idm";
+    const STATELESS: bool = true;
 
     fn coef(p: &IdmParams) -> IdmCoef {
         IdmCoef {

@@ -30,10 +30,11 @@ pub use ovm::{Ovm, OvmParams};
 
 /// A car-following law.
 ///
-/// A law without memory or chance implements the plain [`CarFollowing::accel`],
-/// sets `type State = ();` and keeps the provided [`CarFollowing::init_state`]
-/// and [`CarFollowing::accel_step`]. A delayed or stochastic law keeps what it
-/// needs in `State` and overrides both.
+/// A law without memory or chance implements the plain [`CarFollowing::accel`] and its
+/// kernel, sets `type State = ();` and `STATELESS = true`: the engine runs its kernel
+/// over blocks of drivers. A delayed or stochastic law sets `STATELESS = false`, keeps
+/// what it needs in `State` and overrides [`CarFollowing::init_state`] and
+/// [`CarFollowing::accel_step`].
 pub trait CarFollowing: Send + Sync + 'static {
     /// One driver's parameters, as written in scenarios (`[human.model]` less `kind`).
     type Params: Copy
@@ -53,10 +54,11 @@ pub trait CarFollowing: Send + Sync + 'static {
     /// Per-driver coefficients of the fast kernel, precomputed from the parameters
     /// (reciprocals, `tanh(d*)`, ...).
     type Coef: Copy + PartialEq + Send + Sync + std::fmt::Debug + 'static;
-    /// True for a law without memory or chance (it keeps the provided `accel_step`): the
-    /// engine then runs it through [`CarFollowing::accel_block`], on any block of
-    /// vehicles and from any thread. A law with state sets it to false.
-    const STATELESS: bool = true;
+    /// True for a law without memory or chance: the engine then runs it through
+    /// [`CarFollowing::accel_block`] (never `accel_step`), on any block of vehicles and
+    /// from any thread. A law with state or a random draw sets it to false and is stepped
+    /// by `accel_step`, driver by driver, in order.
+    const STATELESS: bool;
     /// Acceleration in m/s^2 for bumper-to-bumper `gap_m`, own speed and leader speed,
     /// acting on the present (the nominal law, also used for stability analysis).
     fn accel(p: &Self::Params, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> f64;

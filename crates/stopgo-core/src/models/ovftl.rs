@@ -78,6 +78,7 @@ impl CarFollowing for OvFtl {
     type State = ();
     type Coef = OvFtlCoef;
     const NAME: &'static str = "ov-ftl";
+    const STATELESS: bool = true;
 
     fn coef(p: &OvFtlParams) -> OvFtlCoef {
         OvFtlCoef {

@@ -58,6 +58,7 @@ impl CarFollowing for Ovm {
     type State = ();
     type Coef = OvmCoef;
     const NAME: &'static str = "ovm";
+    const STATELESS: bool = true;
 
     fn coef(p: &OvmParams) -> OvmCoef {
         OvmCoef {
