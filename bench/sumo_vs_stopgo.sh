@@ -37,7 +37,8 @@ fi
 PIN=""
 if command -v taskset >/dev/null 2>&1; then PIN="taskset -c 0"; fi
 
-cargo build --release -q -p stopgo -p stopgo-core --example throughput
+cargo build --release -q -p stopgo
+cargo build --release -q -p stopgo-core --example throughput
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 cfg="$(python3 "$MAKE_RING" "$tmp/sumo" "$L" "$N" "$END" "$STEP")"
