@@ -47,7 +47,7 @@ def run(
     ``summary``; and ``scenario``, ``seed``, ``steps``, ``collisions``.
     The interpreter lock is released while it runs (unless ``controller`` is given).
     ``threads`` steps the one run's vehicles on that many threads (the result is the
-    same bits for any count; worth it from about 100,000 vehicles).
+    same bits for any count; it pays on large rings of human drivers).
     """
     return _stopgo.run(
         scenario,

@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long)]
     timings: bool,
     /// Threads that step this one run's vehicles (the result is the same bits for any
-    /// count; worth it from about 100,000 vehicles; models with memory use one).
+    /// count; it pays on large rings of human drivers; models with memory use one).
     #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     threads: i64,
 }
