@@ -680,6 +680,14 @@ impl Sim {
         self.fusable && !self.force_staged
     }
 
+    /// Tests that change the state from outside a step: the checks the last step did no
+    /// longer hold.
+    #[cfg(test)]
+    fn state_changed(&mut self) {
+        self.state_finite = false;
+        self.gaps_positive = false;
+    }
+
     /// Runs the staged step even where the fused passes apply (for comparing the two).
     #[doc(hidden)]
     pub fn force_staged(&mut self, on: bool) {
@@ -810,10 +818,11 @@ impl Sim {
         let one_pass =
             fused && self.avs.slots.is_empty() && (observers.is_empty() || !self.tick_due());
         if one_pass {
-            // Only the output clock moves: no frame is due, or nobody watches.
-            self.observe(observers, false)?;
             self.one_pass(t)?;
             sw.lap(&mut self.timings, 3);
+            // Only the output clock moves (no frame is due, or nobody watches): it reads
+            // no state.
+            self.observe(observers, false)?;
         } else {
             self.staged_or_fused(observers, t, fused, &mut sw)?;
         }
@@ -1643,7 +1652,7 @@ mod tests {
         }
         sim.state.v_mps[4] = f64::NAN;
         // Poisoned from outside the step: the fused pass's own check did not see it.
-        sim.state_finite = false;
+        sim.state_changed();
         let t = sim.time_s();
         let e = sim.step(&mut []).unwrap_err();
         let StopgoError::NonFinite {
@@ -1686,7 +1695,7 @@ mod tests {
             st.x_m[n - 1] = st.x_m[0] + ring - st.length_m[0] + 0.2;
             st.v_mps[0] = 1.0;
             st.v_mps[n - 1] = 6.0;
-            sim.state_finite = false;
+            sim.state_changed();
             sim.step(&mut []).unwrap();
             let c: Vec<(u32, u32)> = sim
                 .collisions()
@@ -1718,7 +1727,7 @@ mod tests {
             sim.step(&mut []).unwrap();
         }
         sim.state.x_m[(id - 1) as usize] = f64::INFINITY;
-        sim.state_finite = false;
+        sim.state_changed();
         let msg = sim.step(&mut []).unwrap_err().to_string();
         assert!(
             msg.contains(&format!("vehicle {id} ({})", sim.controller_of(id)))

@@ -123,6 +123,8 @@ impl DriversPass<'_> {
 
     /// Stages sense, collisions, humans and noise for vehicles `start..start + a.len()`,
     /// block by block: writes their gaps, leader speeds, accelerations and noise states.
+    /// `start` is a multiple of [`BLOCK`] (the noise draws pair neighbours from an even
+    /// index) and the range lies within the ring's vehicles.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,
@@ -135,6 +137,7 @@ impl DriversPass<'_> {
         let mut report = ChunkReport::default();
         let mut v_own = [0.0f64; BLOCK];
         let len = accel_mps2.len();
+        debug_assert!(start.is_multiple_of(BLOCK) && start + len <= self.length_m.len());
         let mut off = 0;
         while off < len {
             let m = BLOCK.min(len - off);
@@ -372,7 +375,8 @@ pub struct OnePass<'a> {
 impl OnePass<'_> {
     /// Runs vehicles `start..start + x.len()` (`x`, `v` their positions and speeds, updated
     /// in place); `next` is the position and speed at the step's start of the vehicle after
-    /// the last (vehicle 0 for the last chunk). Returns the collisions, whether the new
+    /// the last (vehicle 0 for the last chunk). `start` is a multiple of [`BLOCK`], the range
+    /// lies within the ring's vehicles, and the ring has at least 2 (scenarios require it). Returns the collisions, whether the new
     /// state is finite and whether every new gap inside a block is positive.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
@@ -389,6 +393,7 @@ impl OnePass<'_> {
         let d = &self.drivers;
         let n = d.length_m.len();
         let len = x.len();
+        debug_assert!(start.is_multiple_of(BLOCK) && start + len <= n && n >= 2);
         let mut report = ChunkReport::default();
         let mut finite = true;
         let mut gaps_positive = true;

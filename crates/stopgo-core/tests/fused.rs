@@ -92,7 +92,48 @@ fn cases() -> Vec<(&'static str, Scenario)> {
     crash.on_collision = CollisionPolicy::Continue;
     out.push(("collisions resolved", crash));
     out.push(("ring-large 3000", large(3000)));
+    // Humans only (the one-pass step), many blocks, collisions resolved.
+    let mut humans = large(3000);
+    humans.groups.clear();
+    humans.events.clear();
+    humans.human.model = HumanModelSpec::Ovm(OvmParams::default());
+    humans.on_collision = CollisionPolicy::Continue;
+    humans.duration_s = 30.0;
+    out.push(("ring-large 3000 humans with collisions", humans));
     out
+}
+
+/// Plain optimal-velocity drivers (they collide) on rings of `n` vehicles at the paper's
+/// density, collisions resolved.
+fn colliding_ring(n: usize) -> Scenario {
+    let mut sc = large(n);
+    sc.groups.clear();
+    sc.events.clear();
+    sc.human.model = HumanModelSpec::Ovm(OvmParams::default());
+    sc.on_collision = CollisionPolicy::Continue;
+    sc.duration_s = 40.0;
+    sc
+}
+
+/// The one-pass step against the staged one at sizes around the block (512) and with
+/// chunk boundaries: 2, 3, 511, 512, 513, 1024 and 1100 vehicles, 1-3 threads.
+#[test]
+fn the_one_pass_step_is_the_staged_step_at_every_size() {
+    for n in [2, 3, 511, 512, 513, 1024, 1100] {
+        let sc = colliding_ring(n);
+        let (staged, _) = run(&sc, 1, true, usize::MAX);
+        let mut sim = Sim::new(&sc).unwrap();
+        sim.run(&mut [], &mut |_| {}).unwrap();
+        assert!(
+            n < 10 || !sim.collisions().is_empty(),
+            "{n} vehicles should collide"
+        );
+        for threads in [1, 2, 3] {
+            let (fused, is_fused) = run(&sc, threads, false, usize::MAX);
+            assert!(is_fused);
+            assert_eq!(staged, fused, "{n} vehicles, {threads} threads");
+        }
+    }
 }
 
 #[test]
@@ -190,18 +231,24 @@ fn a_model_with_memory_falls_back_to_the_staged_step() {
     assert!(!Sim::new(&kick).unwrap().is_fused());
 }
 
-/// A stop-policy collision in the fused pass is the staged step's error.
+/// A stop-policy collision in the fused passes is the staged step's error, and leaves the
+/// same state (nothing moved), on one ring and on 1,100 vehicles over 2 threads.
 #[test]
 fn a_collision_stops_the_fused_run_as_the_staged_one() {
-    let sc = crashing();
-    let err = |staged: bool| {
-        let mut sim = Sim::new(&sc).unwrap();
-        sim.force_staged(staged);
-        sim.run(&mut [], &mut |_| {}).unwrap_err().to_string()
-    };
-    let e = err(false);
-    assert!(e.contains("collision"), "{e}");
-    assert_eq!(e, err(true));
+    let mut large = colliding_ring(1100);
+    large.on_collision = CollisionPolicy::Stop;
+    for (sc, threads) in [(crashing(), 1), (large, 2)] {
+        let err = |staged: bool| {
+            let mut sim = Sim::new(&sc).unwrap();
+            sim.force_staged(staged);
+            sim.set_threads(threads).unwrap();
+            let e = sim.run(&mut [], &mut |_| {}).unwrap_err().to_string();
+            (e, fingerprint(&sim))
+        };
+        let (e, state) = err(false);
+        assert!(e.contains("collision"), "{e}");
+        assert_eq!((e, state), err(true), "{} vehicles", sc.vehicles.count);
+    }
 }
 
 /// Prints the fingerprint's hash when run as the probe of
