@@ -232,10 +232,22 @@ fn analyze_recorded_data_in_three_formats() {
     ]);
     let (out, err) = text(&md);
     assert!(md.status.success(), "{err}");
+    // The ring's length was given: nothing assumed.
+    assert!(!err.contains("assuming"), "{err}");
     assert!(
         out.contains("| Interval | Time (s) | Velocity st. dev. (m/s)"),
         "{out}"
     );
+    // A recorded file without ring_length and no --ring-length-m: the 260 m ring is assumed,
+    // and said so on stderr (stdout is the table alone).
+    let assumed = stopgo(&["analyze", &f]);
+    let (out2, err2) = text(&assumed);
+    assert!(assumed.status.success(), "{err2}");
+    assert!(
+        err2.contains("has no ring_length; assuming the paper's 260 m ring"),
+        "{err2}"
+    );
+    assert!(!out2.contains("assuming"), "{out2}");
     assert!(
         out.contains("| Exp. start | 0.0 |")
             && out.contains("| Later | 5.0 |")

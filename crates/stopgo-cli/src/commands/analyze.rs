@@ -48,7 +48,15 @@ pub fn run(a: Args) -> Result<()> {
         scenario: None,
         fill: a.fuel_model,
     };
-    let (_, p) = read_prepared(&a.traj, &ctx, &opts, &[])?;
+    let (tr, p) = read_prepared(&a.traj, &ctx, &opts, &[])?;
+    if a.ring_length_m.is_none() && tr.ring_length_m.is_none() {
+        // The ring's length sets the throughput and the wave speed: say it was assumed.
+        eprintln!(
+            "stopgo: note: {} has no ring_length; assuming the paper's {} m ring (--ring-length-m sets it)",
+            a.traj.display(),
+            stopgo_core::study::DEFAULT_RING_LENGTH_M
+        );
+    }
     match a.format {
         OutFormat::Markdown => {
             print!(
