@@ -525,6 +525,28 @@ impl Welford {
 }
 
 crate::simd::dispatched! {
+    /// Every value finite (a whole pass, no early exit, so that it vectorises).
+    fn all_finite(xs: &[f64]) -> bool {
+        let mut ok = true;
+        for &x in xs {
+            ok &= x.is_finite();
+        }
+        ok
+    }
+}
+
+crate::simd::dispatched! {
+    /// No value finite (a frame without fuel rates).
+    fn no_finite(xs: &[f64]) -> bool {
+        let mut none = true;
+        for &x in xs {
+            none &= !x.is_finite();
+        }
+        none
+    }
+}
+
+crate::simd::dispatched! {
     /// Each vehicle's distance grows by its finite speed times `dt`.
     fn add_distances(dist_m: &mut [f64], v: &[f64], dt: f64) {
         let n = dist_m.len().min(v.len());
@@ -1396,7 +1418,7 @@ impl OnlineMetrics {
             let (mut fuel_l, mut fuel_dist_m) = (sums.fuel_l, sums.fuel_dist_m);
             let (mut fuel_sum_c, mut fuel_samples) = (sums.fuel_sum_c, sums.fuel_samples);
             add_distances(&mut self.dist_m, &c.v, dt);
-            if c.fuel.iter().any(|f| f.is_finite()) {
+            if !no_finite(&c.fuel) {
                 for (&v, &f) in c.v.iter().zip(&c.fuel) {
                     if v.is_finite() && f.is_finite() {
                         fuel_l += f / 3600.0 * dt;
@@ -1772,8 +1794,7 @@ impl Observer for OnlineMetrics {
         self.last_key = Some(key);
         let t = key as f64 / 1e6;
         self.map_ids(f);
-        let finite = |x: &[f64]| x.iter().all(|v| v.is_finite());
-        if !(finite(f.speed_mps) && finite(f.accel_mps2)) {
+        if !(all_finite(f.speed_mps) && all_finite(f.accel_mps2)) {
             let pos = (0..f.len())
                 .find(|&p| !(f.speed_mps[p].is_finite() && f.accel_mps2[p].is_finite()))
                 .unwrap_or(0);
