@@ -58,6 +58,18 @@ pub struct CollisionRecord {
     pub gap_m: f64,
 }
 
+impl From<CollisionRecord> for StopgoError {
+    /// The error that ends a run with `on_collision = "stop"`.
+    fn from(rec: CollisionRecord) -> Self {
+        StopgoError::Collision {
+            t_s: rec.t_s,
+            follower_id: rec.follower_id,
+            leader_id: rec.leader_id,
+            gap_m: rec.gap_m,
+        }
+    }
+}
+
 /// What a finished run reports besides what its observers kept.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunOutcome {
@@ -1427,14 +1439,7 @@ fn stage_collisions(
             gap_m: st.gap_m[i],
         };
         match log.policy {
-            CollisionPolicy::Stop => {
-                return Err(StopgoError::Collision {
-                    t_s: rec.t_s,
-                    follower_id: rec.follower_id,
-                    leader_id: rec.leader_id,
-                    gap_m: rec.gap_m,
-                })
-            }
+            CollisionPolicy::Stop => return Err(rec.into()),
             CollisionPolicy::Continue => {
                 log.records.push(rec);
                 let wrap = if l < i { road.length_m() } else { 0.0 };

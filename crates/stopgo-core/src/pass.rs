@@ -14,7 +14,7 @@
 
 use crate::counter_rng::{normal, normal_pair, STREAM_DRIVER_NOISE};
 use crate::engine::CollisionRecord;
-use crate::error::{Result, StopgoError};
+use crate::error::Result;
 use crate::models::DriverGroup;
 use crate::scenario::CollisionPolicy;
 use crate::simd::dispatched;
@@ -82,16 +82,17 @@ pub struct ChunkReport {
 }
 
 impl DriversPass<'_> {
-    /// The collision of vehicle `i` with gap `gap_m`, and its resolution (as
-    /// `stage_collisions` does it).
-    fn collide(&self, i: usize, gap_m: f64) -> (CollisionRecord, Fix) {
-        let n = self.x_m.len();
-        let l = if i + 1 < n { i + 1 } else { 0 };
-        let (xl, vl) = match (l, self.seam_fix) {
-            (0, Some(f)) if i != 0 => f,
-            _ => (self.x_m[l], self.v_mps[l]),
-        };
-        let wrap = if l < i { self.ring_m } else { 0.0 };
+    /// The collision of vehicle `i` (gap `gap_m`, own speed `v_mps`) with its leader `l`,
+    /// whose position `x_ahead_m` counts the ring's length where it wraps, and the
+    /// resolution `stage_collisions` gives it: 1 cm behind the leader, at most its speed.
+    fn resolve(
+        &self,
+        i: usize,
+        gap_m: f64,
+        v_mps: f64,
+        l: usize,
+        (x_ahead_m, v_lead_mps): (f64, f64),
+    ) -> (CollisionRecord, Fix) {
         (
             CollisionRecord {
                 t_s: self.t_s,
@@ -101,10 +102,54 @@ impl DriversPass<'_> {
             },
             Fix {
                 vehicle: i,
-                x_m: xl + wrap - self.length_m[l] - 0.01,
-                v_mps: self.v_mps[i].min(vl),
+                x_m: x_ahead_m - self.length_m[l] - 0.01,
+                v_mps: v_mps.min(v_lead_mps),
             },
         )
+    }
+
+    /// The collision of vehicle `i` with gap `gap_m`, and its resolution, from the state
+    /// at the step's start (vehicle 0 resolved first, as the staged loop has it).
+    fn collide(&self, i: usize, gap_m: f64) -> (CollisionRecord, Fix) {
+        let n = self.x_m.len();
+        let l = if i + 1 < n { i + 1 } else { 0 };
+        let (xl, vl) = match (l, self.seam_fix) {
+            (0, Some(f)) if i != 0 => f,
+            _ => (self.x_m[l], self.v_mps[l]),
+        };
+        let wrap = if l < i { self.ring_m } else { 0.0 };
+        self.resolve(i, gap_m, self.v_mps[i], l, (xl + wrap, vl))
+    }
+
+    /// Stages humans and noise for one sensed block from vehicle `lo` (`v` its speeds,
+    /// resolved where it collided).
+    fn drive_block(
+        &self,
+        lo: usize,
+        gap: &[f64],
+        v: &[f64],
+        vl: &[f64],
+        a: &mut [f64],
+        w: &mut [f64],
+    ) {
+        for g in self.groups {
+            g.accelerate_range(lo, lo + a.len(), gap, v, vl, a);
+        }
+        if self.accel_noise {
+            noise_clamp_block(
+                a,
+                w,
+                self.rho,
+                self.scale,
+                self.key,
+                lo as u32,
+                self.step,
+                self.accel_min,
+                self.accel_max,
+            );
+        } else {
+            clamp_block(a, self.accel_min, self.accel_max);
+        }
     }
 
     /// Vehicle 0's resolution, if it collides (for [`DriversPass::seam_fix`]).
@@ -170,12 +215,7 @@ impl DriversPass<'_> {
                     }
                     let (rec, fix) = self.collide(lo + j, gap[j]);
                     if self.policy == CollisionPolicy::Stop {
-                        return Err(StopgoError::Collision {
-                            t_s: rec.t_s,
-                            follower_id: rec.follower_id,
-                            leader_id: rec.leader_id,
-                            gap_m: rec.gap_m,
-                        });
+                        return Err(rec.into());
                     }
                     report.records.push(rec);
                     report.fixes.push(fix);
@@ -184,24 +224,7 @@ impl DriversPass<'_> {
                 }
                 v = own;
             }
-            for g in self.groups {
-                g.accelerate_range(lo, lo + m, gap, v, vl, a);
-            }
-            if self.accel_noise {
-                noise_clamp_block(
-                    a,
-                    w,
-                    self.rho,
-                    self.scale,
-                    self.key,
-                    lo as u32,
-                    self.step,
-                    self.accel_min,
-                    self.accel_max,
-                );
-            } else {
-                clamp_block(a, self.accel_min, self.accel_max);
-            }
+            self.drive_block(lo, gap, v, vl, a, w);
             off += m;
         }
         Ok(report)
@@ -441,25 +464,10 @@ impl OnePass<'_> {
                         (true, Some((sx, sv))) if i != 0 => (sx + d.ring_m, sv),
                         _ => (xb[j + 1], vb[j + 1]),
                     };
-                    let rec = CollisionRecord {
-                        t_s: d.t_s,
-                        follower_id: d.ids[i],
-                        leader_id: d.ids[l],
-                        gap_m: gap[j],
-                    };
+                    let (rec, fix) = d.resolve(i, gap[j], vb[j], l, (xl, vl0));
                     if d.policy == CollisionPolicy::Stop {
-                        return Err(StopgoError::Collision {
-                            t_s: rec.t_s,
-                            follower_id: rec.follower_id,
-                            leader_id: rec.leader_id,
-                            gap_m: rec.gap_m,
-                        });
+                        return Err(rec.into());
                     }
-                    let fix = Fix {
-                        vehicle: i,
-                        x_m: xl - d.length_m[l] - 0.01,
-                        v_mps: vb[j].min(vl0),
-                    };
                     report.records.push(rec);
                     x[off + j] = fix.x_m;
                     v[off + j] = fix.v_mps;
@@ -467,24 +475,7 @@ impl OnePass<'_> {
                     gap[j] = 0.01;
                 }
             }
-            for g in d.groups {
-                g.accelerate_range(lo, lo + m, gap, &vb[..m], vl, a);
-            }
-            if d.accel_noise {
-                noise_clamp_block(
-                    a,
-                    w,
-                    d.rho,
-                    d.scale,
-                    d.key,
-                    lo as u32,
-                    d.step,
-                    d.accel_min,
-                    d.accel_max,
-                );
-            } else {
-                clamp_block(a, d.accel_min, d.accel_max);
-            }
+            d.drive_block(lo, gap, &vb[..m], vl, a, w);
             finite &= integrate_chunk(&mut x[off..off + m], &mut v[off..off + m], a, self.dt_s);
             // The next step's gaps inside the block (its last vehicle's leader moves later:
             // the engine checks those after the pass).

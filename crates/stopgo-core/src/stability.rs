@@ -79,24 +79,43 @@ fn characteristic(p: Partials, z1: Complex64, tau: f64, lam: Complex64) -> (Comp
     (g, dg)
 }
 
-/// Newton's method on the characteristic function from `lam`.
-fn newton(p: Partials, z1: Complex64, tau: f64, mut lam: Complex64) -> Option<Complex64> {
+/// How Newton's iteration ended.
+enum NewtonEnd {
+    /// The step fell below 1e-13 relative.
+    Converged(Complex64),
+    /// A zero or non-finite derivative, or a non-finite iterate.
+    Failed,
+    /// 60 steps without converging: the last iterate.
+    Exhausted(Complex64),
+}
+
+/// Newton's method from `lam` on a function giving `(g, dg/dlambda)`.
+fn newton_on(mut lam: Complex64, f: impl Fn(Complex64) -> (Complex64, Complex64)) -> NewtonEnd {
     for _ in 0..60 {
-        let (g, dg) = characteristic(p, z1, tau, lam);
+        let (g, dg) = f(lam);
         if dg.norm() == 0.0 || !dg.is_finite() {
-            return None;
+            return NewtonEnd::Failed;
         }
         let step = g / dg;
         lam -= step;
         if !lam.is_finite() {
-            return None;
+            return NewtonEnd::Failed;
         }
         if step.norm() <= 1e-13 * (1.0 + lam.norm()) {
-            return Some(lam);
+            return NewtonEnd::Converged(lam);
         }
     }
-    let (g, _) = characteristic(p, z1, tau, lam);
-    (g.norm() < 1e-9).then_some(lam)
+    NewtonEnd::Exhausted(lam)
+}
+
+/// Newton's method on the characteristic function from `lam` (an unconverged last
+/// iterate is taken if the function is below 1e-9 there).
+fn newton(p: Partials, z1: Complex64, tau: f64, lam: Complex64) -> Option<Complex64> {
+    match newton_on(lam, |l| characteristic(p, z1, tau, l)) {
+        NewtonEnd::Converged(l) => Some(l),
+        NewtonEnd::Failed => None,
+        NewtonEnd::Exhausted(l) => (characteristic(p, z1, tau, l).0.norm() < 1e-9).then_some(l),
+    }
 }
 
 /// Newton from `r`, and where that fails (two real roots meeting and leaving the
@@ -269,21 +288,15 @@ fn ring_roots(p: Partials, n: usize, tau: f64) -> Option<Vec<ModeRoot>> {
 }
 
 /// Newton on `lambda exp(lambda tau) - fv` (mode 0's non-neutral root).
-fn newton_relaxation(fv: f64, tau: f64, mut lam: Complex64) -> Option<Complex64> {
-    for _ in 0..60 {
-        let e = (lam * tau).exp();
-        let g = lam * e - fv;
-        let dg = (1.0 + tau * lam) * e;
-        let step = g / dg;
-        lam -= step;
-        if !lam.is_finite() {
-            return None;
-        }
-        if step.norm() <= 1e-13 * (1.0 + lam.norm()) {
-            return Some(lam);
-        }
+fn newton_relaxation(fv: f64, tau: f64, lam: Complex64) -> Option<Complex64> {
+    let f = |l: Complex64| {
+        let e = (l * tau).exp();
+        (l * e - fv, (1.0 + tau * l) * e)
+    };
+    match newton_on(lam, f) {
+        NewtonEnd::Converged(l) => Some(l),
+        NewtonEnd::Failed | NewtonEnd::Exhausted(_) => None,
     }
-    None
 }
 
 fn rightmost(roots: &[ModeRoot]) -> ModeRoot {

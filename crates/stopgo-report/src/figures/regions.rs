@@ -248,14 +248,25 @@ pub(super) fn draw<DB: DrawingBackend>(
         (bw as i32 / 2, BAR_TITLE_Y_PX),
         anchored(15.0, HPos::Center, VPos::Center),
     ))?;
-    let mut bar = ChartBuilder::on(&bar_area)
-        .margin_top(BAR_TOP_PX)
+    speed_colour_bar(&bar_area, BAR_TOP_PX, u, 1)
+}
+
+/// A vertical colour bar of [`go_color`] from 0 (red) to `top` (green) in `area`, its
+/// ticks with `decimals` decimals, its top `margin_top_px` below the area's.
+pub(crate) fn speed_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    margin_top_px: u32,
+    top: f64,
+    decimals: usize,
+) -> DrawResult {
+    let mut bar = ChartBuilder::on(area)
+        .margin_top(margin_top_px)
         .margin_bottom(65)
         .margin_right(10)
         .y_label_area_size(45)
-        .build_cartesian_2d(0.0..1.0, 0.0..u)?;
+        .build_cartesian_2d(0.0..1.0, 0.0..top)?;
     bar.configure_mesh()
-        .y_label_formatter(&|y| format!("{y:.1}"))
+        .y_label_formatter(&|y| format!("{y:.decimals$}"))
         .disable_x_mesh()
         .disable_x_axis()
         .label_style(text(14.0))
@@ -264,7 +275,7 @@ pub(super) fn draw<DB: DrawingBackend>(
     let steps = 60;
     bar.draw_series((0..steps).map(|i| {
         let (a, b) = (i as f64 / steps as f64, (i + 1) as f64 / steps as f64);
-        Rectangle::new([(0.0, a * u), (1.0, b * u)], go_color(a).filled())
+        Rectangle::new([(0.0, a * top), (1.0, b * top)], go_color(a).filled())
     }))?;
     Ok(())
 }

@@ -98,27 +98,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         )))?;
     }
     // Colour bar of the speed.
-    let mut bar = ChartBuilder::on(&bar_area)
-        .margin_top(40)
-        .margin_bottom(65)
-        .margin_right(10)
-        .y_label_area_size(45)
-        .build_cartesian_2d(0.0..1.0, 0.0..v_max)?;
-    bar.configure_mesh()
-        .y_label_formatter(&|y| format!("{y:.0}"))
-        .disable_x_mesh()
-        .disable_x_axis()
-        .label_style(text(14.0))
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    let steps = 60;
-    bar.draw_series((0..steps).map(|i| {
-        let (lo, hi) = (i as f64 / steps as f64, (i + 1) as f64 / steps as f64);
-        Rectangle::new(
-            [(0.0, lo * v_max), (1.0, hi * v_max)],
-            go_color(lo).filled(),
-        )
-    }))?;
+    super::regions::speed_colour_bar(&bar_area, 40, v_max, 0)?;
     let mut legend = vec![(
         "speed (m/s), colour bar at the right: red stopped, green fast".to_string(),
         Swatch::Bar(go_color(0.0)),
