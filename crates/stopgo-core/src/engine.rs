@@ -333,7 +333,6 @@ struct Output {
     v: Vec<f64>,
     a: Vec<f64>,
     gap: Vec<f64>,
-    v_lead: Vec<f64>,
     fuel_rate: Vec<f64>,
     /// Commanded velocity and set point per vehicle (NaN without an AV controller).
     v_cmd: Vec<f64>,
@@ -567,7 +566,6 @@ impl Sim {
                 v: vec![0.0; n],
                 a: vec![0.0; n],
                 gap: vec![0.0; n],
-                v_lead: vec![0.0; n],
                 fuel_rate: vec![f64::NAN; n],
                 v_cmd: vec![f64::NAN; n],
                 u: vec![f64::NAN; n],
@@ -1268,15 +1266,7 @@ impl Sim {
                 &st.x_m, &st.v_mps, &st.a_mps2, tau, &mut out.x, &mut out.v, &mut out.a,
             );
             if !st.x_m.is_empty() {
-                pass::sense_block(
-                    &out.x,
-                    &out.v,
-                    &st.length_m,
-                    self.road.length_m(),
-                    0,
-                    &mut out.gap,
-                    &mut out.v_lead,
-                );
+                pass::gaps_of(&out.x, &st.length_m, self.road.length_m(), &mut out.gap);
             }
             if let Some(groups) = &out.fuel {
                 for g in groups {

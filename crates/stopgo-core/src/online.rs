@@ -502,10 +502,209 @@ impl PeakTracker {
     }
 }
 
+/// Flags of [`HotColumns::flags`]: `n_left` in the low two bits, then these.
+const F_OPEN: u64 = 4;
+const F_COLD_LEFT: u64 = 8;
+const F_COLD_OPEN: u64 = 16;
+const F_PLATEAU: u64 = 32;
+
+/// The trackers' hot parts ([`TrackerHot`]) as columns, one entry per vehicle, so
+/// that a frame's samples go to all trackers in one pass that vectorises
+/// ([`push_hot_columns`]); the samples it cannot take go through [`Tracker::push`].
+#[derive(Debug, Clone, Default)]
+struct HotColumns {
+    prev: Vec<f64>,
+    /// The top two left entries: values and minima.
+    left0_u: Vec<f64>,
+    left0_l: Vec<f64>,
+    left1_u: Vec<f64>,
+    left1_l: Vec<f64>,
+    /// The top open peak: height, left base, lowest sample since.
+    open_h: Vec<f64>,
+    open_left: Vec<f64>,
+    open_seg: Vec<f64>,
+    /// `n_left`, and the `F_*` bits for `n_open`, `cold_left`, `cold_open`, `plateau`.
+    flags: Vec<u64>,
+}
+
+impl HotColumns {
+    fn len(&self) -> usize {
+        self.prev.len()
+    }
+
+    /// Tracker `i`'s hot part.
+    fn get(&self, i: usize) -> TrackerHot {
+        let f = self.flags[i];
+        TrackerHot {
+            prev: self.prev[i],
+            left: [
+                (self.left0_u[i], self.left0_l[i]),
+                (self.left1_u[i], self.left1_l[i]),
+            ],
+            open: OpenPeak {
+                h: self.open_h[i],
+                left: self.open_left[i],
+                seg: self.open_seg[i],
+            },
+            n_left: (f & 3) as u8,
+            n_open: u8::from(f & F_OPEN != 0),
+            cold_left: f & F_COLD_LEFT != 0,
+            cold_open: f & F_COLD_OPEN != 0,
+            plateau: f & F_PLATEAU != 0,
+        }
+    }
+
+    /// Sets tracker `i`'s hot part.
+    fn set(&mut self, i: usize, h: &TrackerHot) {
+        self.prev[i] = h.prev;
+        (self.left0_u[i], self.left0_l[i]) = h.left[0];
+        (self.left1_u[i], self.left1_l[i]) = h.left[1];
+        self.open_h[i] = h.open.h;
+        self.open_left[i] = h.open.left;
+        self.open_seg[i] = h.open.seg;
+        self.flags[i] = u64::from(h.n_left)
+            | if h.n_open > 0 { F_OPEN } else { 0 }
+            | if h.cold_left { F_COLD_LEFT } else { 0 }
+            | if h.cold_open { F_COLD_OPEN } else { 0 }
+            | if h.plateau { F_PLATEAU } else { 0 };
+    }
+
+    /// A new tracker.
+    fn push(&mut self) {
+        let h = TrackerHot::default();
+        for c in [
+            &mut self.prev,
+            &mut self.left0_u,
+            &mut self.left0_l,
+            &mut self.left1_u,
+            &mut self.left1_l,
+            &mut self.open_h,
+            &mut self.open_left,
+            &mut self.open_seg,
+        ] {
+            c.push(0.0);
+        }
+        self.flags.push(0);
+        self.set(self.len() - 1, &h);
+    }
+
+    /// Runs `f` on tracker `i` with its cold part.
+    #[inline]
+    fn with<R>(
+        &mut self,
+        i: usize,
+        cold: &mut TrackerCold,
+        f: impl FnOnce(&mut Tracker) -> R,
+    ) -> R {
+        let mut hot = self.get(i);
+        let r = f(&mut Tracker {
+            hot: &mut hot,
+            cold,
+        });
+        self.set(i, &hot);
+        r
+    }
+}
+
+crate::simd::dispatched! {
+    /// [`Tracker::push`] of the braking sample `-a[i]` to tracker `i`, for the samples
+    /// that change only its hot part and fix or start no peak (most samples of a smooth
+    /// signal, and those below the floor), branch-free so that it vectorises: the same
+    /// comparisons and results as `push`. `done[i]` says whether tracker `i` took its
+    /// sample (untouched where not; `push` must take it).
+    fn push_hot_columns(
+        prev: &mut [f64],
+        left0_u: &mut [f64],
+        left0_l: &mut [f64],
+        left1_u: &mut [f64],
+        left1_l: &mut [f64],
+        open_h: &[f64],
+        open_left: &[f64],
+        open_seg: &mut [f64],
+        flags: &mut [u64],
+        a: &[f64],
+        floor: f64,
+        done: &mut [u8],
+    ) {
+        let m = a.len().min(prev.len());
+        let (prev, left0_u, left0_l, left1_u, left1_l) = (
+            &mut prev[..m],
+            &mut left0_u[..m],
+            &mut left0_l[..m],
+            &mut left1_u[..m],
+            &mut left1_l[..m],
+        );
+        let (open_h, open_left, open_seg, flags, done) = (
+            &open_h[..m],
+            &open_left[..m],
+            &mut open_seg[..m],
+            &mut flags[..m],
+            &mut done[..m],
+        );
+        for j in 0..m {
+            let x = -a[j];
+            let p = prev[j];
+            let fl = flags[j];
+            let n_left = fl & 3;
+            let has_open = fl & F_OPEN != 0;
+            let plateau = fl & F_PLATEAU != 0;
+            let (u0, l0, u1, l1) = (left0_u[j], left0_l[j], left1_u[j], left1_l[j]);
+            // A finite sample after a first one.
+            let mut ok = x.is_finite() & !p.is_nan();
+            // No open peak ends here (none lower than x, none whose left base x reaches).
+            ok &= if has_open {
+                open_h[j] >= x && open_left[j] < x
+            } else {
+                fl & F_COLD_OPEN == 0
+            };
+            // The left entries the sample can reach are hot.
+            ok &= !(n_left < 2 && fl & F_COLD_LEFT != 0);
+            // A flat top that ends must not make a peak that matters.
+            let (rise, fall) = (x > p, x < p);
+            let base = if n_left > 0 { l0 } else { p };
+            ok &= !(plateau && fall && lesser(p, p - base) > floor);
+            let new_plateau = if plateau { !fall } else { rise };
+            // `push_left`, where it pops at most the top entry.
+            let v = if floor > x { floor } else { x };
+            let has_next = n_left == 2;
+            let pops_top = u0 <= v;
+            let lo = lesser(x, l0);
+            let replaces = !pops_top && l0 >= x;
+            ok &= if n_left == 0 {
+                true
+            } else if pops_top {
+                !has_next || (u1 > v && l1 < lo)
+            } else if replaces {
+                !has_next || l1 < x
+            } else {
+                !has_next
+            };
+            // Where the entry is pushed on top (an empty stack, or one entry kept), the
+            // top moves down, as `left_push` moves it.
+            let grows = n_left == 0 || (!pops_top && !replaces);
+            let new_l0 = if n_left > 0 && pops_top { lo } else { x };
+            let shifts = grows;
+            let new_n = if grows { n_left + 1 } else { n_left };
+            let new_fl = (fl & !(3 | F_PLATEAU)) | new_n | if new_plateau { F_PLATEAU } else { 0 };
+            prev[j] = if ok { x } else { p };
+            left0_u[j] = if ok { v } else { u0 };
+            left0_l[j] = if ok { new_l0 } else { l0 };
+            left1_u[j] = if ok && shifts { u0 } else { u1 };
+            left1_l[j] = if ok && shifts { l0 } else { l1 };
+            let s = open_seg[j];
+            open_seg[j] = if ok && has_open { lesser(s, x) } else { s };
+            flags[j] = if ok { new_fl } else { fl };
+            done[j] = u8::from(ok);
+        }
+    }
+}
+
 /// Running mean and sum of squared deviations (Welford).
 #[derive(Debug, Clone, Copy, Default)]
 struct Welford {
     n: usize,
+    /// (Read by the tests' reference push.)
+    #[cfg_attr(not(test), allow(dead_code))]
     mean: f64,
     m2: f64,
 }
@@ -558,34 +757,64 @@ crate::simd::dispatched! {
     }
 }
 
-/// Adds a frame's finite samples `a` (panel order) to the vehicles' accumulators.
-fn push_column(ws: &mut Vec<Welford>, a: &[f64]) {
-    if ws.len() < a.len() {
-        ws.resize(a.len(), Welford::default());
+/// Each vehicle's [`Welford`] accumulator, as columns (so that a frame's push
+/// vectorises without gathers); the counts as doubles (exact to 2^53).
+#[derive(Debug, Clone, Default)]
+struct Welfords {
+    n: Vec<f64>,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Welfords {
+    fn len(&self) -> usize {
+        self.n.len()
     }
-    push_finite(ws, a);
+
+    /// Vehicle by vehicle.
+    fn iter(&self) -> impl Iterator<Item = Welford> + '_ {
+        (0..self.len()).map(|i| Welford {
+            n: self.n[i] as usize,
+            mean: self.mean[i],
+            m2: self.m2[i],
+        })
+    }
+}
+
+/// Adds a frame's finite samples `a` (panel order) to the vehicles' accumulators.
+fn push_column(ws: &mut Welfords, a: &[f64]) {
+    if ws.len() < a.len() {
+        for c in [&mut ws.n, &mut ws.mean, &mut ws.m2] {
+            c.resize(a.len(), 0.0);
+        }
+    }
+    push_finite(&mut ws.n, &mut ws.mean, &mut ws.m2, a);
 }
 
 crate::simd::dispatched! {
-    /// [`Welford::push`] of each finite `a[i]` into `ws[i]`, branch-free so that it
-    /// vectorises (the same operations, so the same bits).
-    fn push_finite(ws: &mut [Welford], a: &[f64]) {
-        for (w, &x) in ws.iter_mut().zip(a) {
+    /// [`Welford::push`] of each finite `a[i]` into vehicle `i`'s accumulator (count,
+    /// mean, sum of squared deviations), branch-free so that it vectorises (the same
+    /// operations, so the same bits).
+    fn push_finite(n: &mut [f64], mean: &mut [f64], m2: &mut [f64], a: &[f64]) {
+        let m = a.len().min(n.len());
+        let (n, mean, m2, a) = (&mut n[..m], &mut mean[..m], &mut m2[..m], &a[..m]);
+        for j in 0..m {
+            let x = a[j];
             let f = x.is_finite();
-            let n = w.n + f as usize;
-            let d = x - w.mean;
-            let mean = w.mean + d / n as f64;
-            let m2 = w.m2 + d * (x - mean);
-            w.n = n;
-            w.mean = if f { mean } else { w.mean };
-            w.m2 = if f { m2 } else { w.m2 };
+            let k = n[j] + if f { 1.0 } else { 0.0 };
+            let d = x - mean[j];
+            let mu = mean[j] + d / k;
+            let s = m2[j] + d * (x - mu);
+            n[j] = k;
+            mean[j] = if f { mu } else { mean[j] };
+            m2[j] = if f { s } else { m2[j] };
         }
     }
 }
 
 /// A lower bound on the mean std of `ws` once at most `remaining` more samples
 /// reach each vehicle, over at most `vehicles` vehicles (see the module docs).
-fn std_floor(ws: &[Welford], remaining: u64, vehicles: usize) -> f64 {
+fn std_floor(ws: impl Iterator<Item = Welford>, remaining: u64, vehicles: usize) -> f64 {
     if vehicles == 0 {
         return 0.0;
     }
@@ -824,8 +1053,12 @@ struct Columns {
 impl Columns {
     /// Makes room for `n` vehicles (NaN for the new ones).
     fn extend_to(&mut self, n: usize) {
-        for c in [&mut self.v, &mut self.a, &mut self.fuel] {
+        for c in [&mut self.v, &mut self.a] {
             c.resize(n, f64::NAN);
+        }
+        // An empty fuel column (a frame without rates) stays empty.
+        if !self.fuel.is_empty() {
+            self.fuel.resize(n, f64::NAN);
         }
     }
 }
@@ -876,13 +1109,15 @@ pub struct OnlineMetrics {
     /// Peaks above tau in the open interval (tau known).
     count: Vec<u32>,
     /// Peak trackers, as [`PeakTracker`]'s two parts.
-    hot: Vec<TrackerHot>,
+    hot: HotColumns,
+    /// Which trackers took the frame's sample in [`push_hot_columns`].
+    done: Vec<u8>,
     cold: Vec<TrackerCold>,
     /// Acceleration statistics for tau: whole record, onset range, waves interval
     /// (each as long as the vehicles seen while it takes samples).
-    acc_whole: Vec<Welford>,
-    acc_onset: Vec<Welford>,
-    acc_waves: Vec<Welford>,
+    acc_whole: Welfords,
+    acc_onset: Welfords,
+    acc_waves: Welfords,
     /// Keys above the floor in the open interval (tau unknown).
     keys: KeyLog,
     /// (id, panel index), sorted by id.
@@ -976,11 +1211,12 @@ impl OnlineMetrics {
             av: Vec::new(),
             dist_m: Vec::new(),
             count: Vec::new(),
-            hot: Vec::new(),
+            hot: HotColumns::default(),
+            done: Vec::new(),
             cold: Vec::new(),
-            acc_whole: Vec::new(),
-            acc_onset: Vec::new(),
-            acc_waves: Vec::new(),
+            acc_whole: Welfords::default(),
+            acc_onset: Welfords::default(),
+            acc_waves: Welfords::default(),
             keys: KeyLog::default(),
             index: Vec::new(),
             order: Vec::new(),
@@ -1033,10 +1269,10 @@ impl OnlineMetrics {
     /// the peak trackers' stacks and the braking keys kept until tau is known
     /// (the instantaneous series, if kept, not counted).
     pub fn held_values(&self) -> usize {
-        self.hot
+        self.cold
             .iter()
-            .zip(&self.cold)
-            .map(|(h, c)| held_by(h, c))
+            .enumerate()
+            .map(|(i, c)| held_by(&self.hot.get(i), c))
             .sum::<usize>()
             + self.keys.len()
             + self
@@ -1150,7 +1386,7 @@ impl OnlineMetrics {
                 self.av.push(false);
                 self.dist_m.push(0.0);
                 self.count.push(0);
-                self.hot.push(TrackerHot::default());
+                self.hot.push();
                 self.cold.push(TrackerCold::default());
             }
             self.index.sort_unstable();
@@ -1171,13 +1407,15 @@ impl OnlineMetrics {
         let c = &mut self.cols;
         c.t_s = t;
         if self.in_order {
-            for (col, src) in [
-                (&mut c.v, f.speed_mps),
-                (&mut c.a, f.accel_mps2),
-                (&mut c.fuel, f.fuel_l_per_h),
-            ] {
+            for (col, src) in [(&mut c.v, f.speed_mps), (&mut c.a, f.accel_mps2)] {
                 col.clear();
                 col.extend_from_slice(src);
+            }
+            // A frame without fuel rates (no fuel model) leaves the column empty: no
+            // finite rate either way.
+            c.fuel.clear();
+            if !no_finite(f.fuel_l_per_h) {
+                c.fuel.extend_from_slice(f.fuel_l_per_h);
             }
         } else {
             for col in [&mut c.v, &mut c.a, &mut c.fuel] {
@@ -1224,11 +1462,11 @@ impl OnlineMetrics {
             let (source, _) = self.tau_range();
             let value = match source {
                 TauSource::Waves(id) if self.waves_slot == Some(id) => {
-                    mean_std(self.acc_waves.iter().copied())
+                    mean_std(self.acc_waves.iter())
                 }
                 TauSource::Waves(_) => f64::NAN,
-                TauSource::Onset => mean_std(self.acc_onset.iter().copied()),
-                TauSource::Whole => mean_std(self.acc_whole.iter().copied()),
+                TauSource::Onset => mean_std(self.acc_onset.iter()),
+                TauSource::Whole => mean_std(self.acc_whole.iter()),
             };
             self.set_tau(value, source);
         }
@@ -1264,7 +1502,7 @@ impl OnlineMetrics {
             &self.acc_whole
         };
         let remaining = b.frames.saturating_sub(self.processed);
-        std_floor(acc, remaining, b.vehicles.max(self.hot.len()))
+        std_floor(acc.iter(), remaining, b.vehicles.max(self.hot.len()))
     }
 
     /// Raises the floor to the bound on tau and prunes the kept keys when
@@ -1434,44 +1672,57 @@ impl OnlineMetrics {
             sums.fuel_dist_m = fuel_dist_m;
             sums.fuel_sum_c = fuel_sum_c;
             sums.fuel_samples = fuel_samples;
-            let floor = self.floor;
-            let a = &c.a[..nv];
-            match self.tau {
-                Some((tau, _)) => {
-                    let trackers = self.hot.iter_mut().zip(&mut self.cold);
-                    for (((hot, cold), n), &x) in trackers.zip(&mut self.count).zip(a) {
-                        Tracker { hot, cold }.push(-x, floor, &mut |key| {
-                            if key > tau {
-                                *n += 1;
-                            }
-                        });
-                    }
-                }
-                None => {
-                    let log = &mut self.keys;
-                    let trackers = self.hot.iter_mut().zip(&mut self.cold);
-                    for (i, ((hot, cold), &x)) in trackers.zip(a).enumerate() {
-                        Tracker { hot, cold }.push(-x, floor, &mut |key| {
-                            if key > floor {
-                                log.push(i as u32, key);
-                            }
-                        });
-                    }
-                }
-            }
+            self.push_braking(&c.a[..nv]);
         }
         if !last && self.tau.is_none() {
             self.try_resolve_tau(t);
         }
     }
 
+    /// Pushes a frame's braking samples (`-a`, panel order) to the vehicles' trackers:
+    /// the vectorised pass, then [`Tracker::push`] for the samples it left.
+    fn push_braking(&mut self, a: &[f64]) {
+        let floor = self.floor;
+        let h = &mut self.hot;
+        self.done.resize(a.len(), 0);
+        push_hot_columns(
+            &mut h.prev,
+            &mut h.left0_u,
+            &mut h.left0_l,
+            &mut h.left1_u,
+            &mut h.left1_l,
+            &h.open_h,
+            &h.open_left,
+            &mut h.open_seg,
+            &mut h.flags,
+            a,
+            floor,
+            &mut self.done,
+        );
+        let (count, log, tau) = (&mut self.count, &mut self.keys, self.tau);
+        for (i, &d) in self.done.iter().enumerate() {
+            if d != 0 {
+                continue;
+            }
+            h.with(i, &mut self.cold[i], |tr| match tau {
+                Some((tau, _)) => tr.push(-a[i], floor, &mut |key| {
+                    if key > tau {
+                        count[i] += 1;
+                    }
+                }),
+                None => tr.push(-a[i], floor, &mut |key| {
+                    if key > floor {
+                        log.push(i as u32, key);
+                    }
+                }),
+            });
+        }
+    }
+
     /// Fixes tau as soon as its range has ended and no later start can change it.
     fn try_resolve_tau(&mut self, t: f64) {
         let (value, source) = if let (Some(id), true) = (self.waves_slot, self.waves_closed) {
-            (
-                mean_std(self.acc_waves.iter().copied()),
-                TauSource::Waves(id),
-            )
+            (mean_std(self.acc_waves.iter()), TauSource::Waves(id))
         } else if self.waves_slot.is_none()
             && self.tau_from_onset
             && self.onset_closed
@@ -1480,7 +1731,7 @@ impl OnlineMetrics {
                 .iter()
                 .any(|s| s.waves && t < s.start_s - BOUND_EPS_S)
         {
-            (mean_std(self.acc_onset.iter().copied()), TauSource::Onset)
+            (mean_std(self.acc_onset.iter()), TauSource::Onset)
         } else {
             return;
         };
@@ -1512,23 +1763,25 @@ impl OnlineMetrics {
         let floor = self.floor;
         match self.tau {
             Some((tau, _)) => {
-                let trackers = self.hot.iter_mut().zip(&mut self.cold);
-                for ((hot, cold), n) in trackers.zip(&mut self.count) {
-                    Tracker { hot, cold }.finish(&mut |key| {
-                        if key > tau {
-                            *n += 1;
-                        }
+                for (i, (cold, n)) in self.cold.iter_mut().zip(&mut self.count).enumerate() {
+                    self.hot.with(i, cold, |tr| {
+                        tr.finish(&mut |key| {
+                            if key > tau {
+                                *n += 1;
+                            }
+                        })
                     });
                 }
             }
             None => {
                 let log = &mut self.keys;
-                let trackers = self.hot.iter_mut().zip(&mut self.cold);
-                for (i, (hot, cold)) in trackers.enumerate() {
-                    Tracker { hot, cold }.finish(&mut |key| {
-                        if key > floor {
-                            log.push(i as u32, key);
-                        }
+                for (i, cold) in self.cold.iter_mut().enumerate() {
+                    self.hot.with(i, cold, |tr| {
+                        tr.finish(&mut |key| {
+                            if key > floor {
+                                log.push(i as u32, key);
+                            }
+                        })
                     });
                 }
             }
@@ -1685,11 +1938,11 @@ impl OnlineMetrics {
             }
             None => match source {
                 TauSource::Waves(id) if self.waves_slot == Some(id) => {
-                    mean_std(self.acc_waves.iter().copied())
+                    mean_std(self.acc_waves.iter())
                 }
                 TauSource::Waves(_) => f64::NAN,
-                TauSource::Onset => mean_std(self.acc_onset.iter().copied()),
-                TauSource::Whole => mean_std(self.acc_whole.iter().copied()),
+                TauSource::Onset => mean_std(self.acc_onset.iter()),
+                TauSource::Whole => mean_std(self.acc_whole.iter()),
             },
         };
         let n_veh = self.hot.len() as f64;
@@ -1844,11 +2097,189 @@ impl Observer for OnlineMetrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::strategy::Strategy;
 
     fn two_pass(xs: &[f64]) -> (f64, f64) {
         let m = xs.iter().sum::<f64>() / xs.len() as f64;
         let ss: f64 = xs.iter().map(|x| (x - m).powi(2)).sum();
         (m, (ss / (xs.len() - 1) as f64).sqrt())
+    }
+
+    /// The bits of a tracker's hot part, every field (unused stack slots too).
+    fn hot_bits(h: &TrackerHot) -> Vec<u64> {
+        let mut b = vec![h.prev.to_bits()];
+        for (u, l) in h.left {
+            b.extend([u.to_bits(), l.to_bits()]);
+        }
+        b.extend([
+            h.open.h.to_bits(),
+            h.open.left.to_bits(),
+            h.open.seg.to_bits(),
+        ]);
+        b.extend([
+            u64::from(h.n_left),
+            u64::from(h.n_open),
+            u64::from(h.cold_left),
+            u64::from(h.cold_open),
+            u64::from(h.plateau),
+        ]);
+        b
+    }
+
+    /// Pushes frames `xs` (per frame, one sample per tracker) under `floors` (per frame)
+    /// through the columns and through [`Tracker::push`] alone, asserting after every frame
+    /// that each tracker's state is the same, and at the end that the keys are; returns
+    /// the samples the vectorised pass took and the keys handed out.
+    fn columns_against_trackers(xs: &[Vec<f64>], floors: &[f64]) -> (usize, usize) {
+        let nv = xs.first().map_or(0, Vec::len);
+        let mut reference: Vec<PeakTracker> = (0..nv).map(|_| PeakTracker::new()).collect();
+        let mut ref_keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
+        let mut cols = HotColumns::default();
+        let mut cold: Vec<TrackerCold> = (0..nv).map(|_| TrackerCold::default()).collect();
+        (0..nv).for_each(|_| cols.push());
+        let mut keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
+        let mut done = vec![0u8; nv];
+        let mut fast = 0usize;
+        for (k, (x, &floor)) in xs.iter().zip(floors).enumerate() {
+            for (i, t) in reference.iter_mut().enumerate() {
+                t.push(x[i], floor, &mut |key| ref_keys[i].push(key.to_bits()));
+            }
+            let a: Vec<f64> = x.iter().map(|v| -v).collect();
+            let h = &mut cols;
+            push_hot_columns(
+                &mut h.prev,
+                &mut h.left0_u,
+                &mut h.left0_l,
+                &mut h.left1_u,
+                &mut h.left1_l,
+                &h.open_h,
+                &h.open_left,
+                &mut h.open_seg,
+                &mut h.flags,
+                &a,
+                floor,
+                &mut done,
+            );
+            for i in 0..nv {
+                if done[i] != 0 {
+                    fast += 1;
+                    continue;
+                }
+                let out = &mut keys[i];
+                cols.with(i, &mut cold[i], |tr| {
+                    tr.push(x[i], floor, &mut |key| out.push(key.to_bits()))
+                });
+            }
+            for (i, t) in reference.iter().enumerate() {
+                assert_eq!(
+                    hot_bits(&cols.get(i)),
+                    hot_bits(&t.hot),
+                    "tracker {i}, frame {k}"
+                );
+                assert_eq!(
+                    cold[i].left.len(),
+                    t.cold.left.len(),
+                    "tracker {i}, frame {k}"
+                );
+                assert_eq!(
+                    cold[i].open.len(),
+                    t.cold.open.len(),
+                    "tracker {i}, frame {k}"
+                );
+            }
+        }
+        assert_eq!(keys, ref_keys);
+        (fast, ref_keys.iter().map(Vec::len).sum())
+    }
+
+    /// Frame by frame, the columns' vectorised push and its fall-back give every tracker
+    /// the state and keys that [`Tracker::push`] alone gives: smooth, rough, flat-topped,
+    /// stepped, damped (deep stacks) and gappy signals, under a rising floor and a NaN one.
+    #[test]
+    fn the_column_push_is_the_tracker_push() {
+        let nv = 61;
+        let frames = 600;
+        let mut lcg = 12345u64;
+        let mut walk = vec![0.0f64; nv];
+        let mut signal = |i: usize, k: usize| -> f64 {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let r = (lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let kf = k as f64;
+            match i % 8 {
+                0 => (0.05 * kf * (1.0 + i as f64 / 100.0)).sin() * 1.5,
+                6 => ((0.07 * kf + i as f64).sin() * 4.0).round() * 0.5,
+                7 => {
+                    walk[i] += (r * 3.0).round() * 0.5;
+                    walk[i]
+                }
+                1 => {
+                    walk[i] += r;
+                    walk[i]
+                }
+                2 => ((k * 7919 + i * 31) % 9) as f64 * 0.5 - 2.0,
+                3 if k % 37 == 5 => f64::NAN,
+                3 if k % 53 == 7 => f64::INFINITY,
+                3 => (0.11 * kf).sin() + 0.05 * r,
+                4 => (0.3 * kf).sin() * (-kf / 150.0).exp() * 2.0 + 1e-3 * r,
+                _ => (0.02 * kf).cos() * 0.3 + 1e-9 * r,
+            }
+        };
+        let xs: Vec<Vec<f64>> = (0..frames)
+            .map(|k| (0..nv).map(|i| signal(i, k)).collect())
+            .collect();
+        let rising: Vec<f64> = (0..frames).map(|k| (k / 150) as f64 * 0.2).collect();
+        let (fast, emitted) = columns_against_trackers(&xs, &rising);
+        // Most samples take the vectorised path; the rest still occur.
+        let all = nv * frames;
+        assert!(fast > all / 2 && fast < all, "{fast} of {all}");
+        assert!(emitted > 500, "{emitted} keys");
+        // A NaN floor keeps no peak (a NaN tau counts none).
+        let (_, emitted) = columns_against_trackers(&xs, &vec![f64::NAN; frames]);
+        assert_eq!(emitted, 0);
+    }
+
+    /// The same at the lower SIMD levels (`STOPGO_SIMD`): the test binary reruns that test.
+    #[test]
+    fn the_column_push_is_the_tracker_push_at_every_simd_level() {
+        if std::env::var_os("STOPGO_SIMD").is_some() {
+            return;
+        }
+        let exe = std::env::current_exe().unwrap();
+        for level in ["baseline", "avx2"] {
+            let out = std::process::Command::new(&exe)
+                .args([
+                    "--exact",
+                    "online::tests::the_column_push_is_the_tracker_push",
+                    "--test-threads",
+                    "1",
+                ])
+                .env("STOPGO_SIMD", level)
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success() && text.contains("1 passed"),
+                "{level}: {text}"
+            );
+        }
+    }
+
+    proptest::proptest! {
+        /// The same on signals of a few levels (many ties), under floors that rise.
+        #[test]
+        fn the_column_push_is_the_tracker_push_on_levels(
+            xs in proptest::collection::vec(
+                proptest::collection::vec((-4i32..=4).prop_map(|k| f64::from(k) * 0.5), 9),
+                1..80,
+            ),
+            steps in proptest::collection::vec(0usize..3, 80),
+        ) {
+            let mut floor = 0.0;
+            let floors: Vec<f64> = steps.iter().map(|&s| { floor += s as f64 * 0.25 * f64::from(u8::from(s == 2)); floor }).collect();
+            columns_against_trackers(&xs, &floors);
+        }
     }
 
     #[test]
@@ -1860,7 +2291,7 @@ mod tests {
                 _ => (k as f64 * 0.37).sin() * 3.0,
             })
             .collect();
-        let (mut fast, mut plain) = (Vec::new(), vec![Welford::default(); 37]);
+        let (mut fast, mut plain) = (Welfords::default(), vec![Welford::default(); 37]);
         for step in 0..5 {
             let col: Vec<f64> = a.iter().map(|x| x * (step as f64 + 1.0)).collect();
             push_column(&mut fast, &col);
@@ -1870,6 +2301,7 @@ mod tests {
                 }
             }
         }
+        assert_eq!(fast.len(), 37);
         for (f, p) in fast.iter().zip(&plain) {
             assert_eq!(f.n, p.n);
             assert_eq!(f.mean.to_bits(), p.mean.to_bits());
@@ -1982,7 +2414,7 @@ mod tests {
                 x[..cut].iter().for_each(|a| w.push(*a));
             }
             // One vehicle more than the ones with samples, and 10 spare frames.
-            let floor = std_floor(&ws, (60 - cut) as u64 + 10, 6);
+            let floor = std_floor(ws.iter().copied(), (60 - cut) as u64 + 10, 6);
             let mut fin = [Welford::default(); 5];
             for (w, x) in fin.iter_mut().zip(&xs) {
                 x.iter().for_each(|a| w.push(*a));
@@ -1993,6 +2425,6 @@ mod tests {
                 assert!(floor > 0.5 * tau, "{floor} vs {tau}");
             }
         }
-        assert_eq!(std_floor(&[], 10, 0), 0.0);
+        assert_eq!(std_floor(std::iter::empty(), 10, 0), 0.0);
     }
 }

@@ -267,6 +267,22 @@ dispatched! {
 }
 
 dispatched! {
+    /// The gaps alone of every vehicle (a frame's), as [`sense_block`] computes them.
+    pub fn gaps_of(x: &[f64], length: &[f64], ring: f64, gap: &mut [f64]) {
+        let n = x.len().min(length.len()).min(gap.len());
+        if n == 0 {
+            return;
+        }
+        let m = n - 1;
+        let (xs, xn, ln, g) = (&x[..m], &x[1..n], &length[1..n], &mut gap[..m]);
+        for j in 0..m {
+            g[j] = xn[j] - xs[j] - ln[j];
+        }
+        gap[m] = x[0] + ring - x[m] - length[0];
+    }
+}
+
+dispatched! {
     /// Any gap at or below zero (or NaN), as the collisions stage tests it.
     pub fn any_not_positive(gap: &[f64]) -> bool {
         let mut bad = false;
