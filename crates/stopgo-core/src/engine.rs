@@ -377,6 +377,8 @@ pub struct Sim {
     /// The last one-pass step found every new gap positive (the next need not look for a
     /// collision before it moves anything).
     gaps_positive: bool,
+    /// Every vehicle's length, m, where all are the same (the one-pass step then reads none).
+    uniform_length_m: Option<f64>,
     /// Threads for one step's passes, their chunks of vehicles and their pool (none for 1).
     threads: usize,
     chunks: Vec<(usize, usize)>,
@@ -408,6 +410,10 @@ impl Sim {
         let n = sc.vehicles.count;
         let ring = sc.road.length_m();
         let lengths = sc.lengths_m();
+        let uniform_length_m = lengths
+            .first()
+            .copied()
+            .filter(|&l| lengths.iter().all(|&x| x.to_bits() == l.to_bits()));
         let ids = sc.vehicle_ids();
         let dt = sc.step_s;
         let seed = sc.seed;
@@ -576,6 +582,7 @@ impl Sim {
             force_staged: false,
             state_finite: false,
             gaps_positive: false,
+            uniform_length_m,
             threads: 1,
             chunks: Self::chunks_of(n, 1),
             pool: None,
@@ -970,6 +977,7 @@ impl Sim {
         let one = pass::OnePass {
             drivers,
             dt_s: self.clock.dt_s,
+            uniform_length_m: self.uniform_length_m,
         };
         let (mut finite, mut inner_positive) = (true, true);
         match &self.pool {

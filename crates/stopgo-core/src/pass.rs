@@ -409,6 +409,8 @@ pub struct OnePass<'a> {
     pub drivers: DriversPass<'a>,
     /// Step size, s.
     pub dt_s: f64,
+    /// Every vehicle's length, m, where all are the same: the pass then reads no lengths.
+    pub uniform_length_m: Option<f64>,
 }
 
 impl OnePass<'_> {
@@ -439,6 +441,9 @@ impl OnePass<'_> {
         let mut xb = [0.0f64; BLOCK + 1];
         let mut vb = [0.0f64; BLOCK + 1];
         let mut lb = [0.0f64; BLOCK];
+        if let Some(l) = self.uniform_length_m {
+            lb.fill(l);
+        }
         let mut off = 0;
         while off < len {
             let m = BLOCK.min(len - off);
@@ -454,10 +459,12 @@ impl OnePass<'_> {
             // The last vehicle's leader is vehicle 0, a ring's length ahead.
             xb[m] = if wraps { xn + d.ring_m } else { xn };
             vb[m] = vn;
-            let inner = if wraps { m - 1 } else { m };
-            lb[..inner].copy_from_slice(&d.length_m[lo + 1..lo + 1 + inner]);
-            if wraps {
-                lb[m - 1] = d.length_m[0];
+            if self.uniform_length_m.is_none() {
+                let inner = if wraps { m - 1 } else { m };
+                lb[..inner].copy_from_slice(&d.length_m[lo + 1..lo + 1 + inner]);
+                if wraps {
+                    lb[m - 1] = d.length_m[0];
+                }
             }
             let r = off..off + m;
             let (gap, vl, a, w) = (

@@ -100,6 +100,16 @@ fn cases() -> Vec<(&'static str, Scenario)> {
     humans.on_collision = CollisionPolicy::Continue;
     humans.duration_s = 30.0;
     out.push(("ring-large 3000 humans with collisions", humans));
+    // The same with vehicles of several lengths (the one-pass step reads them).
+    let mut lengths = large(3000);
+    lengths.groups.clear();
+    lengths.events.clear();
+    lengths.human.model = HumanModelSpec::Ovm(OvmParams::default());
+    lengths.on_collision = CollisionPolicy::Continue;
+    lengths.duration_s = 30.0;
+    lengths.vehicles.length_m = None;
+    lengths.vehicles.lengths_m = Some((0..3000).map(|i| 4.0 + (i % 7) as f64 * 0.25).collect());
+    out.push(("ring-large 3000 humans of several lengths", lengths));
     out
 }
 
