@@ -679,18 +679,17 @@ crate::simd::dispatched! {
             } else {
                 !has_next
             };
-            // Where the entry is pushed on top (an empty stack, or one entry kept), the
-            // top moves down, as `left_push` moves it.
+            // Where the entry goes on top of the others (an empty stack, or one entry
+            // kept), the old top moves down, as `left_push` moves it.
             let grows = n_left == 0 || (!pops_top && !replaces);
             let new_l0 = if n_left > 0 && pops_top { lo } else { x };
-            let shifts = grows;
             let new_n = if grows { n_left + 1 } else { n_left };
             let new_fl = (fl & !(3 | F_PLATEAU)) | new_n | if new_plateau { F_PLATEAU } else { 0 };
             prev[j] = if ok { x } else { p };
             left0_u[j] = if ok { v } else { u0 };
             left0_l[j] = if ok { new_l0 } else { l0 };
-            left1_u[j] = if ok && shifts { u0 } else { u1 };
-            left1_l[j] = if ok && shifts { l0 } else { l1 };
+            left1_u[j] = if ok && grows { u0 } else { u1 };
+            left1_l[j] = if ok && grows { l0 } else { l1 };
             let s = open_seg[j];
             open_seg[j] = if ok && has_open { lesser(s, x) } else { s };
             flags[j] = if ok { new_fl } else { fl };
