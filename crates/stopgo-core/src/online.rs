@@ -609,7 +609,7 @@ impl HotColumns {
 crate::simd::dispatched! {
     /// [`Tracker::push`] of the braking sample `-a[i]` to tracker `i`, for the samples
     /// that change only its hot part and fix or start no peak (most samples of a smooth
-    /// signal, and those below the floor), branch-free so that it vectorises: the same
+    /// signal, or of one that stays below the floor), branch-free so that it vectorises: the same
     /// comparisons and results as `push`. `done[i]` says whether tracker `i` took its
     /// sample (untouched where not; `push` must take it).
     fn push_hot_columns(
@@ -2191,7 +2191,7 @@ mod tests {
         (fast, ref_keys.iter().map(Vec::len).sum())
     }
 
-    /// Frame by frame, the columns' vectorised push and its fall-back give every tracker
+    /// Frame by frame, the columns' vectorised push and its fallback give every tracker
     /// the state and keys that [`Tracker::push`] alone gives: smooth, rough, flat-topped,
     /// stepped, damped (deep stacks) and gappy signals, under a rising floor and a NaN one.
     #[test]
@@ -2239,7 +2239,7 @@ mod tests {
         assert_eq!(emitted, 0);
     }
 
-    /// The same at the lower SIMD levels (`STOPGO_SIMD`): the test binary reruns that test.
+    /// The same at the lower SIMD levels (`STOPGO_SIMD`): the test binary reruns those tests.
     #[test]
     fn the_column_push_is_the_tracker_push_at_every_simd_level() {
         if std::env::var_os("STOPGO_SIMD").is_some() {
@@ -2247,9 +2247,9 @@ mod tests {
         }
         let exe = std::env::current_exe().unwrap();
         for level in ["baseline", "avx2"] {
+            // The fixed signals and the property test (this test itself returns at once).
             let out = std::process::Command::new(&exe)
                 .args([
-                    "--exact",
                     "online::tests::the_column_push_is_the_tracker_push",
                     "--test-threads",
                     "1",
@@ -2259,24 +2259,40 @@ mod tests {
                 .unwrap();
             let text = String::from_utf8_lossy(&out.stdout);
             assert!(
-                out.status.success() && text.contains("1 passed"),
+                out.status.success() && text.contains("3 passed"),
                 "{level}: {text}"
             );
         }
     }
 
     proptest::proptest! {
-        /// The same on signals of a few levels (many ties), under floors that rise.
+        /// The same on signals of a few levels (many ties), with signed zeros, infinities and
+        /// NaN among them, under any floors (NaN and infinite ones too).
         #[test]
         fn the_column_push_is_the_tracker_push_on_levels(
             xs in proptest::collection::vec(
-                proptest::collection::vec((-4i32..=4).prop_map(|k| f64::from(k) * 0.5), 9),
+                proptest::collection::vec(
+                    proptest::prop_oneof![
+                        12 => (-4i32..=4).prop_map(|k| f64::from(k) * 0.5),
+                        1 => proptest::sample::select(vec![
+                            -0.0,
+                            f64::NAN,
+                            f64::INFINITY,
+                            f64::NEG_INFINITY,
+                        ]),
+                    ],
+                    9,
+                ),
                 1..80,
             ),
-            steps in proptest::collection::vec(0usize..3, 80),
+            floors in proptest::collection::vec(
+                proptest::prop_oneof![
+                    8 => (-2i32..=6).prop_map(|k| f64::from(k) * 0.25),
+                    1 => proptest::sample::select(vec![-0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY]),
+                ],
+                80,
+            ),
         ) {
-            let mut floor = 0.0;
-            let floors: Vec<f64> = steps.iter().map(|&s| { floor += s as f64 * 0.25 * f64::from(u8::from(s == 2)); floor }).collect();
             columns_against_trackers(&xs, &floors);
         }
     }
