@@ -1607,9 +1607,11 @@ impl OnlineMetrics {
             }
             self.open = cur;
         }
-        // Tau ranges.
+        // Tau ranges. Once an onset is detected where tau may come from it, the whole
+        // record can no longer be tau's range (see `tau_range`): its statistics stop.
         let tau_open = self.tau.is_none();
-        let whole = tau_open && in_end;
+        let whole_possible = !(self.tau_from_onset && self.onset_s.is_some());
+        let whole = tau_open && in_end && whole_possible;
         let mut onset = false;
         if tau_open && self.onset_open {
             let o = self.onset_s.unwrap_or(f64::NAN);
