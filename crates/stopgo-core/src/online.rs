@@ -27,7 +27,7 @@
 //! - The braking threshold tau is the mean over vehicles of the sample std of
 //!   acceleration in its interval (Welford per vehicle, for the waves interval,
 //!   the onset range and the whole record until one of them is known to be
-//!   tau's).
+//!   tau's; the whole record's stop once a detected onset rules it out).
 //! - Braking events: each vehicle's deceleration in the open interval goes
 //!   through a [`PeakTracker`], which finalises every peak's key
 //!   min(height, prominence) as soon as it is known. A peak counts when its key
