@@ -983,30 +983,26 @@ impl Sim {
         match &self.pool {
             Some(pool) if chunks.len() > 1 => {
                 use rayon::prelude::*;
-                let mut parts = Vec::with_capacity(chunks.len());
-                let (mut x, mut v, mut g, mut l, mut a, mut w) = (
+                let cols = [
                     &mut x_m[..],
                     &mut v_mps[..],
                     &mut gap_m[..],
                     &mut v_lead_mps[..],
                     &mut a_mps2[..],
                     &mut self.noise.state[..],
-                );
-                for (k, &(s, e)) in chunks.iter().enumerate() {
-                    let (x1, x2) = x.split_at_mut(e - s);
-                    let (v1, v2) = v.split_at_mut(e - s);
-                    let (g1, g2) = g.split_at_mut(e - s);
-                    let (l1, l2) = l.split_at_mut(e - s);
-                    let (a1, a2) = a.split_at_mut(e - s);
-                    let (w1, w2) = w.split_at_mut(e - s);
-                    parts.push((s, x1, v1, next[k], g1, l1, a1, w1));
-                    (x, v, g, l, a, w) = (x2, v2, g2, l2, a2, w2);
-                }
+                ];
+                let parts: Vec<_> = chunks
+                    .iter()
+                    .zip(next)
+                    .zip(split_chunks(chunks, cols))
+                    .collect();
                 let one = &one;
                 let reports = pool.install(|| {
                     parts
                         .into_par_iter()
-                        .map(|(s, x, v, nx, g, l, a, w)| one.run_chunk(s, x, v, nx, g, l, a, w))
+                        .map(|((&(s, _), nx), [x, v, g, l, a, w])| {
+                            one.run_chunk(s, x, v, nx, g, l, a, w)
+                        })
                         .collect::<Vec<_>>()
                 });
                 for r in reports {
@@ -1086,26 +1082,18 @@ impl Sim {
         let reports = match &self.pool {
             Some(pool) if chunks.len() > 1 => {
                 use rayon::prelude::*;
-                let mut parts = Vec::with_capacity(chunks.len());
-                let (mut g, mut l, mut a, mut w) = (
+                let cols = [
                     &mut gap_m[..],
                     &mut v_lead_mps[..],
                     &mut a_mps2[..],
                     &mut self.noise.state[..],
-                );
-                for &(s, e) in chunks.iter() {
-                    let (g1, g2) = g.split_at_mut(e - s);
-                    let (l1, l2) = l.split_at_mut(e - s);
-                    let (a1, a2) = a.split_at_mut(e - s);
-                    let (w1, w2) = w.split_at_mut(e - s);
-                    parts.push((s, g1, l1, a1, w1));
-                    (g, l, a, w) = (g2, l2, a2, w2);
-                }
+                ];
+                let parts: Vec<_> = chunks.iter().zip(split_chunks(chunks, cols)).collect();
                 let pass = &pass;
                 pool.install(|| {
                     parts
                         .into_par_iter()
-                        .map(|(s, g, l, a, w)| pass.run_chunk(s, g, l, a, w))
+                        .map(|(&(s, _), [g, l, a, w])| pass.run_chunk(s, g, l, a, w))
                         .collect::<Vec<_>>()
                 })
             }
@@ -1312,6 +1300,24 @@ impl Sim {
             out.next_tick += 1;
         }
     }
+}
+
+/// Splits each of the vehicle arrays `cols` at the chunks' bounds (consecutive ranges
+/// from 0): per chunk, its piece of every array.
+fn split_chunks<'a, const K: usize>(
+    chunks: &[(usize, usize)],
+    mut cols: [&'a mut [f64]; K],
+) -> Vec<[&'a mut [f64]; K]> {
+    chunks
+        .iter()
+        .map(|&(s, e)| {
+            std::array::from_fn(|k| {
+                let (head, tail) = std::mem::take(&mut cols[k]).split_at_mut(e - s);
+                cols[k] = tail;
+                head
+            })
+        })
+        .collect()
 }
 
 /// What the fused passes read besides the arrays they write: positions and speeds

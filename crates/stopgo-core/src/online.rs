@@ -588,6 +588,46 @@ impl HotColumns {
         self.set(self.len() - 1, &h);
     }
 
+    /// [`Tracker::push`] of each braking sample `-a[i]` to tracker `i` (`cold` the cold
+    /// parts): the vectorised pass ([`push_hot_columns`]), then the tracker itself for the
+    /// samples the pass left, in vehicle order; `key(i, k)` gets the keys fixed. Returns
+    /// the samples the pass took (`done` is its scratch).
+    fn push_frame(
+        &mut self,
+        cold: &mut [TrackerCold],
+        a: &[f64],
+        floor: f64,
+        done: &mut Vec<u8>,
+        key: &mut impl FnMut(usize, f64),
+    ) -> usize {
+        done.resize(a.len(), 0);
+        push_hot_columns(
+            &mut self.prev,
+            &mut self.left0_u,
+            &mut self.left0_l,
+            &mut self.left1_u,
+            &mut self.left1_l,
+            &self.open_h,
+            &self.open_left,
+            &mut self.open_seg,
+            &mut self.flags,
+            a,
+            floor,
+            done,
+        );
+        let mut taken = 0;
+        for (i, &d) in done.iter().enumerate() {
+            if d != 0 {
+                taken += 1;
+                continue;
+            }
+            self.with(i, &mut cold[i], |tr| {
+                tr.push(-a[i], floor, &mut |k| key(i, k))
+            });
+        }
+        taken
+    }
+
     /// Runs `f` on tracker `i` with its cold part.
     #[inline]
     fn with<R>(
@@ -1684,40 +1724,18 @@ impl OnlineMetrics {
     /// the vectorised pass, then [`Tracker::push`] for the samples it left.
     fn push_braking(&mut self, a: &[f64]) {
         let floor = self.floor;
-        let h = &mut self.hot;
-        self.done.resize(a.len(), 0);
-        push_hot_columns(
-            &mut h.prev,
-            &mut h.left0_u,
-            &mut h.left0_l,
-            &mut h.left1_u,
-            &mut h.left1_l,
-            &h.open_h,
-            &h.open_left,
-            &mut h.open_seg,
-            &mut h.flags,
+        let (count, log, tau) = (&mut self.count, &mut self.keys, self.tau);
+        self.hot.push_frame(
+            &mut self.cold,
             a,
             floor,
             &mut self.done,
+            &mut |i, key| match tau {
+                Some((tau, _)) if key > tau => count[i] += 1,
+                None if key > floor => log.push(i as u32, key),
+                _ => {}
+            },
         );
-        let (count, log, tau) = (&mut self.count, &mut self.keys, self.tau);
-        for (i, &d) in self.done.iter().enumerate() {
-            if d != 0 {
-                continue;
-            }
-            h.with(i, &mut self.cold[i], |tr| match tau {
-                Some((tau, _)) => tr.push(-a[i], floor, &mut |key| {
-                    if key > tau {
-                        count[i] += 1;
-                    }
-                }),
-                None => tr.push(-a[i], floor, &mut |key| {
-                    if key > floor {
-                        log.push(i as u32, key);
-                    }
-                }),
-            });
-        }
     }
 
     /// Fixes tau as soon as its range has ended and no later start can change it.
@@ -2139,38 +2157,16 @@ mod tests {
         let mut cold: Vec<TrackerCold> = (0..nv).map(|_| TrackerCold::default()).collect();
         (0..nv).for_each(|_| cols.push());
         let mut keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
-        let mut done = vec![0u8; nv];
+        let mut done = Vec::new();
         let mut fast = 0usize;
         for (k, (x, &floor)) in xs.iter().zip(floors).enumerate() {
             for (i, t) in reference.iter_mut().enumerate() {
                 t.push(x[i], floor, &mut |key| ref_keys[i].push(key.to_bits()));
             }
             let a: Vec<f64> = x.iter().map(|v| -v).collect();
-            let h = &mut cols;
-            push_hot_columns(
-                &mut h.prev,
-                &mut h.left0_u,
-                &mut h.left0_l,
-                &mut h.left1_u,
-                &mut h.left1_l,
-                &h.open_h,
-                &h.open_left,
-                &mut h.open_seg,
-                &mut h.flags,
-                &a,
-                floor,
-                &mut done,
-            );
-            for i in 0..nv {
-                if done[i] != 0 {
-                    fast += 1;
-                    continue;
-                }
-                let out = &mut keys[i];
-                cols.with(i, &mut cold[i], |tr| {
-                    tr.push(x[i], floor, &mut |key| out.push(key.to_bits()))
-                });
-            }
+            fast += cols.push_frame(&mut cold, &a, floor, &mut done, &mut |i, key| {
+                keys[i].push(key.to_bits())
+            });
             for (i, t) in reference.iter().enumerate() {
                 assert_eq!(
                     hot_bits(&cols.get(i)),

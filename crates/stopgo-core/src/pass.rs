@@ -417,8 +417,9 @@ impl OnePass<'_> {
     /// Runs vehicles `start..start + x.len()` (`x`, `v` their positions and speeds, updated
     /// in place); `next` is the position and speed at the step's start of the vehicle after
     /// the last (vehicle 0 for the last chunk). `start` is a multiple of [`BLOCK`], the range
-    /// lies within the ring's vehicles, and the ring has at least 2 (scenarios require it). Returns the collisions, whether the new
-    /// state is finite and whether every new gap inside a block is positive.
+    /// lies within the ring's vehicles, and the ring has at least 2 (scenarios require it).
+    /// Returns the collisions, whether the new state is finite and whether every new gap
+    /// inside a block is positive.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,
