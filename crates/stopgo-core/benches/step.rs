@@ -4,7 +4,8 @@
 //! (4.5 %), and `experiment-a` end to end with its online metrics, as `stopgo run` runs it.
 //! `cargo bench -p stopgo-core --bench step` (filter: `-- ovftl_noise`); divan reports the
 //! time per step and the vehicles per second (`Mitem/s`: M vehicle updates/s). OV-FTL with OU
-//! noise also runs on 2 threads at 100,000 and 1,000,000 vehicles.
+//! noise also runs on 2 threads at 100,000 and 1,000,000 vehicles, and (`_advance`) as a
+//! run steps: `Sim::advance` of 10 steps, of which only the last writes the views.
 
 use stopgo_core::metrics::AnalyzeOptions;
 use stopgo_core::models::{HumanModelSpec, IdmParams};
@@ -87,6 +88,31 @@ fn idm_with_avs(b: divan::Bencher, n: usize) {
 #[divan::bench(args = [100_000, 1_000_000], sample_count = 20, sample_size = 1)]
 fn ovftl_noise_humans_2_threads(b: divan::Bencher, n: usize) {
     bench_step_threads(b, n, Drivers::OvFtlNoise, false, 2);
+}
+
+/// Steps per `Sim::advance` call in the `_advance` benches.
+const ADVANCE: u64 = 10;
+
+/// `Sim::advance(ADVANCE)` of a warm sim on `threads` threads: steps as a run takes them,
+/// only the last of each call writing the views.
+fn bench_advance(b: divan::Bencher, n: usize, threads: usize) {
+    let mut sim = warm(n, Drivers::OvFtlNoise, false);
+    sim.set_threads(threads).expect("thread pool");
+    b.counter(divan::counter::ItemsCount::new(n * ADVANCE as usize))
+        .bench_local(|| sim.advance(ADVANCE, &mut []).expect("no collision"));
+}
+
+/// OV-FTL with OU noise, humans only, stepped as `Sim::run` and `Sim::advance` step
+/// (the views written once per call of 10 steps).
+#[divan::bench(args = SIZES, sample_count = 20, sample_size = 1)]
+fn ovftl_noise_humans_advance(b: divan::Bencher, n: usize) {
+    bench_advance(b, n, 1);
+}
+
+/// The same on 2 threads.
+#[divan::bench(args = [100_000, 1_000_000], sample_count = 20, sample_size = 1)]
+fn ovftl_noise_humans_advance_2_threads(b: divan::Bencher, n: usize) {
+    bench_advance(b, n, 2);
 }
 
 /// `stopgo run experiment-a` without a file: the whole run with its online metrics.

@@ -351,6 +351,9 @@ impl Output {
     }
 }
 
+/// A hook that sets commands before a step ([`Sim::run_controlled`]).
+type Control<'a> = dyn FnMut(&mut Sim) -> Result<()> + 'a;
+
 /// A running simulation.
 pub struct Sim {
     name: String,
@@ -379,6 +382,9 @@ pub struct Sim {
     gaps_positive: bool,
     /// Every vehicle's length, m, where all are the same (the one-pass step then reads none).
     uniform_length_m: Option<f64>,
+    /// The step writes the gap and leader-speed views; off for the steps of [`Sim::advance`]
+    /// and [`Sim::run`] before their last, where nothing can read them.
+    write_views: bool,
     /// Threads for one step's passes, their chunks of vehicles and their pool (none for 1).
     threads: usize,
     chunks: Vec<(usize, usize)>,
@@ -583,6 +589,7 @@ impl Sim {
             state_finite: false,
             gaps_positive: false,
             uniform_length_m,
+            write_views: true,
             threads: 1,
             chunks: Self::chunks_of(n, 1),
             pool: None,
@@ -978,6 +985,7 @@ impl Sim {
             drivers,
             dt_s: self.clock.dt_s,
             uniform_length_m: self.uniform_length_m,
+            write_views: self.write_views,
         };
         let (mut finite, mut inner_positive) = (true, true);
         match &self.pool {
@@ -1182,13 +1190,31 @@ impl Sim {
         Ok(())
     }
 
+    /// Advances `steps` steps (fewer at the end of the run), the output ticks that fall in
+    /// them going to `observers`; returns the steps taken. The same trajectory as as many
+    /// [`Sim::step`] calls, but only the last step writes the gaps ([`Sim::gaps_m`]) and
+    /// leader speeds, which nothing can read between the steps: a step of a large ring then
+    /// moves less memory. (A collision that stops the run leaves the gaps of the state it
+    /// stops at, as [`Sim::step`] does.)
+    pub fn advance(&mut self, steps: u64, observers: &mut [&mut dyn Observer]) -> Result<u64> {
+        let first = self.clock.steps;
+        let last = first.saturating_add(steps).min(self.clock.total_steps);
+        while !self.finished() && self.clock.steps < last {
+            self.write_views = self.clock.steps + 1 >= last;
+            let r = self.step(observers);
+            self.write_views = true;
+            r?;
+        }
+        Ok(self.clock.steps - first)
+    }
+
     /// Runs to the end with `observers` watching; `progress` gets the fraction done now and then.
     pub fn run(
         &mut self,
         observers: &mut [&mut dyn Observer],
         progress: &mut dyn FnMut(f64),
     ) -> Result<RunOutcome> {
-        self.run_controlled(observers, progress, &mut |_| Ok(()))
+        self.run_loop(observers, progress, None)
     }
 
     /// [`Sim::run`] with `control` called before every step, to set the
@@ -1200,6 +1226,17 @@ impl Sim {
         progress: &mut dyn FnMut(f64),
         control: &mut dyn FnMut(&mut Sim) -> Result<()>,
     ) -> Result<RunOutcome> {
+        self.run_loop(observers, progress, Some(control))
+    }
+
+    /// [`Sim::run_controlled`], or [`Sim::run`] without `control`: then nothing reads the
+    /// views between steps, and the steps between progress reports go by [`Sim::advance`].
+    fn run_loop(
+        &mut self,
+        observers: &mut [&mut dyn Observer],
+        progress: &mut dyn FnMut(f64),
+        mut control: Option<&mut Control<'_>>,
+    ) -> Result<RunOutcome> {
         {
             let info = self.run_info();
             for o in observers.iter_mut() {
@@ -1208,8 +1245,16 @@ impl Sim {
         }
         let every = (self.clock.total_steps / 200).max(1);
         while !self.finished() {
-            control(self)?;
-            self.step(observers)?;
+            match control.as_mut() {
+                Some(control) => {
+                    control(self)?;
+                    self.step(observers)?;
+                }
+                None => {
+                    let to_report = every - self.clock.steps % every;
+                    self.advance(to_report, observers)?;
+                }
+            }
             if self.clock.steps.is_multiple_of(every) {
                 progress(self.clock.steps as f64 / self.clock.total_steps as f64);
             }
@@ -1681,6 +1726,36 @@ mod tests {
             msg.contains("vehicle 5") && msg.contains(model.as_str()),
             "{msg}"
         );
+    }
+
+    /// A state that overflows in a one-pass step: `Sim::advance` (no views before its last
+    /// step) stops with the guard's report of the step-by-step run, word for word.
+    #[test]
+    fn advance_stops_on_a_non_finite_state_as_the_steps_do() {
+        for (i, v) in [(4, 1e308), (700, -1e308), (1500, f64::MAX)] {
+            let mut sc = Scenario::built_in("ring-large").unwrap();
+            sc.vehicles.count = 2000;
+            sc.road = Road::Ring {
+                length_m: 2000.0 * 11.8,
+            };
+            sc.groups.clear();
+            sc.events.clear();
+            let poisoned = || {
+                let mut sim = Sim::new(&sc).unwrap();
+                sim.advance(20, &mut []).unwrap();
+                sim.state.v_mps[i] = v;
+                sim.state_changed();
+                sim
+            };
+            let mut stepped = poisoned();
+            let e1 = (0..5)
+                .find_map(|_| stepped.step(&mut []).err())
+                .expect("the state overflows");
+            let mut advanced = poisoned();
+            let e2 = advanced.advance(5, &mut []).unwrap_err();
+            assert_eq!(e1.to_string(), e2.to_string(), "vehicle {i} at {v}");
+            assert_eq!(stepped.steps(), advanced.steps());
+        }
     }
 
     /// Vehicles 0 and n - 1 collide in the same step: the last one's resolution uses

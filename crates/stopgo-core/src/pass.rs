@@ -411,6 +411,10 @@ pub struct OnePass<'a> {
     pub dt_s: f64,
     /// Every vehicle's length, m, where all are the same: the pass then reads no lengths.
     pub uniform_length_m: Option<f64>,
+    /// Write the gaps and leader speeds to the slices given (otherwise to the block's
+    /// scratch: nothing reads them after this step). The accelerations are always written:
+    /// a step that stops the run shows the last step's.
+    pub write_views: bool,
 }
 
 impl OnePass<'_> {
@@ -419,7 +423,8 @@ impl OnePass<'_> {
     /// the last (vehicle 0 for the last chunk). `start` is a multiple of [`BLOCK`], the range
     /// lies within the ring's vehicles, and the ring has at least 2 (scenarios require it).
     /// Returns the collisions, whether the new state is finite and whether every new gap
-    /// inside a block is positive.
+    /// inside a block is positive. The accelerations go to `accel_mps2`, the gaps and leader
+    /// speeds to `gap_m` and `v_lead_mps` where [`OnePass::write_views`] asks for them.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,
@@ -442,6 +447,8 @@ impl OnePass<'_> {
         let mut xb = [0.0f64; BLOCK + 1];
         let mut vb = [0.0f64; BLOCK + 1];
         let mut lb = [0.0f64; BLOCK];
+        // The block's gaps and leader speeds where no view wants them.
+        let mut scratch = [[0.0f64; BLOCK]; 2];
         if let Some(l) = self.uniform_length_m {
             lb.fill(l);
         }
@@ -468,12 +475,14 @@ impl OnePass<'_> {
                 }
             }
             let r = off..off + m;
-            let (gap, vl, a, w) = (
-                &mut gap_m[r.clone()],
-                &mut v_lead_mps[r.clone()],
-                &mut accel_mps2[r.clone()],
-                &mut noise[r],
-            );
+            let w = &mut noise[r.clone()];
+            let a = &mut accel_mps2[r.clone()];
+            let (gap, vl) = if self.write_views {
+                (&mut gap_m[r.clone()], &mut v_lead_mps[r])
+            } else {
+                let [g, l] = &mut scratch;
+                (&mut g[..m], &mut l[..m])
+            };
             sense_local(&xb[..m + 1], &vb[..m + 1], &lb[..m], gap, vl);
             if any_not_positive(gap) {
                 for j in 0..m {

@@ -208,6 +208,41 @@ fn a_run_is_bit_identical_on_1_2_and_3_threads() {
     }
 }
 
+/// `Sim::advance` (whose steps before the last write no views) ends where as many
+/// `Sim::step` calls end, views included, in pieces of any length, on 1 and 2 threads;
+/// `Sim::run` ends where stepping to the end does.
+#[test]
+fn advance_and_run_end_where_as_many_steps_do() {
+    for (name, sc) in cases() {
+        for threads in [1, 2] {
+            let mut stepped = Sim::new(&sc).unwrap();
+            let mut advanced = Sim::new(&sc).unwrap();
+            stepped.set_threads(threads).unwrap();
+            advanced.set_threads(threads).unwrap();
+            for k in [1u64, 2, 7, 64, 130] {
+                let before = stepped.steps();
+                for _ in 0..k {
+                    if !stepped.finished() {
+                        stepped.step(&mut []).unwrap();
+                    }
+                }
+                let taken = advanced.advance(k, &mut []).unwrap();
+                assert_eq!(taken, stepped.steps() - before, "{name}: steps taken");
+                assert_eq!(
+                    fingerprint(&stepped),
+                    fingerprint(&advanced),
+                    "{name}: {threads} threads, after advance({k})"
+                );
+            }
+            let (to_end, _) = run(&sc, threads, false, usize::MAX);
+            let mut ran = Sim::new(&sc).unwrap();
+            ran.set_threads(threads).unwrap();
+            ran.run(&mut [], &mut |_| {}).unwrap();
+            assert_eq!(to_end, fingerprint(&ran), "{name}: run, {threads} threads");
+        }
+    }
+}
+
 /// With observers (frames at 10 Hz, steps at 20 Hz: the one-pass and two-pass steps
 /// alternate), the recorded trajectory is the staged step's.
 #[test]

@@ -146,21 +146,17 @@ impl Sim {
             list: &self.observers,
             failure: None,
         };
-        for _ in 0..n {
-            if self.sim.finished() {
-                break;
-            }
-            let r = match (&mut self.online, self.observers.is_empty()) {
-                (Some(o), true) => self.sim.step(&mut [o]),
-                (Some(o), false) => self.sim.step(&mut [o, &mut obs]),
-                (None, true) => self.sim.step(&mut []),
-                (None, false) => self.sim.step(&mut [&mut obs]),
-            };
-            if let Some(e) = obs.failure.take() {
-                return Err(e);
-            }
-            r.map_err(py_err)?;
+        // The views are the last step's (the steps before it write none: `Sim::advance`).
+        let r = match (&mut self.online, self.observers.is_empty()) {
+            (Some(o), true) => self.sim.advance(n, &mut [o]),
+            (Some(o), false) => self.sim.advance(n, &mut [o, &mut obs]),
+            (None, true) => self.sim.advance(n, &mut []),
+            (None, false) => self.sim.advance(n, &mut [&mut obs]),
+        };
+        if let Some(e) = obs.failure.take() {
+            return Err(e);
         }
+        r.map_err(py_err)?;
         if self.sim.finished() {
             if let Some(o) = &mut self.online {
                 o.finish(&self.sim.outcome()).map_err(py_err)?;
