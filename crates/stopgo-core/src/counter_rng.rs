@@ -6,7 +6,9 @@
 //! vehicles are split over loops or threads, and a loop over vehicles vectorises
 //! (the rounds are 32-bit multiplies and xors). The driver noise of the engine uses
 //! [`normal`] with the vehicle's index in driving order and the step number: one
-//! Philox block gives the two Box-Muller normals of a pair of neighbours.
+//! Philox block gives four normals (two Box-Muller pairs in `f32`), to vehicles 128
+//! apart in a group of [`GROUP`] ([`quad_and_lane`]), so that a group's draws
+//! ([`group_normals`]) are loops over its blocks with no shuffle.
 
 /// Philox4x32 multipliers and Weyl constants (Random123).
 const M0: u32 = 0xD251_1F53;
@@ -37,49 +39,88 @@ pub fn philox4x32_10(ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     [c0, c1, c2, c3]
 }
 
-/// A uniform number in (0, 1) from the high 52 bits of `bits`: `(m + 1/2) 2^-52`.
-#[inline(always)]
-pub fn open_unit(bits: u64) -> f64 {
-    f64::from_bits((bits >> 12) | 0x3ff0_0000_0000_0000) - (1.0 - f64::EPSILON / 2.0)
-}
-
-/// Two independent standard normal numbers from 128 random bits (Box-Muller, both
-/// branches, with [`crate::fastmath`]'s `ln` and `sincos_2pi`): tails reach 8.5
-/// standard deviations.
-#[inline(always)]
-pub fn normal_pair_from_bits(b: [u32; 4]) -> (f64, f64) {
-    let u1 = open_unit((u64::from(b[0]) << 32) | u64::from(b[1]));
-    let u2 = open_unit((u64::from(b[2]) << 32) | u64::from(b[3])) - f64::EPSILON / 2.0;
-    let r = (-2.0 * crate::fastmath::ln(u1)).sqrt();
-    let (c, s) = crate::fastmath::sincos_2pi(u2);
-    (r * c, r * s)
-}
-
 /// The key of a run's seed.
 #[inline(always)]
 pub fn key_of(seed: u64) -> [u32; 2] {
     [seed as u32, (seed >> 32) as u32]
 }
 
-/// The standard normal draws of vehicles `2 pair` and `2 pair + 1` at `step` in
-/// `stream` of the run keyed `key` (one Philox block for both).
+/// Vehicles per draw group: a group's 512 vehicles (from a multiple of 512) draw from
+/// [`QUADS`] Philox blocks, four normals per block.
+pub const GROUP: usize = 512;
+/// Philox blocks per draw group.
+pub const QUADS: usize = GROUP / 4;
+
+/// A uniform `f32` in (0, 1] from the high 31 bits of `b`: `(k + 1/2) 2^-31` rounded.
 #[inline(always)]
-pub fn normal_pair(key: [u32; 2], stream: u32, pair: u32, step: u64) -> (f64, f64) {
-    normal_pair_from_bits(philox4x32_10(
-        [step as u32, (step >> 32) as u32, pair, stream],
-        key,
-    ))
+pub fn unit_f32(b: u32) -> f32 {
+    ((b >> 1) as i32) as f32 * (1.0 / 2_147_483_648.0) + (1.0 / 4_294_967_296.0)
+}
+
+/// Two independent standard normals (Box-Muller in `f32`) from the 32-bit words of the
+/// radius and the angle: tails reach 6.66 standard deviations.
+#[inline(always)]
+pub fn box_muller_f32(radius_bits: u32, angle_bits: u32) -> (f32, f32) {
+    let r = (-2.0 * crate::fastmath::ln_f32(unit_f32(radius_bits))).sqrt();
+    let (c, s) = crate::fastmath::sincos_2pi_f32(unit_f32(angle_bits));
+    (r * c, r * s)
+}
+
+/// The Philox block and the lane within it of `vehicle`'s draw: in its group of
+/// [`GROUP`], vehicle `j` draws lane `j / QUADS` of block `j % QUADS`.
+#[inline(always)]
+pub fn quad_and_lane(vehicle: u32) -> (u32, usize) {
+    let j = vehicle as usize % GROUP;
+    let quad = (vehicle / GROUP as u32) * QUADS as u32 + (j % QUADS) as u32;
+    (quad, j / QUADS)
+}
+
+/// Philox's counter for block `quad` at `step` in `stream`.
+#[inline(always)]
+fn counter(step: u64, quad: u32, stream: u32) -> [u32; 4] {
+    [step as u32, (step >> 32) as u32, quad, stream]
 }
 
 /// The standard normal draw of `vehicle` at `step` in `stream` of the run keyed `key`:
-/// the first of [`normal_pair`] `vehicle / 2` for an even vehicle, the second for an odd.
+/// lanes 0 and 1 of its block are the Box-Muller pair of the block's words 0 and 1, lanes
+/// 2 and 3 that of words 2 and 3.
 #[inline(always)]
 pub fn normal(key: [u32; 2], stream: u32, vehicle: u32, step: u64) -> f64 {
-    let (c, s) = normal_pair(key, stream, vehicle >> 1, step);
-    if vehicle & 1 == 0 {
-        c
-    } else {
-        s
+    let (quad, lane) = quad_and_lane(vehicle);
+    let b = philox4x32_10(counter(step, quad, stream), key);
+    let (c, s) = box_muller_f32(b[lane & 2], b[(lane & 2) + 1]);
+    f64::from(if lane & 1 == 0 { c } else { s })
+}
+
+/// The draws of the group's vehicles `lo..lo + m` at `step` (`lo` a multiple of
+/// [`GROUP`], `m` at most [`GROUP`]): `z[j]` is [`normal`] of vehicle `lo + j`, computed
+/// in loops over the blocks that vectorise (the rest of `z` is left as it was).
+#[inline(always)]
+pub fn group_normals(
+    key: [u32; 2],
+    stream: u32,
+    lo: u32,
+    m: usize,
+    step: u64,
+    z: &mut [f32; GROUP],
+) {
+    let nq = m.min(QUADS);
+    let q0 = lo / 4;
+    let mut bits = [[0u32; QUADS]; 4];
+    {
+        let [b0, b1, b2, b3] = &mut bits;
+        for q in 0..nq {
+            let b = philox4x32_10(counter(step, q0 + q as u32, stream), key);
+            (b0[q], b1[q], b2[q], b3[q]) = (b[0], b[1], b[2], b[3]);
+        }
+    }
+    let (z01, z23) = z.split_at_mut(2 * QUADS);
+    let (z0, z1) = z01.split_at_mut(QUADS);
+    let (z2, z3) = z23.split_at_mut(QUADS);
+    let [b0, b1, b2, b3] = &bits;
+    for q in 0..nq {
+        (z0[q], z1[q]) = box_muller_f32(b0[q], b1[q]);
+        (z2[q], z3[q]) = box_muller_f32(b2[q], b3[q]);
     }
 }
 
@@ -107,15 +148,52 @@ mod tests {
     }
 
     #[test]
-    fn uniforms_stay_inside_the_open_interval() {
-        for b in [0, 1, u64::MAX, u64::MAX - 4095, 1 << 63] {
-            let u = open_unit(b);
-            assert!(u > 0.0 && u < 1.0, "{b:x}: {u}");
+    fn uniforms_stay_inside_the_unit_interval() {
+        for b in [0, 1, 2, 3, u32::MAX, u32::MAX - 1, 1 << 31, (1 << 31) - 1] {
+            let u = unit_f32(b);
+            assert!(u > 0.0 && u <= 1.0, "{b:x}: {u}");
         }
-        let (z, s) = normal_pair_from_bits([0, 0, 0, 0]);
-        assert!(z.is_finite() && z > 8.0 && s == 0.0, "{z} {s}");
-        let (z, s) = normal_pair_from_bits([u32::MAX; 4]);
-        assert!(z.is_finite() && z.abs() < 1e-6 && s.abs() < 1e-6, "{z} {s}");
+        assert_eq!(unit_f32(0), 2f32.powi(-32));
+        assert_eq!(unit_f32(2), 3.0 * 2f32.powi(-32));
+        // The largest radius (the smallest uniform) and the smallest (a uniform of 1).
+        let (z, s) = box_muller_f32(0, 0);
+        assert!((z - 6.660_4).abs() < 1e-3 && s.abs() < 1e-5, "{z} {s}");
+        let (z, s) = box_muller_f32(u32::MAX, 12345);
+        assert!(z == 0.0 && s == 0.0, "{z} {s}");
+        for angle in [0, 1 << 29, 1 << 30, 3 << 29, u32::MAX] {
+            let (c, s) = box_muller_f32(1 << 20, angle);
+            let r = (c * c + s * s).sqrt();
+            assert!(
+                c.is_finite() && s.is_finite() && (r - 4.0787).abs() < 1e-3,
+                "{angle}: {c} {s}"
+            );
+        }
+    }
+
+    /// The vectorised draws of a group are the single draws, for every length of a
+    /// group's part and groups after the first.
+    #[test]
+    fn a_groups_draws_are_the_single_draws() {
+        let key = key_of(7);
+        for lo in [0, GROUP as u32, 37 * GROUP as u32] {
+            for m in [1, 2, 5, 127, 128, 129, 300, 511, 512] {
+                let mut z = [f32::NAN; GROUP];
+                group_normals(key, STREAM_DRIVER_NOISE, lo, m, 99, &mut z);
+                for (j, &zj) in z.iter().enumerate().take(m) {
+                    let single = normal(key, STREAM_DRIVER_NOISE, lo + j as u32, 99);
+                    assert_eq!(
+                        f64::from(zj).to_bits(),
+                        single.to_bits(),
+                        "{lo} + {j} of {m}"
+                    );
+                }
+            }
+        }
+        // Every vehicle of a group has its own block and lane.
+        let mut seen = std::collections::HashSet::new();
+        for v in 0..3 * GROUP as u32 {
+            assert!(seen.insert(quad_and_lane(v)), "vehicle {v}");
+        }
     }
 
     /// Moments, tail masses and correlations across vehicles and steps of 2 million draws.

@@ -1,4 +1,5 @@
-//! Branch-free `exp`, `tanh`, `ln` and `cos(2 pi u)` that the compiler can vectorise.
+//! Branch-free `exp`, `tanh`, and (in `f32`) `ln` and `sincos(2 pi u)` that the compiler
+//! can vectorise.
 //!
 //! The engine's kernels call these inside loops over vehicles; the standard
 //! library's versions are calls into libm, which stop a loop from vectorising.
@@ -12,8 +13,8 @@
 //! |---|---|---|
 //! | [`exp`] | `[-700, 700]` | within 2 ulp |
 //! | [`tanh`] | all finite `x` | within 3e-16 absolute; within 4 ulp for `|x| >= 0.55` |
-//! | [`ln`] | `(0, inf)`, normal numbers | within 2 ulp |
-//! | [`sincos_2pi`] | `[0, 1)` | within 1e-15 absolute (the reference `(2 pi u).cos()` itself rounds `2 pi u`) |
+//! | [`ln_f32`] | `(0, inf)`, normal numbers | within 1 `f32` ulp |
+//! | [`sincos_2pi_f32`] | `[0, 1]` | within 2e-7 absolute |
 //!
 //! No fused multiply-add is used (Rust never contracts `a * b + c`), so the
 //! results are the same bits whatever instruction set the loop is compiled for.
@@ -75,73 +76,60 @@ pub fn tanh(x: f64) -> f64 {
     t.copysign(x)
 }
 
-/// Natural logarithm of a positive normal `x`, within 2 ulp (musl's `log` without its
+/// 1.5 * 2^23: adding and subtracting it rounds an `f32` of magnitude below 2^22 to the
+/// nearest integer (ties to even), and the sum's low bits hold that integer.
+const SHIFT_F32: f32 = 12_582_912.0;
+
+/// Natural logarithm of a positive normal `f32`, within 1 ulp (musl's `logf` without its
 /// branches: `x = 2^k m` with `m` in `[sqrt(1/2), sqrt(2))`, then a rational in `m - 1`).
 #[inline(always)]
-pub fn ln(x: f64) -> f64 {
-    const LG1: f64 = 6.666_666_666_666_735_13e-1;
-    const LG2: f64 = 3.999_999_999_940_941_908e-1;
-    const LG3: f64 = 2.857_142_874_366_239_149e-1;
-    const LG4: f64 = 2.222_219_843_214_978_396e-1;
-    const LG5: f64 = 1.818_357_216_161_805_012e-1;
-    const LG6: f64 = 1.531_383_769_920_937_332e-1;
-    const LG7: f64 = 1.479_819_860_511_658_591e-1;
-    /// The bits of sqrt(1/2): subtracting them puts the mantissa's cut at sqrt(1/2).
-    const SQRT_HALF_BITS: u64 = 0x3fe6_a09e_667f_3bcd;
-    let bits = x.to_bits();
-    let k = (bits.wrapping_sub(SQRT_HALF_BITS) as i64) >> 52;
-    let m = f64::from_bits(bits.wrapping_sub((k as u64) << 52));
-    // k as a double without an integer conversion (none vectorises on plain AVX2).
-    let kf = f64::from_bits((k as u64).wrapping_add(SHIFT.to_bits())) - SHIFT;
+pub fn ln_f32(x: f32) -> f32 {
+    const LG1: f32 = 0.666_666_626_93;
+    const LG2: f32 = 0.400_009_721_52;
+    const LG3: f32 = 0.284_987_866_88;
+    const LG4: f32 = 0.242_790_788_41;
+    const LN2_HI: f32 = 6.931_381_225_6e-1;
+    const LN2_LO: f32 = 9.058_000_614_5e-6;
+    /// The bits of sqrt(1/2) in `f32`.
+    const SQRT_HALF_BITS: u32 = 0x3f35_04f3;
+    let ix = x.to_bits().wrapping_add(0x3f80_0000 - SQRT_HALF_BITS);
+    let k = (ix >> 23) as i32 - 0x7f;
+    let m = f32::from_bits((ix & 0x007f_ffff) + SQRT_HALF_BITS);
     let f = m - 1.0;
     let s = f / (2.0 + f);
     let z = s * s;
     let w = z * z;
-    let t1 = w * (LG2 + w * (LG4 + w * LG6));
-    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let t1 = w * (LG2 + w * LG4);
+    let t2 = z * (LG1 + w * LG3);
     let r = t2 + t1;
     let hfsq = 0.5 * f * f;
+    let kf = k as f32;
     s * (hfsq + r) + kf * LN2_LO - hfsq + f + kf * LN2_HI
 }
 
-/// `(cos(2 pi u), sin(2 pi u))` for `u` in `[0, 1)`, each within 1e-15: the angle is
-/// reduced exactly in quarter turns of `u`, then fdlibm's sine and cosine kernels on
-/// `[-pi/4, pi/4]`.
+/// `(cos(2 pi u), sin(2 pi u))` in `f32` for `u` in `[0, 1]`, each within 2e-7: the angle
+/// is reduced exactly in quarter turns of `u`, then Cephes' `sinf` and `cosf` polynomials
+/// on `[-pi/4, pi/4]`.
 #[inline(always)]
-pub fn sincos_2pi(u: f64) -> (f64, f64) {
+pub fn sincos_2pi_f32(u: f32) -> (f32, f32) {
     let y = 4.0 * u;
-    let t = y + SHIFT;
-    let q = t.to_bits().wrapping_sub(SHIFT.to_bits());
-    let r = y - (t - SHIFT);
-    let th = r * std::f64::consts::FRAC_PI_2;
+    let t = y + SHIFT_F32;
+    let q = t.to_bits().wrapping_sub(SHIFT_F32.to_bits());
+    let r = y - (t - SHIFT_F32);
+    let th = r * std::f32::consts::FRAC_PI_2;
     let z = th * th;
-    let z2 = z * z;
-    let z4 = z2 * z2;
-    // fdlibm's kernels, their polynomials in z by Estrin's scheme (shallow trees).
-    let sin_poly = (-1.666_666_666_666_663_243_48e-1 + 8.333_333_333_322_489_461_24e-3 * z)
-        + (-1.984_126_982_985_794_931_34e-4 + 2.755_731_370_707_006_767_89e-6 * z) * z2
-        + (-2.505_076_025_340_686_341_95e-8 + 1.589_690_995_211_550_102_21e-10 * z) * z4;
-    let sin = th + th * z * sin_poly;
-    let rc = z
-        * ((4.166_666_666_666_660_190_37e-2 + -1.388_888_888_887_410_957_49e-3 * z)
-            + (2.480_158_728_947_672_941_78e-5 + -2.755_731_435_139_066_330_35e-7 * z) * z2
-            + (2.087_572_321_298_174_827_90e-9 + -1.135_964_755_778_819_482_65e-11 * z) * z4);
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    let cos = w + (((1.0 - w) - hz) + z * rc);
-    // Quarter turn q mod 4 = 0, 1, 2, 3: cos(q pi/2 + th) is cos, -sin, -cos, sin and
-    // sin(q pi/2 + th) is sin, cos, -sin, -cos.
+    let sin =
+        th + th * z * (-1.666_665_461_1e-1 + z * (8.332_160_873_6e-3 + z * -1.951_529_589_1e-4));
+    let cos = (1.0 - 0.5 * z)
+        + z * z
+            * (4.166_664_568_298_827e-2
+                + z * (-1.388_731_625_493_765e-3 + z * 2.443_315_711_809_948e-5));
+    // Quarter turn q mod 4, as in `sincos_2pi`.
     let odd = q & 1 != 0;
     let (c, s) = if odd { (sin, cos) } else { (cos, sin) };
     let c = if (q + 1) & 2 == 0 { c } else { -c };
     let s = if q & 2 == 0 { s } else { -s };
     (c, s)
-}
-
-/// `cos(2 pi u)` for `u` in `[0, 1)` ([`sincos_2pi`]'s first half).
-#[inline(always)]
-pub fn cos_2pi(u: f64) -> f64 {
-    sincos_2pi(u).0
 }
 
 #[cfg(test)]
@@ -192,36 +180,42 @@ mod tests {
         assert_eq!(tanh(-1e300), -1.0);
     }
 
-    #[test]
-    fn ln_is_within_2_ulp() {
-        let mut worst = 0;
-        for x in grid(1e-16, 1.0, 400_000)
-            .chain(grid(0.5, 2.0, 200_000))
-            .chain(grid(1.0, 1e300, 100_000))
-        {
-            worst = worst.max(ulps(ln(x), x.ln()));
-        }
-        assert!(worst <= 2, "worst {worst} ulp");
-        assert_eq!(ln(1.0), 0.0);
-        assert!((ln(2f64.powi(-53)) - (-53.0 * std::f64::consts::LN_2)).abs() < 1e-13);
+    /// `f32` ulps between `a` and the `f64` reference `b`.
+    fn ulps_f32(a: f32, b: f64) -> f64 {
+        let ulp = f64::from(f32::EPSILON) * b.abs().max(f64::from(f32::MIN_POSITIVE));
+        (f64::from(a) - b).abs() / ulp
     }
 
     #[test]
-    fn sincos_2pi_is_within_1e15() {
+    fn ln_f32_is_within_1_ulp() {
         let mut worst = 0.0f64;
-        for u in grid(0.0, 1.0 - 1e-17, 1_000_000) {
-            let want = (2.0 * std::f64::consts::PI * u).cos();
-            worst = worst.max((cos_2pi(u) - want).abs());
+        for x in grid(2f64.powi(-33), 1.0, 1_000_000).chain(grid(0.5, 2.0, 200_000)) {
+            let x = x as f32;
+            worst = worst.max(ulps_f32(ln_f32(x), f64::from(x).ln()));
         }
-        assert!(worst <= 1e-15, "worst {worst:e}");
-        assert_eq!(cos_2pi(0.0), 1.0);
-        assert_eq!(cos_2pi(0.5), -1.0);
-        let mut worst = 0.0f64;
-        for u in grid(0.0, 1.0 - 1e-17, 1_000_000) {
-            let want = (2.0 * std::f64::consts::PI * u).sin();
-            worst = worst.max((sincos_2pi(u).1 - want).abs());
+        // Every uniform Box-Muller's radius takes, (k + 1/2) 2^-31 for small k.
+        for k in 0..100_000u32 {
+            let x = crate::counter_rng::unit_f32(2 * k);
+            worst = worst.max(ulps_f32(ln_f32(x), f64::from(x).ln()));
         }
-        assert!(worst <= 1e-15, "sine: worst {worst:e}");
-        assert_eq!(sincos_2pi(0.25), (0.0, 1.0));
+        assert!(worst <= 1.0, "worst {worst} ulp");
+        assert_eq!(ln_f32(1.0), 0.0);
+    }
+
+    #[test]
+    fn sincos_2pi_f32_is_within_2e7() {
+        let (mut wc, mut ws) = (0.0f64, 0.0f64);
+        for u in grid(0.0, 1.0, 2_000_000) {
+            let u = u as f32;
+            let th = 2.0 * std::f64::consts::PI * f64::from(u);
+            let (c, s) = sincos_2pi_f32(u);
+            wc = wc.max((f64::from(c) - th.cos()).abs());
+            ws = ws.max((f64::from(s) - th.sin()).abs());
+        }
+        assert!(wc <= 2e-7 && ws <= 2e-7, "worst cosine {wc:e}, sine {ws:e}");
+        assert_eq!(sincos_2pi_f32(0.0), (1.0, 0.0));
+        assert_eq!(sincos_2pi_f32(0.25), (0.0, 1.0));
+        assert_eq!(sincos_2pi_f32(0.5), (-1.0, -0.0));
+        assert_eq!(sincos_2pi_f32(1.0), (1.0, 0.0));
     }
 }

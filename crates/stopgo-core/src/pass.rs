@@ -12,7 +12,7 @@
 //! of the staged step, which the engine keeps for models with memory or chance and
 //! for velocity-kick noise (tested bit for bit against it).
 
-use crate::counter_rng::{normal, normal_pair, STREAM_DRIVER_NOISE};
+use crate::counter_rng::{group_normals, GROUP, STREAM_DRIVER_NOISE};
 use crate::engine::CollisionRecord;
 use crate::error::Result;
 use crate::models::DriverGroup;
@@ -22,6 +22,8 @@ use crate::simd::dispatched;
 /// Vehicles per block: 512 doubles are 4 KiB per array, so the block's seven arrays
 /// stay in a 48 KiB L1 data cache.
 pub const BLOCK: usize = 512;
+// A block is one draw group of the noise.
+const _: () = assert!(BLOCK == GROUP);
 
 /// What every block reads: the state at the step's start and the step's parameters.
 pub struct DriversPass<'a> {
@@ -295,9 +297,9 @@ dispatched! {
 }
 
 dispatched! {
-    /// Stage `noise` for a block of vehicles from `lo` (even): each draws its standard
-    /// normal of this step (a pair of neighbours per Philox block), advances its noise
-    /// state and adds it; then the acceleration bounds.
+    /// Stage `noise` for a block of vehicles from `lo` (a multiple of [`BLOCK`]): each
+    /// draws its standard normal of this step ([`group_normals`]), advances its noise state
+    /// and adds it; then the acceleration bounds.
     pub fn noise_clamp_block(
         a: &mut [f64],
         w: &mut [f64],
@@ -310,29 +312,11 @@ dispatched! {
         hi_mps2: f64,
     ) {
         let m = a.len().min(BLOCK);
-        let mut z = [0.0f64; BLOCK];
-        let pairs = m / 2;
-        let p0 = lo / 2;
-        {
-            let (zc, zs) = z.split_at_mut(BLOCK / 2);
-            for p in 0..pairs {
-                let (c, s) = normal_pair(key, STREAM_DRIVER_NOISE, p0 + p as u32, step);
-                zc[p] = c;
-                zs[p] = s;
-            }
-        }
-        let w = &mut w[..m];
-        let a = &mut a[..m];
-        for p in 0..pairs {
-            for (k, off) in [(2 * p, 0), (2 * p + 1, BLOCK / 2)] {
-                w[k] = rho * w[k] + scale * z[off + p];
-                a[k] = clamp(a[k] + w[k], lo_mps2, hi_mps2);
-            }
-        }
-        if m % 2 == 1 {
-            let k = m - 1;
-            let zk = normal(key, STREAM_DRIVER_NOISE, lo + k as u32, step);
-            w[k] = rho * w[k] + scale * zk;
+        let mut z = [0.0f32; BLOCK];
+        group_normals(key, STREAM_DRIVER_NOISE, lo, m, step, &mut z);
+        let (w, a, z) = (&mut w[..m], &mut a[..m], &z[..m]);
+        for k in 0..m {
+            w[k] = rho * w[k] + scale * f64::from(z[k]);
             a[k] = clamp(a[k] + w[k], lo_mps2, hi_mps2);
         }
     }

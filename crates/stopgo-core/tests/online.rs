@@ -587,8 +587,9 @@ fn tau_from_the_whole_record_with_a_floor_matches_the_batch_path() {
     human.duration_s = 120.0;
     // The share of keys left: on the 22-car ring most keys kept are peaks that
     // count in the end (tau is high there), and no floor can drop those.
-    // (12 % on the 22-car ring with seed 1's draws, 2-3 % on the large one.)
-    for (sc, share) in [(human, 0.15), (ring_large(2200, 60.0), 0.05)] {
+    // (6-22 % on the 22-car ring over seeds 1-10, 22 % with seed 1's draws, the most
+    // of the ten; 2-3 % on the large one.)
+    for (sc, share) in [(human, 0.3), (ring_large(2200, 60.0), 0.05)] {
         let (with, without, batch) = check_floor(&sc, no_onset());
         let name = &sc.name;
         assert_eq!(batch.tau_interval.0, "whole record", "{name}");
@@ -604,7 +605,8 @@ fn tau_from_the_whole_record_with_a_floor_matches_the_batch_path() {
             "{name}: some braking is counted"
         );
         // The keys kept shrink to a few per cent; what is left of the values
-        // held is mostly the trackers' stacks, a few per vehicle.
+        // held is mostly the trackers' stacks, a few per vehicle (on the 22-car
+        // ring 9-30 % of the values held without the floor over seeds 1-10).
         let (keys, keys_without) = (with.most_keys, without.most_keys);
         assert!(
             (keys as f64) < share * keys_without as f64,
@@ -612,7 +614,7 @@ fn tau_from_the_whole_record_with_a_floor_matches_the_batch_path() {
         );
         let (held, held_without) = (with.probe.most_held, without.probe.most_held);
         assert!(
-            held < keys + 6 * with.probe.online.summary().vehicles && held < held_without / 5,
+            held < keys + 8 * with.probe.online.summary().vehicles && 5 * held < 2 * held_without,
             "{name}: {held} values held with the floor, {held_without} without"
         );
     }
