@@ -51,7 +51,8 @@ pub const GROUP: usize = 512;
 /// Philox blocks per draw group.
 pub const QUADS: usize = GROUP / 4;
 
-/// A uniform `f32` in (0, 1] from the high 31 bits of `b`: `(k + 1/2) 2^-31` rounded.
+/// A uniform `f32` in (0, 1] from the high 31 bits `k` of `b`: `k` rounded to `f32`
+/// (exact below 2^24), times 2^-31, plus 2^-32 (rounded); 1 for the largest `k`.
 #[inline(always)]
 pub fn unit_f32(b: u32) -> f32 {
     ((b >> 1) as i32) as f32 * (1.0 / 2_147_483_648.0) + (1.0 / 4_294_967_296.0)
@@ -94,7 +95,8 @@ pub fn normal(key: [u32; 2], stream: u32, vehicle: u32, step: u64) -> f64 {
 
 /// The draws of the group's vehicles `lo..lo + m` at `step` (`lo` a multiple of
 /// [`GROUP`], `m` at most [`GROUP`]): `z[j]` is [`normal`] of vehicle `lo + j`, computed
-/// in loops over the blocks that vectorise (the rest of `z` is left as it was).
+/// in loops over the blocks that vectorise (entries of `z` past `m` may be overwritten).
+/// Lanes 2 and 3 (vehicles from 256 on) are drawn only where the group has them.
 #[inline(always)]
 pub fn group_normals(
     key: [u32; 2],
@@ -120,6 +122,8 @@ pub fn group_normals(
     let [b0, b1, b2, b3] = &bits;
     for q in 0..nq {
         (z0[q], z1[q]) = box_muller_f32(b0[q], b1[q]);
+    }
+    for q in 0..m.saturating_sub(2 * QUADS).min(QUADS) {
         (z2[q], z3[q]) = box_muller_f32(b2[q], b3[q]);
     }
 }
@@ -196,7 +200,9 @@ mod tests {
         }
     }
 
-    /// Moments, tail masses and correlations across vehicles and steps of 2 million draws.
+    /// Moments, tail masses and correlations across vehicles and steps of 2 million draws;
+    /// between the vehicles that share a Philox block (128, 256 and 384 apart in a group),
+    /// of the draws and of their squares.
     #[test]
     fn draws_are_standard_normal_and_uncorrelated() {
         let key = key_of(42);
@@ -204,6 +210,8 @@ mod tests {
         let (mut s1, mut s2, mut s3, mut s4) = (0.0, 0.0, 0.0, 0.0);
         let (mut tail2, mut tail3) = (0usize, 0usize);
         let (mut c_step, mut c_veh) = (0.0, 0.0);
+        // Per lag 128, 256, 384: the sum of z z', of (z^2 - 1)(z'^2 - 1), and the pairs.
+        let mut c_block = [(0.0, 0.0, 0usize); 3];
         let mut prev_row = vec![0.0; nv as usize];
         for k in 0..ns {
             let mut prev = 0.0;
@@ -223,7 +231,32 @@ mod tests {
                 }
                 prev = z;
                 prev_row[v as usize] = z;
+                // prev_row holds this step's draws below v now.
+                for (l, c) in c_block.iter_mut().enumerate() {
+                    let lag = (l + 1) * QUADS;
+                    if (v as usize % GROUP) >= lag {
+                        let w = prev_row[v as usize - lag];
+                        c.0 += z * w;
+                        c.1 += (z * z - 1.0) * (w * w - 1.0);
+                        c.2 += 1;
+                    }
+                }
             }
+        }
+        for (l, &(c, c2, pairs)) in c_block.iter().enumerate() {
+            let m = pairs as f64;
+            assert!(
+                (c / m).abs() < 5.0 / m.sqrt(),
+                "lag {}: {}",
+                (l + 1) * QUADS,
+                c / m
+            );
+            assert!(
+                (c2 / m).abs() < 5.0 * 2.0 / m.sqrt(),
+                "lag {}, squares: {}",
+                (l + 1) * QUADS,
+                c2 / m
+            );
         }
         let n = (nv as u64 * ns) as f64;
         let se = 1.0 / n.sqrt();

@@ -382,9 +382,6 @@ pub struct Sim {
     gaps_positive: bool,
     /// Every vehicle's length, m, where all are the same (the one-pass step then reads none).
     uniform_length_m: Option<f64>,
-    /// The step writes the gap and leader-speed views; off for the steps of [`Sim::advance`]
-    /// and [`Sim::run`] before their last, where nothing can read them.
-    write_views: bool,
     /// Threads for one step's passes, their chunks of vehicles and their pool (none for 1).
     threads: usize,
     chunks: Vec<(usize, usize)>,
@@ -589,7 +586,6 @@ impl Sim {
             state_finite: false,
             gaps_positive: false,
             uniform_length_m,
-            write_views: true,
             threads: 1,
             chunks: Self::chunks_of(n, 1),
             pool: None,
@@ -805,6 +801,13 @@ impl Sim {
     /// Driving a run step by step, call each observer's `start` with
     /// [`Sim::run_info`] first; [`Sim::run`] does all of that.
     pub fn step(&mut self, observers: &mut [&mut dyn Observer]) -> Result<()> {
+        self.step_with(observers, true)
+    }
+
+    /// [`Sim::step`]; a one-pass step writes the gap and leader-speed views only with
+    /// `write_views` (off for the steps of [`Sim::advance`] before its last, where nothing
+    /// can read them).
+    fn step_with(&mut self, observers: &mut [&mut dyn Observer], write_views: bool) -> Result<()> {
         if self.finished() {
             return Ok(());
         }
@@ -842,7 +845,7 @@ impl Sim {
         let one_pass =
             fused && self.avs.slots.is_empty() && (observers.is_empty() || !self.tick_due());
         if one_pass {
-            self.one_pass(t)?;
+            self.one_pass(t, write_views)?;
             sw.lap(&mut self.timings, 3);
             // Only the output clock moves (no frame is due, or nobody watches): it reads
             // no state.
@@ -928,7 +931,7 @@ impl Sim {
     }
 
     /// The one-pass step ([`pass::OnePass`]): stages sense to noise and integrate.
-    fn one_pass(&mut self, t: f64) -> Result<()> {
+    fn one_pass(&mut self, t: f64, write_views: bool) -> Result<()> {
         let n = self.state.len();
         if n == 0 {
             return Ok(());
@@ -985,7 +988,7 @@ impl Sim {
             drivers,
             dt_s: self.clock.dt_s,
             uniform_length_m: self.uniform_length_m,
-            write_views: self.write_views,
+            write_views,
         };
         let (mut finite, mut inner_positive) = (true, true);
         match &self.pool {
@@ -1194,16 +1197,16 @@ impl Sim {
     /// them going to `observers`; returns the steps taken. The same trajectory as as many
     /// [`Sim::step`] calls, but only the last step writes the gaps ([`Sim::gaps_m`]) and
     /// leader speeds, which nothing can read between the steps: a step of a large ring then
-    /// moves less memory. (A collision that stops the run leaves the gaps of the state it
-    /// stops at, as [`Sim::step`] does.)
+    /// moves less memory. A collision that stops the run leaves the gaps of the state it
+    /// stops at, as [`Sim::step`] does; a non-finite state that stops it (whose views are of
+    /// no use) may leave the gaps and leader speeds of an earlier step than [`Sim::step`]
+    /// would.
     pub fn advance(&mut self, steps: u64, observers: &mut [&mut dyn Observer]) -> Result<u64> {
         let first = self.clock.steps;
         let last = first.saturating_add(steps).min(self.clock.total_steps);
         while !self.finished() && self.clock.steps < last {
-            self.write_views = self.clock.steps + 1 >= last;
-            let r = self.step(observers);
-            self.write_views = true;
-            r?;
+            let write_views = self.clock.steps + 1 >= last;
+            self.step_with(observers, write_views)?;
         }
         Ok(self.clock.steps - first)
     }
@@ -1753,8 +1756,20 @@ mod tests {
                 .expect("the state overflows");
             let mut advanced = poisoned();
             let e2 = advanced.advance(5, &mut []).unwrap_err();
+            assert!(matches!(e2, StopgoError::NonFinite { .. }), "{e2}");
             assert_eq!(e1.to_string(), e2.to_string(), "vehicle {i} at {v}");
             assert_eq!(stepped.steps(), advanced.steps());
+            // The state the run stops at is the same, accelerations included (the gap and
+            // leader-speed views may be older: `Sim::advance`'s doc).
+            let (a, b) = (&stepped.state, &advanced.state);
+            for (name, x, y) in [
+                ("x", &a.x_m, &b.x_m),
+                ("v", &a.v_mps, &b.v_mps),
+                ("a", &a.a_mps2, &b.a_mps2),
+            ] {
+                let bits = |z: &Vec<f64>| z.iter().map(|z| z.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(x), bits(y), "{name}: vehicle {i} at {v}");
+            }
         }
     }
 

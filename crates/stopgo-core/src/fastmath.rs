@@ -19,7 +19,8 @@
 //! No fused multiply-add is used (Rust never contracts `a * b + c`), so the
 //! results are the same bits whatever instruction set the loop is compiled for.
 
-// The coefficients are fdlibm's and musl's published digits, which round to the doubles meant.
+// The coefficients are fdlibm's, musl's and Cephes' published digits, which round to the
+// doubles and floats meant.
 #![allow(clippy::excessive_precision)]
 
 /// 1.5 * 2^52: adding and subtracting it rounds a double of magnitude below 2^51 to
@@ -124,7 +125,8 @@ pub fn sincos_2pi_f32(u: f32) -> (f32, f32) {
         + z * z
             * (4.166_664_568_298_827e-2
                 + z * (-1.388_731_625_493_765e-3 + z * 2.443_315_711_809_948e-5));
-    // Quarter turn q mod 4, as in `sincos_2pi`.
+    // Quarter turn q mod 4 = 0, 1, 2, 3: cos(q pi/2 + th) is cos, -sin, -cos, sin and
+    // sin(q pi/2 + th) is sin, cos, -sin, -cos.
     let odd = q & 1 != 0;
     let (c, s) = if odd { (sin, cos) } else { (cos, sin) };
     let c = if (q + 1) & 2 == 0 { c } else { -c };
@@ -180,16 +182,22 @@ mod tests {
         assert_eq!(tanh(-1e300), -1.0);
     }
 
-    /// `f32` ulps between `a` and the `f64` reference `b`.
+    /// `a`'s distance from the `f64` reference `b` in units of the `f32` spacing at `b`
+    /// (the gap from `b` rounded to `f32` to the next float away from zero).
     fn ulps_f32(a: f32, b: f64) -> f64 {
-        let ulp = f64::from(f32::EPSILON) * b.abs().max(f64::from(f32::MIN_POSITIVE));
+        let r = (b as f32).abs();
+        let ulp = f64::from(f32::from_bits(r.to_bits() + 1)) - f64::from(r);
         (f64::from(a) - b).abs() / ulp
     }
 
     #[test]
     fn ln_f32_is_within_1_ulp() {
         let mut worst = 0.0f64;
-        for x in grid(2f64.powi(-33), 1.0, 1_000_000).chain(grid(0.5, 2.0, 200_000)) {
+        for x in grid(2f64.powi(-33), 1.0, 1_000_000)
+            .chain(grid(0.5, 2.0, 200_000))
+            .chain(grid(1.0, 3e38, 200_000))
+            .chain((0..2_000).map(|k| 2f64.powf(-126.0 + 0.127 * k as f64)))
+        {
             let x = x as f32;
             worst = worst.max(ulps_f32(ln_f32(x), f64::from(x).ln()));
         }

@@ -170,8 +170,8 @@ impl DriversPass<'_> {
 
     /// Stages sense, collisions, humans and noise for vehicles `start..start + a.len()`,
     /// block by block: writes their gaps, leader speeds, accelerations and noise states.
-    /// `start` is a multiple of [`BLOCK`] (the noise draws pair neighbours from an even
-    /// index) and the range lies within the ring's vehicles.
+    /// `start` is a multiple of [`BLOCK`] (each block is one group of the noise's draws,
+    /// [`crate::counter_rng::group_normals`]) and the range lies within the ring's vehicles.
     #[allow(clippy::too_many_arguments)]
     pub fn run_chunk(
         &self,

@@ -25,9 +25,9 @@ fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {
 
 /// Seeds of the calibration's checks: 200. The checks are about the model's means, and
 /// over 10 seeds their sampling error is as large as the margins: the waves std's standard
-/// error is about 0.1 m/s (4 % of the paper's B, whose mean is 22 % above it), C's controlled
-/// braking's about 8 % of the waves interval's (its mean is 24 %, the check 26 %). Over 200
-/// seeds both are below 1 % (docs/calibration.md, "What holds").
+/// error is about 0.1 m/s (4 % of the paper's B, whose mean is 24 % above it), C's controlled
+/// braking's about 8 % of the waves interval's (its mean is 23 %, the check 26 %). Over 200
+/// seeds they are 0.9 % and 1.6 % (docs/calibration.md, "What holds").
 const SEEDS: u64 = 200;
 
 fn check_experiment(name: &str, exp: &str, control_start_s: f64) -> Vec<IntervalMetrics> {

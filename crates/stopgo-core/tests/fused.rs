@@ -234,6 +234,20 @@ fn advance_and_run_end_where_as_many_steps_do() {
                     "{name}: {threads} threads, after advance({k})"
                 );
             }
+            // The rest in one call, past the end: it stops there.
+            let left = sc.total_steps() - advanced.steps();
+            let before = stepped.steps();
+            while !stepped.finished() {
+                stepped.step(&mut []).unwrap();
+            }
+            assert_eq!(advanced.advance(u64::MAX, &mut []).unwrap(), left, "{name}");
+            assert_eq!(stepped.steps() - before, left, "{name}");
+            assert!(advanced.finished() && advanced.advance(3, &mut []).unwrap() == 0);
+            assert_eq!(
+                fingerprint(&stepped),
+                fingerprint(&advanced),
+                "{name}: {threads} threads, to the end"
+            );
             let (to_end, _) = run(&sc, threads, false, usize::MAX);
             let mut ran = Sim::new(&sc).unwrap();
             ran.set_threads(threads).unwrap();
