@@ -93,20 +93,11 @@ fn cases() -> Vec<(&'static str, Scenario)> {
     out.push(("collisions resolved", crash));
     out.push(("ring-large 3000", large(3000)));
     // Humans only (the one-pass step), many blocks, collisions resolved.
-    let mut humans = large(3000);
-    humans.groups.clear();
-    humans.events.clear();
-    humans.human.model = HumanModelSpec::Ovm(OvmParams::default());
-    humans.on_collision = CollisionPolicy::Continue;
+    let mut humans = colliding_ring(3000);
     humans.duration_s = 30.0;
-    out.push(("ring-large 3000 humans with collisions", humans));
+    out.push(("ring-large 3000 humans with collisions", humans.clone()));
     // The same with vehicles of several lengths (the one-pass step reads them).
-    let mut lengths = large(3000);
-    lengths.groups.clear();
-    lengths.events.clear();
-    lengths.human.model = HumanModelSpec::Ovm(OvmParams::default());
-    lengths.on_collision = CollisionPolicy::Continue;
-    lengths.duration_s = 30.0;
+    let mut lengths = humans;
     lengths.vehicles.length_m = None;
     lengths.vehicles.lengths_m = Some((0..3000).map(|i| 4.0 + (i % 7) as f64 * 0.25).collect());
     out.push(("ring-large 3000 humans of several lengths", lengths));
