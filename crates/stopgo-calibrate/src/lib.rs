@@ -16,8 +16,8 @@ use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use rayon::prelude::*;
 use std::collections::HashMap;
-use stopgo_core::models::HumanModelSpec;
-use stopgo_core::trajectory::{Role, Trajectory};
+use stopgo_core::behaviour::car_following::HumanModelSpec;
+use stopgo_core::observe::trajectory::{Role, Trajectory};
 use thiserror::Error;
 
 /// The cost of a parameter set under which the simulated driver hits its leader.
@@ -534,7 +534,7 @@ pub fn to_toml(c: &Calibration, source: &str) -> Result<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::models::{OvFtlDelayedParams, OvFtlParams};
+    use stopgo_core::behaviour::car_following::{OvFtlDelayedParams, OvFtlParams};
 
     fn record(spec: &HumanModelSpec, dt: f64) -> DriverRecord {
         // A leader that slows down and speeds up; the follower driven by `spec`.

@@ -146,8 +146,8 @@ fn library_value_error(e: &clap::Error) -> Option<String> {
     if e.kind() != ErrorKind::ValueValidation {
         return None;
     }
-    let err =
-        std::error::Error::source(e)?.downcast_ref::<stopgo_core::metrics::IntervalListError>()?;
+    let err = std::error::Error::source(e)?
+        .downcast_ref::<stopgo_core::analysis::metrics::IntervalListError>()?;
     match e.get(ContextKind::InvalidArg)? {
         // "--intervals <INTERVALS>": the flag without its value name.
         ContextValue::String(arg) => {

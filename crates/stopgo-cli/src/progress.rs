@@ -76,7 +76,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimRun> {
 /// Simulates a scenario with the online metrics and `extra` observers, with a progress bar.
 pub fn simulate_online(
     sc: &Scenario,
-    opts: &stopgo_core::metrics::AnalyzeOptions,
+    opts: &stopgo_core::analysis::metrics::AnalyzeOptions,
     extra: &mut [&mut dyn stopgo_core::Observer],
     engine: study::EngineSettings,
 ) -> Result<study::OnlineRun> {

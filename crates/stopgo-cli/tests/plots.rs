@@ -937,7 +937,7 @@ fn recorded_style(dir: &Path) -> PathBuf {
         sim.to_str().unwrap(),
     ]);
     // The data set's own columns come first in stopgo's files; the last six are stopgo's.
-    let cols = &stopgo_core::trajectory::COLUMNS;
+    let cols = &stopgo_core::observe::trajectory::COLUMNS;
     let keep = &cols[..cols.len() - 6];
     assert_eq!(keep.last(), Some(&"obd_fuel_rate"));
     let mut rd = csv::Reader::from_path(&sim).unwrap();
@@ -1298,7 +1298,7 @@ fn study_figures_put_the_papers_values_beside_the_means() {
         .map(|i| i["label"].as_str().unwrap().to_string())
         .collect();
     // The paper's Table 2 values of these intervals, from the reference table.
-    let table = stopgo_core::paper::table("A");
+    let table = stopgo_core::analysis::paper::table("A");
     let paper: Vec<f64> = labels
         .iter()
         .filter_map(|l| table.iter().find(|r| &r.interval == l))

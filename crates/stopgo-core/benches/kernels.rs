@@ -4,14 +4,14 @@
 //! draw, sense and integrate. `cargo bench -p stopgo-core --bench kernels`; divan's
 //! `Mitem/s` are M vehicles per second.
 
-use stopgo_core::counter_rng::key_of;
-use stopgo_core::models::{
+use stopgo_core::behaviour::car_following::{
     run_kernel, CarFollowing, Coefs, Idm, IdmParams, OvFtl, OvFtlParams, Ovm, OvmParams,
 };
-use stopgo_core::pass;
+use stopgo_core::engine::pass;
+use stopgo_core::random::counter_rng::key_of;
 
 fn main() {
-    println!("SIMD level: {}", stopgo_core::simd::level().name());
+    println!("SIMD level: {}", stopgo_core::numeric::simd::level().name());
     divan::main();
 }
 

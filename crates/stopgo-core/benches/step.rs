@@ -7,9 +7,9 @@
 //! noise also runs on 2 threads at 100,000 and 1,000,000 vehicles, and (`_advance`) as a
 //! run steps: `Sim::advance` of 10 steps, of which only the last writes the views.
 
-use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::models::{HumanModelSpec, IdmParams};
-use stopgo_core::noise::NoiseSpec;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::behaviour::car_following::{HumanModelSpec, IdmParams};
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::{Scenario, Sim};
 
 fn main() {
@@ -29,7 +29,7 @@ enum Drivers {
 fn scenario(n: usize, drivers: Drivers, avs: bool) -> Scenario {
     let mut sc = Scenario::built_in("ring-large").expect("built-in");
     sc.vehicles.count = n;
-    sc.road = stopgo_core::road::Road::Ring {
+    sc.road = stopgo_core::network::Road::Ring {
         length_m: n as f64 * 11_818_181.8 / 1_000_000.0,
     };
     sc.duration_s = 1.0e5;

@@ -1,6 +1,6 @@
 //! A custom observer (docs/engine.md): the lowest speed each vehicle reaches in
 //! Experiment A. `cargo run --release -p stopgo-core --example custom_observer`
-use stopgo_core::observer::{Frame, Observer, RunInfo};
+use stopgo_core::observe::{Frame, Observer, RunInfo};
 use stopgo_core::{Scenario, Sim};
 
 /// Keeps the lowest speed of each vehicle.

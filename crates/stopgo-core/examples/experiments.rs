@@ -3,7 +3,7 @@
 //! interval table in one compact block (docs/calibration.md). For studies of
 //! scenario files, `stopgo study` does the same in parallel.
 //! `ALPHA=1.0 BETA=35 cargo run --release -p stopgo-core --example experiments -- experiment-c 10`
-use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
 use stopgo_core::study::{mean_intervals, run_seed};
 use stopgo_core::Scenario;
 
@@ -14,7 +14,7 @@ fn main() {
     let mut base = Scenario::built_in(name).unwrap();
     // Calibration overrides for studies: ALPHA, VM, BETA, D0, DSTAR, SIGMA, TAU, AMAX, HET.
     let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let stopgo_core::models::HumanModelSpec::OvFtl(p) = &mut base.human.model {
+    if let stopgo_core::behaviour::car_following::HumanModelSpec::OvFtl(p) = &mut base.human.model {
         if let Some(x) = env("ALPHA") {
             p.alpha_per_s = x;
         }
@@ -31,7 +31,8 @@ fn main() {
             p.d_star = x;
         }
     }
-    if let stopgo_core::noise::NoiseSpec::OuAccel { sigma_mps2, tau_s } = &mut base.noise {
+    if let stopgo_core::behaviour::noise::NoiseSpec::OuAccel { sigma_mps2, tau_s } = &mut base.noise
+    {
         if let Some(x) = env("SIGMA") {
             *sigma_mps2 = x;
         }

@@ -6,9 +6,9 @@
 //! VEHICLES scales the ring at the scenario's density; WAVE_THRESHOLD (m/s, default the
 //! paper's 2.5; `inf` detects no onset) is the analysis' wave threshold.
 use std::time::{Duration, Instant};
-use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::observer::{Frame, Observer, RunInfo};
-use stopgo_core::online::OnlineMetrics;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::analysis::online::OnlineMetrics;
+use stopgo_core::observe::{Frame, Observer, RunInfo};
 use stopgo_core::{RunOutcome, Scenario, Sim};
 
 /// The online metrics, with the time spent in their calls and the most values held.

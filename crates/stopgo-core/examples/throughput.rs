@@ -4,8 +4,8 @@
 //! `... --example throughput -- FILE.toml` for a scenario file (bench/sumo_vs_stopgo.sh gives it
 //! SUMO's own starting positions).
 use std::time::Instant;
-use stopgo_core::models::{HumanModelSpec, IdmParams};
-use stopgo_core::noise::NoiseSpec;
+use stopgo_core::behaviour::car_following::{HumanModelSpec, IdmParams};
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::{Scenario, Sim};
 
 /// The uniform IDM ring of N vehicles of 5 m on RING metres, DURATION s at step DT s.
@@ -14,7 +14,7 @@ fn ring(n: usize, ring: f64, dur: f64, dt: f64) -> Scenario {
     sc.vehicles.count = n;
     sc.vehicles.fleet = None;
     sc.vehicles.length_m = Some(5.0);
-    sc.road = stopgo_core::road::Road::Ring { length_m: ring };
+    sc.road = stopgo_core::network::Road::Ring { length_m: ring };
     sc.human.model = HumanModelSpec::Idm(IdmParams::default());
     sc.human.max_accel_mps2 = None;
     sc.noise = NoiseSpec::None;

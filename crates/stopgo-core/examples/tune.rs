@@ -1,6 +1,6 @@
 //! Grid search of the low-level gains against the paper's step-response figures
 //! (section 3.3). Prints the gains with the smallest worst relative error.
-use stopgo_core::lowlevel::*;
+use stopgo_core::control::low_level::*;
 fn main() {
     for bl in [0.5, 0.55, 0.6, 0.7] {
         let plant = PlantSpec {

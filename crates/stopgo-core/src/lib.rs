@@ -1,37 +1,39 @@
-//! stopgo core: a ring-road traffic engine with human driver models, AV
-//! controllers, metrics and fuel models, after Stern et al. 2018.
+//! stopgo core: a traffic engine with human driver models, AV controllers, metrics and
+//! fuel models, after Stern et al. 2018.
+//!
+//! The folders are its layers, each using only those above it in this list:
+//!
+//! - [`error`], [`random`], [`numeric`]: errors, the named random streams, vector
+//!   kernels and fast functions;
+//! - [`network`]: the road the vehicles move on;
+//! - [`vehicle`]: what a vehicle is (role, fleet, fuel and energy models);
+//! - [`behaviour`]: how humans drive (car-following models, driver noise);
+//! - [`control`]: how AVs drive (control laws, sensing, low-level control and plant);
+//! - [`scenario`]: everything that defines a run, as a TOML file;
+//! - [`observe`]: what a run hands out (frames, observers, trajectories, outcomes);
+//! - [`engine`]: the step and its stages, over the state of the vehicles;
+//! - [`analysis`]: the paper's metrics, online and in batch, waves, stability;
+//! - [`study`]: many runs: seed studies, sweeps, the soak test.
 #![warn(missing_docs)]
 
-pub mod controllers;
-pub mod counter_rng;
+pub mod analysis;
+pub mod behaviour;
+pub mod control;
 pub mod engine;
 pub mod error;
-pub mod fastmath;
-pub mod fleet;
-pub mod fuel;
-pub mod lowlevel;
-pub mod metrics;
-pub mod models;
-pub mod noise;
-pub mod observer;
-pub mod online;
-pub mod panel;
-pub mod paper;
-pub mod pass;
+pub mod network;
+pub mod numeric;
+pub mod observe;
+pub mod random;
 mod registry;
-pub mod road;
 pub mod scenario;
-pub mod sensing;
-pub mod simd;
-pub mod soak;
-pub mod stability;
 pub mod study;
-pub mod sweep;
-pub mod trajectory;
-pub mod waves;
+pub mod toml_path;
+pub mod vehicle;
 
-pub use engine::{RunOutcome, Sim};
+pub use engine::Sim;
 pub use error::{Result, StopgoError};
-pub use observer::{Frame, Observer};
+pub use observe::outcome::{CollisionRecord, RunOutcome};
+pub use observe::trajectory::Trajectory;
+pub use observe::{Frame, Observer};
 pub use scenario::Scenario;
-pub use trajectory::Trajectory;

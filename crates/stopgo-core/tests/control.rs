@@ -2,12 +2,13 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use stopgo_core::controllers::{ControllerSpec, PiSaturationParams, SafetyDistance};
-use stopgo_core::metrics::{is_waves_label, AnalyzeOptions, IntervalMetrics};
-use stopgo_core::noise::NoiseSpec;
+use stopgo_core::analysis::metrics::{is_waves_label, AnalyzeOptions, IntervalMetrics};
+use stopgo_core::analysis::paper;
+use stopgo_core::behaviour::noise::NoiseSpec;
+use stopgo_core::control::laws::{ControllerSpec, PiSaturationParams, SafetyDistance};
 use stopgo_core::scenario::EventSpec;
 use stopgo_core::study::{mean_intervals, run_seed, simulate};
-use stopgo_core::{paper, Scenario, Sim};
+use stopgo_core::{Scenario, Sim};
 
 /// Interval metrics of `name` averaged over seeds 1..=n (by label and occurrence), and the onsets.
 fn mean_tables(name: &str, n: u64) -> (Vec<IntervalMetrics>, Vec<Option<f64>>) {

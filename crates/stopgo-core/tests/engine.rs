@@ -1,10 +1,10 @@
 //! Engine invariants: equilibrium, linear stability, determinism, waves, collisions.
 
-use stopgo_core::models::{HumanModelSpec, IdmParams, OvFtlParams};
-use stopgo_core::noise::NoiseSpec;
-use stopgo_core::panel::Panel;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::analysis::stability::{partials, ring_growth_rate};
+use stopgo_core::behaviour::car_following::{HumanModelSpec, IdmParams, OvFtlParams};
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::scenario::StartKind;
-use stopgo_core::stability::{partials, ring_growth_rate};
 use stopgo_core::study::{simulate, Summary};
 use stopgo_core::{Scenario, Sim};
 
@@ -17,7 +17,7 @@ fn uniform_ring(model: HumanModelSpec, n: usize, ring: f64, duration: f64) -> Sc
     sc.vehicles.fleet = None;
     sc.vehicles.length_m = Some(4.5);
     sc.vehicles.start = StartKind::UniformEquilibrium;
-    sc.road = stopgo_core::road::Road::Ring { length_m: ring };
+    sc.road = stopgo_core::network::Road::Ring { length_m: ring };
     sc.duration_s = duration;
     sc
 }

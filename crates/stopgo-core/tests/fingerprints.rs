@@ -9,7 +9,7 @@
 //! `STOPGO_PRINT_FINGERPRINTS=1 cargo test --release -p stopgo-core --test fingerprints -- --nocapture`.
 
 use std::path::{Path, PathBuf};
-use stopgo_core::observer::{Frame, Observer};
+use stopgo_core::observe::{Frame, Observer};
 use stopgo_core::{Scenario, Sim};
 
 /// FNV-1a, 64 bits: a stable hash with no dependency.

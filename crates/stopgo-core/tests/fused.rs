@@ -1,8 +1,8 @@
 //! The fused, vectorised, threaded step against the staged one (docs/engine.md): the
 //! same bits for every scenario kind, for 1, 2 and 3 threads and at every SIMD level.
 
-use stopgo_core::models::{HumanModelSpec, IdmParams, OvmParams};
-use stopgo_core::noise::NoiseSpec;
+use stopgo_core::behaviour::car_following::{HumanModelSpec, IdmParams, OvmParams};
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::scenario::{CollisionPolicy, HumanGroupSpec};
 use stopgo_core::{Scenario, Sim};
 
@@ -43,7 +43,7 @@ fn run(sc: &Scenario, threads: usize, staged: bool, steps: usize) -> (Vec<u64>, 
 fn large(n: usize) -> Scenario {
     let mut sc = Scenario::built_in("ring-large").unwrap();
     sc.vehicles.count = n;
-    sc.road = stopgo_core::road::Road::Ring {
+    sc.road = stopgo_core::network::Road::Ring {
         length_m: n as f64 * 11.8181818,
     };
     sc.duration_s = 60.0;
@@ -252,7 +252,7 @@ fn advance_and_run_end_where_as_many_steps_do() {
 /// alternate), the recorded trajectory is the staged step's.
 #[test]
 fn observed_runs_give_the_staged_steps_frames() {
-    use stopgo_core::observer::TrajectoryRecorder;
+    use stopgo_core::observe::TrajectoryRecorder;
     for (name, sc) in cases() {
         let record = |staged: bool, threads: usize| {
             let mut sim = Sim::new(&sc).unwrap();
@@ -314,7 +314,10 @@ fn simd_probe() {
             h = (h ^ x).wrapping_mul(0x100_0000_01b3);
         }
     }
-    println!("PROBE {h:016x} {}", stopgo_core::simd::level().name());
+    println!(
+        "PROBE {h:016x} {}",
+        stopgo_core::numeric::simd::level().name()
+    );
 }
 
 #[test]
@@ -343,11 +346,11 @@ fn runs_are_bit_identical_at_every_simd_level() {
         seen.push(line);
     }
     // Each level ran as asked where the CPU has it.
-    let cpu = stopgo_core::simd::detected();
+    let cpu = stopgo_core::numeric::simd::detected();
     for (line, want) in seen.iter().zip([
-        stopgo_core::simd::Level::Baseline,
-        stopgo_core::simd::Level::Avx2,
-        stopgo_core::simd::Level::Avx512,
+        stopgo_core::numeric::simd::Level::Baseline,
+        stopgo_core::numeric::simd::Level::Avx2,
+        stopgo_core::numeric::simd::Level::Avx512,
     ]) {
         assert!(line.ends_with(want.min(cpu).name()), "{line} for {want:?}");
     }

@@ -1,7 +1,7 @@
 //! Vehicle groups: many AVs declared without listing each, addressed by events.
 
 use stopgo_core::scenario::Scenario;
-use stopgo_core::trajectory::Role;
+use stopgo_core::vehicle::Role;
 use stopgo_core::Sim;
 
 fn ring(n: usize, groups: &str, events: &str) -> Result<Scenario, stopgo_core::StopgoError> {
@@ -158,7 +158,7 @@ fn impossible_runs_are_refused_up_front() {
     }
     sc.vehicles.count = 1_000_000;
     sc.vehicles.fleet = None;
-    sc.road = stopgo_core::road::Road::Ring { length_m: 2e7 };
+    sc.road = stopgo_core::network::Road::Ring { length_m: 2e7 };
     (sc.duration_s, sc.step_s, sc.output_hz) = (1e7, 0.05, 1e-3);
     let e = sc.validate("x").unwrap_err().to_string();
     assert!(e.contains("step_s") && e.contains("days"), "{e}");
@@ -166,7 +166,7 @@ fn impossible_runs_are_refused_up_front() {
 
 #[test]
 fn an_observer_joining_mid_run_gets_the_frames_from_then_on() {
-    use stopgo_core::observer::{FnObserver, Frame};
+    use stopgo_core::observe::{FnObserver, Frame};
     let mut sc = Scenario::built_in("ring-human-22").unwrap();
     sc.duration_s = 2.0;
     let mut sim = Sim::new(&sc).unwrap();

@@ -1,10 +1,10 @@
 //! Human models in the engine: every registered model, a stateful (delayed) model, and
 //! several model groups on one ring (`[[human.groups]]`).
 
-use stopgo_core::models::{
+use stopgo_core::behaviour::car_following::{
     CarFollowing, HumanModelSpec, OvFtl, OvFtlDelayedParams, OvFtlParams, HUMAN_MODEL_NAMES,
 };
-use stopgo_core::noise::NoiseSpec;
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::scenario::{HumanGroupSpec, StartKind};
 use stopgo_core::{Scenario, Sim};
 
@@ -162,7 +162,7 @@ fn a_mixed_idm_ov_ftl_ring_runs_each_vehicle_on_its_model() {
             // `kernels_match_the_formulas`): bit for bit against the kernel, closely
             // against the formula.
             let (want, formula) = if st.ids[i].is_multiple_of(2) {
-                use stopgo_core::models::Idm;
+                use stopgo_core::behaviour::car_following::Idm;
                 (
                     Idm::accel_kernel(&Idm::coef(&idm), st.gap_m[i], v[i], st.v_lead_mps[i]),
                     Idm::accel(&idm, st.gap_m[i], v[i], st.v_lead_mps[i]),

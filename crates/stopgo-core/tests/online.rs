@@ -3,9 +3,9 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use stopgo_core::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging};
-use stopgo_core::observer::{Frame, Observer, RunInfo, TrajectoryRecorder};
-use stopgo_core::online::{OnlineMetrics, PeakTracker};
+use stopgo_core::analysis::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging};
+use stopgo_core::analysis::online::{OnlineMetrics, PeakTracker};
+use stopgo_core::observe::{Frame, Observer, RunInfo, TrajectoryRecorder};
 use stopgo_core::scenario::IntervalSpec;
 use stopgo_core::study::{analyze_run, prepare, simulate_online, Intervals, Summary};
 use stopgo_core::{RunOutcome, Scenario, Sim};
@@ -625,7 +625,7 @@ fn the_floor_waits_while_an_onset_may_come() {
     // With the paper's threshold an onset may be detected any time, and an
     // onset's range has no lower bound before it starts: no floor until then.
     let mut sc = ring_large(2200, 30.0);
-    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrOnset;
+    sc.braking_tau_from = stopgo_core::analysis::metrics::TauFrom::WavesOrOnset;
     let (with, without, batch) = check_floor(&sc, AnalyzeOptions::default());
     assert_eq!(batch.onset_s, None);
     assert_eq!(batch.tau_interval.0, "whole record");
@@ -641,7 +641,7 @@ fn a_scenario_that_takes_tau_from_the_whole_record_gets_the_floor_from_the_start
     let sc = ring_large(2200, 60.0);
     assert_eq!(
         sc.braking_tau_from,
-        stopgo_core::metrics::TauFrom::WavesOrWholeRecord
+        stopgo_core::analysis::metrics::TauFrom::WavesOrWholeRecord
     );
     let (with, without, batch) = check_floor(&sc, AnalyzeOptions::default());
     assert_eq!(batch.tau_interval.0, "whole record");
@@ -656,7 +656,7 @@ fn a_scenario_that_takes_tau_from_the_whole_record_gets_the_floor_from_the_start
     }];
     let paper = check_floor(&sc, AnalyzeOptions::default()).2;
     assert_eq!(paper.tau_interval.0, "onset");
-    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrWholeRecord;
+    sc.braking_tau_from = stopgo_core::analysis::metrics::TauFrom::WavesOrWholeRecord;
     let whole = check_floor(&sc, AnalyzeOptions::default()).2;
     assert_eq!(whole.tau_interval.0, "whole record");
     assert_ne!(paper.tau_mps2, whole.tau_mps2);
@@ -696,7 +696,7 @@ fn more_frames_than_announced_end_the_floor() {
     );
     // No floor yet (an onset may still come): the floor just stays 0.
     let mut sc = ring_large(220, 30.0);
-    sc.braking_tau_from = stopgo_core::metrics::TauFrom::WavesOrOnset;
+    sc.braking_tau_from = stopgo_core::analysis::metrics::TauFrom::WavesOrOnset;
     let opts = AnalyzeOptions::default();
     let mut waiting = Understated(OnlineMetrics::new(&sc, &opts));
     let mut rec = TrajectoryRecorder::new();

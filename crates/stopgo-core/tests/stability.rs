@@ -2,11 +2,13 @@
 //! small perturbation (noise off) and rings it calls stable decay, on both sides of the
 //! threshold, for every model; the predicted wave speed is the one measured.
 
-use stopgo_core::models::{HumanModelSpec, IdmParams, OvFtlDelayedParams, OvmParams};
-use stopgo_core::noise::NoiseSpec;
-use stopgo_core::panel::Panel;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::analysis::stability::{model_growth_rate, model_stability, RingGeometry};
+use stopgo_core::behaviour::car_following::{
+    HumanModelSpec, IdmParams, OvFtlDelayedParams, OvmParams,
+};
+use stopgo_core::behaviour::noise::NoiseSpec;
 use stopgo_core::scenario::StartKind;
-use stopgo_core::stability::{model_growth_rate, model_stability, RingGeometry};
 use stopgo_core::study::simulate;
 use stopgo_core::Scenario;
 
@@ -31,7 +33,7 @@ fn scenario(model: HumanModelSpec, length_m: f64, duration_s: f64, kick_m: f64) 
     sc.vehicles.length_m = Some(LEN_M);
     sc.vehicles.start = StartKind::UniformEquilibrium;
     sc.vehicles.perturbation_m = kick_m;
-    sc.road = stopgo_core::road::Road::Ring { length_m };
+    sc.road = stopgo_core::network::Road::Ring { length_m };
     sc.duration_s = duration_s;
     sc.step_s = 0.02;
     sc.output_hz = 10.0;
@@ -137,7 +139,7 @@ fn rings_called_unstable_grow_and_rings_called_stable_decay_on_both_sides_of_the
 
 #[test]
 fn the_predicted_wave_speed_is_the_one_analyze_measures() {
-    use stopgo_core::metrics::{analyze, AnalyzeOptions, IntervalStart};
+    use stopgo_core::analysis::metrics::{analyze, AnalyzeOptions, IntervalStart};
     for (model, lo, hi) in models() {
         let l = threshold_length(&model, lo, hi) - 5.0;
         let r = model_stability(&model, ring(l)).unwrap();

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::Write;
 use std::path::Path;
-use stopgo_core::trajectory::{Row, Trajectory, COLUMNS};
+use stopgo_core::observe::trajectory::{Row, Trajectory, COLUMNS};
 
 /// Appends a number as the data set writes it ("nan" for missing).
 fn num(out: &mut String, x: f64) {

@@ -17,7 +17,7 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use stopgo_core::error::show_number as num;
-use stopgo_core::trajectory::{Role, Trajectory, COLUMNS};
+use stopgo_core::observe::trajectory::{Role, Trajectory, COLUMNS};
 use thiserror::Error;
 
 pub mod cleanup;
@@ -389,7 +389,7 @@ pub fn columns() -> &'static [&'static str] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::trajectory::Row;
+    use stopgo_core::observe::trajectory::Row;
 
     fn sample() -> Trajectory {
         let mut t = Trajectory::new("test", Some(260.0));

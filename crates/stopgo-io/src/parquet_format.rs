@@ -10,7 +10,7 @@ use parquet::file::properties::WriterProperties;
 use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
-use stopgo_core::trajectory::{Row, Trajectory, COLUMNS};
+use stopgo_core::observe::trajectory::{Row, Trajectory, COLUMNS};
 
 /// The schema written: the data set's columns, then stopgo's own.
 pub(crate) fn schema() -> Arc<Schema> {

@@ -4,7 +4,7 @@
 
 use crate::{write_atomically, IoError, Result};
 use std::path::Path;
-use stopgo_core::controllers::{replay, ControllerSpec, ReplayError, ReplaySample};
+use stopgo_core::control::laws::{replay, ControllerSpec, ReplayError, ReplaySample};
 
 /// The columns a replay input must have.
 pub const REPLAY_COLUMNS: [&str; 4] = ["t_s", "gap_m", "v_av_mps", "v_lead_mps"];
@@ -166,7 +166,7 @@ mod tests {
     use super::*;
 
     fn spec(law: &str) -> ControllerSpec {
-        stopgo_core::controllers::replay::replay_law(law).unwrap()
+        stopgo_core::control::laws::replay::replay_law(law).unwrap()
     }
 
     #[test]

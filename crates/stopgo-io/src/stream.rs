@@ -6,8 +6,8 @@ use crate::{format_of, Format, IoError, PendingFile, Result};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
-use stopgo_core::observer::{Frame, Observer, RunInfo, TrajectoryRecorder};
-use stopgo_core::trajectory::Row;
+use stopgo_core::observe::trajectory::Row;
+use stopgo_core::observe::{Frame, Observer, RunInfo, TrajectoryRecorder};
 use stopgo_core::{RunOutcome, StopgoError};
 
 /// Rows per Parquet row group: the rows a [`TrajectoryWriter`] holds in

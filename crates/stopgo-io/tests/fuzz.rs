@@ -16,9 +16,9 @@
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
-use stopgo_core::metrics::{AnalyzeOptions, IntervalList};
+use stopgo_core::analysis::metrics::{AnalyzeOptions, IntervalList};
+use stopgo_core::study::sweep::Sweep;
 use stopgo_core::study::{prepare_trajectory, TrajectoryContext};
-use stopgo_core::sweep::Sweep;
 use stopgo_core::Scenario;
 
 fn repo() -> PathBuf {
@@ -176,7 +176,7 @@ fn input(seeds: usize) -> impl Strategy<Value = (usize, Vec<Mutation>)> {
 fn keep_finding(bytes: &[u8], ext: &str) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz-findings");
     let _ = std::fs::create_dir_all(&dir);
-    let name = format!("{:016x}.{ext}", stopgo_core::sweep::fnv1a64(bytes));
+    let name = format!("{:016x}.{ext}", stopgo_core::study::sweep::fnv1a64(bytes));
     let _ = std::fs::write(dir.join(&name), bytes);
     eprintln!("fuzz finding kept: {}", dir.join(name).display());
 }

@@ -3,7 +3,7 @@
 
 use parquet::file::reader::{FileReader, SerializedFileReader};
 use std::path::Path;
-use stopgo_core::observer::{FnObserver, Observer, TrajectoryRecorder};
+use stopgo_core::observe::{FnObserver, Observer, TrajectoryRecorder};
 use stopgo_core::{Scenario, Sim, StopgoError, Trajectory};
 use stopgo_io::{read_trajectory, write_trajectory, TrajectoryWriter, ROW_GROUP_ROWS};
 

@@ -7,10 +7,10 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use stopgo_core::fuel::FillModel;
-use stopgo_core::metrics::{AnalyzeOptions, FuelAveraging, IntervalStart};
+use stopgo_core::analysis::metrics::{AnalyzeOptions, FuelAveraging, IntervalStart};
+use stopgo_core::observe::trajectory::{Role, Row, Trajectory};
 use stopgo_core::study::{prepare_trajectory, TrajectoryContext};
-use stopgo_core::trajectory::{Role, Row, Trajectory};
+use stopgo_core::vehicle::fuel::FillModel;
 
 /// A wide column `(frames, vehicles)` of `d`, if present.
 fn wide<'py>(

@@ -5,12 +5,12 @@ use crate::convert::to_toml;
 use crate::py_err;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use stopgo_core::controllers::{AvInput, ControllerSpec};
+use stopgo_core::control::laws::{AvInput, ControllerSpec};
 
 /// A velocity control law: `Controller("follower-stopper", dx0_m=[...])`.
 #[pyclass(module = "stopgo._stopgo")]
 pub struct Controller {
-    law: Box<dyn stopgo_core::controllers::Controller>,
+    law: Box<dyn stopgo_core::control::laws::Controller>,
     spec: ControllerSpec,
     dt_s: f64,
     active: bool,

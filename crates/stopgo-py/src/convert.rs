@@ -5,7 +5,7 @@ use crate::py_err;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use stopgo_core::metrics::Analysis;
+use stopgo_core::analysis::metrics::Analysis;
 use stopgo_core::study::Summary;
 use stopgo_core::Scenario;
 use toml::Value;
@@ -73,7 +73,7 @@ pub fn scenario(
     let (sc, source) = if let Ok(d) = scenario.cast::<PyDict>() {
         let v = to_toml(d.as_any(), "scenario")?;
         (
-            stopgo_core::sweep::scenario_from_value(&v, "scenario").map_err(py_err)?,
+            stopgo_core::study::sweep::scenario_from_value(&v, "scenario").map_err(py_err)?,
             "scenario".to_string(),
         )
     } else {
@@ -110,7 +110,7 @@ pub fn with_overrides(
         let v = to_toml(&v, &path)?;
         values.push((path, v));
     }
-    stopgo_core::sweep::with_paths(&sc, &values, source).map_err(py_err)
+    stopgo_core::study::sweep::with_paths(&sc, &values, source).map_err(py_err)
 }
 
 /// A float, `None` for NaN.

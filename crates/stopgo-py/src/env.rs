@@ -16,10 +16,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use stopgo_core::controllers::{ControllerSpec, ExternalParams};
+use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
 use stopgo_core::engine::IDEAL_LAG_S;
-use stopgo_core::fuel::FuelModel;
 use stopgo_core::scenario::{EventSpec, Fleet};
+use stopgo_core::vehicle::fuel::FuelModel;
 use stopgo_core::{Scenario, Sim, StopgoError};
 
 /// The base scenario of the environments: the paper's ring, all human.
@@ -154,7 +154,7 @@ fn episode_scenario(
 ) -> stopgo_core::Result<Scenario> {
     let mut sc = cfg.base.clone();
     sc.seed = seed;
-    sc.road = stopgo_core::road::Road::Ring { length_m };
+    sc.road = stopgo_core::network::Road::Ring { length_m };
     sc.vehicles.count = n;
     sc.duration_s = (cfg.warmup_steps.max(1) + cfg.horizon_steps) as f64 * sc.step_s;
     sc.output_hz = 1.0 / sc.step_s;

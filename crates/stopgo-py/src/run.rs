@@ -7,11 +7,11 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use stopgo_core::controllers::{ControllerSpec, ExternalParams};
-use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::observer::{Frame, Observer, RunInfo};
-use stopgo_core::online::OnlineMetrics;
-use stopgo_core::trajectory::Role;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::analysis::online::OnlineMetrics;
+use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
+use stopgo_core::observe::{Frame, Observer, RunInfo};
+use stopgo_core::vehicle::Role;
 use stopgo_core::{Scenario, Sim};
 
 /// Keeps every `every`-th frame as wide columns, frames × vehicles.

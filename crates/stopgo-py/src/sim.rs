@@ -7,10 +7,10 @@ use numpy::ndarray::ArrayView1;
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::observer::{Frame, Observer};
-use stopgo_core::online::OnlineMetrics;
-use stopgo_core::trajectory::Role;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::analysis::online::OnlineMetrics;
+use stopgo_core::observe::{Frame, Observer};
+use stopgo_core::vehicle::Role;
 use stopgo_core::Scenario;
 
 /// A Python callable as an observer: called with a dict of the frame (copies) every `every` ticks.

@@ -5,7 +5,7 @@ use crate::py_err;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
-use stopgo_core::sweep::{Shard, Sweep};
+use stopgo_core::study::sweep::{Shard, Sweep};
 use stopgo_io::sweep::{merge_tables, run_sweep, run_table, RunOptions, SweepTable};
 
 /// A spec from its TOML text; `source` names it and `dir` holds its relative scenario files.

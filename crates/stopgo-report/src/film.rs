@@ -11,8 +11,8 @@ use crate::figures::{RgbImage, AV_COLOR};
 use crate::{font, ReportError, Result};
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
-use stopgo_core::panel::Panel;
-use stopgo_core::trajectory::Role;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::vehicle::Role;
 
 /// Frame size, px (square).
 pub const FRAME_PX: u32 = 600;

@@ -8,8 +8,8 @@ use crate::tables::{self, html_escape};
 use crate::{viewer, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use stopgo_core::metrics::Analysis;
-use stopgo_core::panel::Panel;
+use stopgo_core::analysis::metrics::Analysis;
+use stopgo_core::analysis::panel::Panel;
 use stopgo_core::study::{Prepared, SimRun, Summary};
 use stopgo_core::{Scenario, Trajectory};
 
@@ -54,7 +54,7 @@ impl<'a> ReportInput<'a> {
             panel: &prepared.panel,
             analysis: &prepared.analysis,
             summary: &prepared.summary,
-            wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
+            wave_threshold_mps: stopgo_core::analysis::metrics::WAVE_THRESHOLD_MPS,
             collisions: Some(run.outcome.collisions.len()),
             write_trajectory,
             scale: figures::DEFAULT_SCALE,
@@ -326,9 +326,9 @@ figure{margin:16px 0}figure img{max-width:100%;border:1px solid #ddd}figcaption{
         r.analysis
             .intervals
             .iter()
-            .find(|m| stopgo_core::metrics::is_waves_label(&m.label)),
+            .find(|m| stopgo_core::analysis::metrics::is_waves_label(&m.label)),
     ) {
-        if let Some((pw, _)) = stopgo_core::paper::waves_and_best(e) {
+        if let Some((pw, _)) = stopgo_core::analysis::paper::waves_and_best(e) {
             s += &format!(
                 "<p>The simulated {} starts at the detected wave onset ({:.1} s); the paper's at its first strong wave ({:.0} s). The spans differ, so each row gives both.</p>\n",
                 html_escape(&ws.label),

@@ -10,8 +10,8 @@
 //! `Autonomy 7.50m/s#1`, is the first). A key that is a label as it stands
 //! wins over that reading.
 
+use stopgo_core::study::sweep::{ParamKind, ParamValue};
 use stopgo_core::study::{MeanSd, StudyInterval, StudyResult};
-use stopgo_core::sweep::{ParamKind, ParamValue};
 use stopgo_io::sweep::{SweepTable, METRIC_COLUMNS};
 
 /// One x of a series: the metric's mean and sample sd over the seeds there.
@@ -393,7 +393,7 @@ pub fn study_stats(r: &StudyResult, metric: &str) -> Option<SeedStats> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::sweep::Param;
+    use stopgo_core::study::sweep::Param;
     use stopgo_io::sweep::SweepRow;
 
     /// A table over `vm` (float) and `sigma` (float), with `(run, seed, vm, sigma, interval, std)`.

@@ -1,6 +1,6 @@
 //! `stopgo stability`'s output: a ring's linear stability as text or JSON.
 
-use stopgo_core::stability::RingStability;
+use stopgo_core::analysis::stability::RingStability;
 
 fn num(x: f64) -> serde_json::Value {
     if x.is_finite() {

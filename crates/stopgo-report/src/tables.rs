@@ -1,9 +1,9 @@
 //! Tables in the paper's layouts (Tables 2-5): Markdown, CSV, JSON and HTML.
 
+use stopgo_core::analysis::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
+use stopgo_core::analysis::paper::{self, PaperRow};
+use stopgo_core::control::low_level::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::engine::StageTimings;
-use stopgo_core::lowlevel::{step_response, LowLevelSpec, Mode, PlantSpec};
-use stopgo_core::metrics::{is_waves_label, percent_change, Analysis, IntervalMetrics};
-use stopgo_core::paper::{self, PaperRow};
 use stopgo_core::study::{MeanSd, Prepared, StudyInterval, StudyResult, Summary};
 use stopgo_core::RunOutcome;
 use stopgo_core::Scenario;
@@ -807,7 +807,7 @@ pub fn step_response_markdown(spec: LowLevelSpec, plant: PlantSpec) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::metrics::IntervalMetrics;
+    use stopgo_core::analysis::metrics::IntervalMetrics;
 
     fn interval(label: &str, start_s: f64, std: f64) -> IntervalMetrics {
         IntervalMetrics {

@@ -11,9 +11,9 @@
 
 use crate::{ReportError, Result};
 use base64::Engine;
-use stopgo_core::metrics::Analysis;
-use stopgo_core::panel::Panel;
-use stopgo_core::trajectory::{Role, Trajectory};
+use stopgo_core::analysis::metrics::Analysis;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::observe::trajectory::{Role, Trajectory};
 use stopgo_core::Scenario;
 
 /// One event of a scenario as the viewer marks it.
@@ -335,7 +335,7 @@ mod tests {
             onset_s: Some(0.4),
             tau_mps2: 0.5,
             tau_interval: ("x".into(), 0.0, 1.0),
-            intervals: vec![stopgo_core::metrics::IntervalMetrics {
+            intervals: vec![stopgo_core::analysis::metrics::IntervalMetrics {
                 label: "Exp. start".into(),
                 start_s: 0.0,
                 end_s: 1.000001,

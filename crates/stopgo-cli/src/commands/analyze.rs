@@ -3,9 +3,9 @@
 use super::{one_of, read_prepared, OutFormat};
 use anyhow::Result;
 use std::path::PathBuf;
-use stopgo_core::fuel::FillModel;
-use stopgo_core::metrics::{AnalyzeOptions, FuelAveraging, IntervalList};
+use stopgo_core::analysis::metrics::{AnalyzeOptions, FuelAveraging, IntervalList};
 use stopgo_core::study::TrajectoryContext;
+use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_report::tables;
 
 /// The arguments of this command.

@@ -3,7 +3,7 @@
 use anyhow::{anyhow, Result};
 use std::path::PathBuf;
 use stopgo_calibrate::{calibrate, driver_records, param_values, to_toml, FitSetup};
-use stopgo_core::models::{HumanModelSpec, HUMAN_MODEL_NAMES};
+use stopgo_core::behaviour::car_following::{HumanModelSpec, HUMAN_MODEL_NAMES};
 use stopgo_core::Scenario;
 
 /// The arguments of this command.

@@ -5,9 +5,9 @@
 use anyhow::{anyhow, bail, Result};
 use clap::Subcommand;
 use std::path::PathBuf;
-use stopgo_core::controllers::replay::{replay_law, replay_law_names};
-use stopgo_core::controllers::FollowerStopperParams;
-use stopgo_core::lowlevel::{LowLevelSpec, PlantSpec};
+use stopgo_core::control::laws::replay::{replay_law, replay_law_names};
+use stopgo_core::control::laws::FollowerStopperParams;
+use stopgo_core::control::low_level::{LowLevelSpec, PlantSpec};
 use stopgo_report::tables;
 
 /// The arguments of this command.

@@ -19,9 +19,9 @@ use anyhow::{anyhow, bail, Result};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::ValueEnum;
 use std::path::Path;
-use stopgo_core::fuel::FillModel;
-use stopgo_core::metrics::{AnalyzeOptions, IntervalList};
+use stopgo_core::analysis::metrics::{AnalyzeOptions, IntervalList};
 use stopgo_core::study::{mark_avs, prepare_trajectory, Prepared, TrajectoryContext};
+use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_core::{Scenario, Trajectory};
 
 /// How tables are printed (analyze, study).

@@ -3,7 +3,7 @@
 use crate::progress;
 use anyhow::Result;
 use std::path::PathBuf;
-use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
 use stopgo_core::study::prepare_run;
 use stopgo_core::Scenario;
 use stopgo_report::ReportInput;

@@ -5,8 +5,8 @@
 use crate::progress;
 use anyhow::Result;
 use std::path::PathBuf;
-use stopgo_core::metrics::AnalyzeOptions;
-use stopgo_core::observer::{Observer, TrajectoryRecorder};
+use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::observe::{Observer, TrajectoryRecorder};
 use stopgo_core::study::{prepare_run, SimRun};
 use stopgo_core::Scenario;
 use stopgo_io::TrajectoryWriter;

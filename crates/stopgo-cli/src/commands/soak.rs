@@ -3,7 +3,7 @@
 //! and non-finite metrics (none expected). Not for CI: docs/reliability.md.
 
 use anyhow::{bail, Result};
-use stopgo_core::soak::{soak, SoakCase, SoakOutcome};
+use stopgo_core::study::soak::{soak, SoakCase, SoakOutcome};
 
 /// The arguments of this command.
 #[derive(clap::Args)]

@@ -2,8 +2,8 @@
 
 use anyhow::{anyhow, bail, Result};
 use clap::ValueEnum;
-use stopgo_core::models::{HumanModelSpec, HUMAN_MODEL_NAMES};
-use stopgo_core::stability::{model_stability, RingGeometry};
+use stopgo_core::analysis::stability::{model_stability, RingGeometry};
+use stopgo_core::behaviour::car_following::{HumanModelSpec, HUMAN_MODEL_NAMES};
 use stopgo_core::Scenario;
 use stopgo_report::stability::{stability_json, stability_text};
 

@@ -5,7 +5,7 @@ use super::OutFormat;
 use crate::progress;
 use anyhow::{anyhow, bail, Result};
 use std::path::PathBuf;
-use stopgo_core::metrics::AnalyzeOptions;
+use stopgo_core::analysis::metrics::AnalyzeOptions;
 use stopgo_core::study::run_study;
 use stopgo_core::Scenario;
 use stopgo_report::figures::sweep::write_study_figures;

@@ -6,7 +6,7 @@ use anyhow::{bail, Result};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::time::Instant;
-use stopgo_core::sweep::{Shard, Sweep};
+use stopgo_core::study::sweep::{Shard, Sweep};
 use stopgo_io::sweep::{merge, run_sweep, RunOptions};
 
 /// The arguments of this command.

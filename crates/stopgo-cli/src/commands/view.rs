@@ -4,7 +4,7 @@ use super::{file_title, read_prepared, DataArgs};
 use crate::progress::Progress;
 use anyhow::{anyhow, Result};
 use std::path::PathBuf;
-use stopgo_core::fuel::FillModel;
+use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_report::{film, viewer};
 
 /// The arguments of this command.

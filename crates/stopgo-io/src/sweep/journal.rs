@@ -12,8 +12,8 @@ use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-use stopgo_core::metrics::IntervalMetrics;
-use stopgo_core::sweep::{fnv1a64, RunResult};
+use stopgo_core::analysis::metrics::IntervalMetrics;
+use stopgo_core::study::sweep::{fnv1a64, RunResult};
 
 /// One run as a journal record: floats as bits.
 #[derive(Serialize, Deserialize)]

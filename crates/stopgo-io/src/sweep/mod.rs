@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
-use stopgo_core::sweep::{ParamValue, RunResult, Shard, Sweep};
+use stopgo_core::study::sweep::{ParamValue, RunResult, Shard, Sweep};
 use stopgo_core::StopgoError;
 use thiserror::Error;
 

@@ -11,7 +11,7 @@ use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
 use std::path::Path;
 use std::sync::Arc;
-use stopgo_core::sweep::{Param, ParamKind, ParamValue, RunResult, Sweep};
+use stopgo_core::study::sweep::{Param, ParamKind, ParamValue, RunResult, Sweep};
 
 /// The metric columns after the parameters and the interval label, in order.
 pub const METRIC_COLUMNS: [&str; 9] = [

@@ -79,8 +79,14 @@ fn rows_are_tidy_and_read_back_as_written() {
     );
     let t = SweepTable::read(&out).unwrap();
     assert_eq!(t.rows.len(), rep.rows);
-    assert_eq!(t.params[0].kind, stopgo_core::sweep::ParamKind::Float);
-    assert_eq!(t.params[1].kind, stopgo_core::sweep::ParamKind::Float);
+    assert_eq!(
+        t.params[0].kind,
+        stopgo_core::study::sweep::ParamKind::Float
+    );
+    assert_eq!(
+        t.params[1].kind,
+        stopgo_core::study::sweep::ParamKind::Float
+    );
     let direct = sw.run(5).unwrap();
     let rows: Vec<&SweepRow> = t.rows.iter().filter(|r| r.run == 5).collect();
     assert_eq!(rows.len(), direct.intervals.len());

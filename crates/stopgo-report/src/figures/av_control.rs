@@ -9,7 +9,7 @@ use super::{
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use stopgo_core::trajectory::{Role, Trajectory};
+use stopgo_core::observe::trajectory::{Role, Trajectory};
 
 /// One AV's series from a trajectory, in time order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -145,7 +145,7 @@ pub(super) fn draw<DB: DrawingBackend>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use stopgo_core::trajectory::Row;
+    use stopgo_core::observe::trajectory::Row;
 
     #[test]
     fn the_series_are_the_avs_rows_in_time_order() {

@@ -10,9 +10,9 @@ use super::{
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use stopgo_core::metrics::peak_indices;
-use stopgo_core::panel::Panel;
-use stopgo_core::trajectory::Role;
+use stopgo_core::analysis::metrics::peak_indices;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::vehicle::Role;
 
 /// Red of the humans' braking marks.
 const BRAKE_RED: RGBColor = AV_RED;

@@ -12,9 +12,9 @@ use crate::tables::{clean_time_s, paper_matches, paper_span, paper_values, value
 
 /// "44-126 s" and, where the paper has the interval, " (paper 79-126 s)".
 pub(crate) fn spans_label(
-    m: &stopgo_core::metrics::IntervalMetrics,
-    paper: &[stopgo_core::paper::PaperRow],
-    row: Option<&stopgo_core::paper::PaperRow>,
+    m: &stopgo_core::analysis::metrics::IntervalMetrics,
+    paper: &[stopgo_core::analysis::paper::PaperRow],
+    row: Option<&stopgo_core::analysis::paper::PaperRow>,
 ) -> String {
     let mut s = format!("{:.0}-{:.0} s", m.start_s, clean_time_s(m.end_s));
     if let Some(k) = row.and_then(|r| paper.iter().position(|x| std::ptr::eq(x, r))) {

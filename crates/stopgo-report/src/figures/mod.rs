@@ -10,11 +10,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use stopgo_core::controllers::{ControllerSpec, FollowerStopperParams, PiSaturationParams};
-use stopgo_core::metrics::Analysis;
-use stopgo_core::panel::Panel;
-use stopgo_core::paper::PaperRow;
-use stopgo_core::trajectory::Role;
+use stopgo_core::analysis::metrics::Analysis;
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::analysis::paper::PaperRow;
+use stopgo_core::control::laws::{ControllerSpec, FollowerStopperParams, PiSaturationParams};
+use stopgo_core::vehicle::Role;
 
 mod av_control;
 mod fuel_braking;
@@ -277,7 +277,7 @@ impl<'a> FigureInput<'a> {
             title: "FollowerStopper".into(),
             panel: None,
             analysis: None,
-            wave_threshold_mps: stopgo_core::metrics::WAVE_THRESHOLD_MPS,
+            wave_threshold_mps: stopgo_core::analysis::metrics::WAVE_THRESHOLD_MPS,
             paper: vec![],
             paper_experiment: None,
             follower_stopper: params,
@@ -868,7 +868,7 @@ pub(crate) fn segments(
 /// its first FollowerStopper event (or trained human, who runs the same law),
 /// else the paper's defaults.
 pub fn follower_stopper_of(sc: &stopgo_core::Scenario) -> (FollowerStopperParams, Option<f64>) {
-    use stopgo_core::controllers::ControllerSpec;
+    use stopgo_core::control::laws::ControllerSpec;
     let params = sc.events.iter().find_map(|e| match e.controller {
         Some(ControllerSpec::FollowerStopper(p)) => Some(p),
         Some(ControllerSpec::TrainedHuman(p)) => Some(p.regions),
@@ -900,7 +900,7 @@ impl<'a> FigureInput<'a> {
             wave_threshold_mps,
             paper: exp
                 .as_deref()
-                .map(stopgo_core::paper::table)
+                .map(stopgo_core::analysis::paper::table)
                 .unwrap_or_default(),
             paper_experiment: exp,
             follower_stopper: fs,

@@ -10,7 +10,7 @@ use super::{
 use crate::figures::regions::short_num;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use stopgo_core::controllers::PiSaturationParams;
+use stopgo_core::control::laws::PiSaturationParams;
 
 /// The U the figure is drawn for: the mean velocity of the run's controlled
 /// intervals (PI's U is the AV's own average speed), else 7 m/s.

@@ -8,9 +8,9 @@ use super::{anchored, text, DrawResult, FigureInput, AV_COLOR};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
-use stopgo_core::controllers::FollowerStopperParams;
-use stopgo_core::panel::Panel;
-use stopgo_core::trajectory::{Role, Trajectory};
+use stopgo_core::analysis::panel::Panel;
+use stopgo_core::control::laws::FollowerStopperParams;
+use stopgo_core::observe::trajectory::{Role, Trajectory};
 
 /// Velocity-difference range drawn, m/s.
 const DV_RANGE_MPS: (f64, f64) = (-7.0, 3.0);

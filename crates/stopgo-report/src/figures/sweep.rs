@@ -114,7 +114,7 @@ pub fn study_paper_values(
     let Some(exp) = paper_experiment else {
         return vec![];
     };
-    let rows = stopgo_core::paper::table(exp);
+    let rows = stopgo_core::analysis::paper::table(exp);
     let k = match metric {
         "velocity_std_mps" => 0,
         "fuel_l_per_100km" => 1,

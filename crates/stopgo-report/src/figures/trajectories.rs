@@ -9,7 +9,7 @@ use super::{
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use stopgo_core::trajectory::Role;
+use stopgo_core::vehicle::Role;
 
 /// The humans' lines: thin and half transparent, so 20 of them side by side stay grey.
 pub(crate) fn human_style() -> ShapeStyle {

@@ -10,7 +10,7 @@ use super::{
 };
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use stopgo_core::trajectory::Role;
+use stopgo_core::vehicle::Role;
 
 pub(super) fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,

@@ -1,0 +1,2445 @@
+//! Online metrics: the paper's interval table, computed while a run goes.
+//!
+//! [`OnlineMetrics`] is an [`Observer`] that gives, after the run, what the
+//! batch path ([`crate::study::analyze_run`] on a recorded trajectory, and
+//! [`Summary::of`] on its panel) gives for the same run, without keeping the
+//! run: its memory is a few hundred bytes per vehicle, a few values per
+//! interval, and the braking keys described below.
+//!
+//! How each batch quantity is reproduced:
+//!
+//! - Times are rounded to the microsecond as [`crate::analysis::panel::Panel`] aligns
+//!   them, and each frame's sums use the panel's forward-difference `dt`: a
+//!   frame is processed when the next one arrives (the last one when the run
+//!   finishes, with the previous `dt`), so one frame of per-vehicle values is
+//!   kept.
+//! - Vehicles are summed in the panel's order (first appearance).
+//! - The instantaneous statistics are computed per frame as
+//!   [`crate::analysis::metrics::instantaneous_stats`] does; the interval's velocity
+//!   variance merges each frame's mean and sum of squares (Chan et al.), so it
+//!   stays accurate when the spread is small.
+//! - Intervals are chosen as [`crate::study::run_interval_starts`] chooses
+//!   them. The detected onset opens "Waves start" at the frame that detects it.
+//!   Because a frame is processed one frame late, every start at or before it
+//!   is known to lie before the data's end; the last frame is placed once the
+//!   end is known, so intervals that start at or after the end are dropped as
+//!   the batch path drops them.
+//! - The braking threshold tau is the mean over vehicles of the sample std of
+//!   acceleration in its interval (Welford per vehicle, for the waves interval,
+//!   the onset range and the whole record until one of them is known to be
+//!   tau's; the whole record's stop once a detected onset rules it out).
+//! - Braking events: each vehicle's deceleration in the open interval goes
+//!   through a [`PeakTracker`], which finalises every peak's key
+//!   min(height, prominence) as soon as it is known. A peak counts when its key
+//!   exceeds tau ([`crate::analysis::metrics::count_peaks`] with height and prominence
+//!   tau). Once tau is known, peaks are counted at once. Until then, the keys
+//!   above a floor are kept, per interval with their vehicle, and counted when
+//!   tau is known (at the latest when the run ends).
+//!
+//! The floor is a lower bound on tau, so a key at or below it can never count.
+//! It is 0 while tau's range is not settled or has not begun: while a waves
+//! interval may still begin, or, without one, while an onset may still be
+//! detected (tau would then come from the onset on, and nothing before the
+//! onset bounds it; so a run with its own intervals, none labelled waves, and
+//! no onset keeps every key above 0 to its end). Once the range is settled
+//! and has begun (the first waves interval has begun; or, with no waves
+//! interval possible, the onset was detected; or, with the wave threshold
+//! infinite, the whole record), tau's final value is bounded below by
+//! the samples so far: for each vehicle, the mean minimises the sum of squares,
+//! so the final sum of squared deviations is at least the current one `SS`, and
+//! each remaining frame adds at most one sample to the current `n`; so its final
+//! std is at least `sqrt(SS / (n + R - 1))`, with `R` the frames not processed
+//! yet ([`RunInfo::frames`]). tau averages over at most the run's vehicles
+//! ([`RunInfo::ids`]) and vehicles with fewer than 2 samples add 0, so the mean
+//! of these bounds over all vehicles, less a relative 1e-6 for rounding, is a
+//! floor. It is refreshed every few frames, passed to the trackers (which then
+//! keep no peak that cannot exceed it), and the kept keys are pruned to it
+//! whenever they have grown by a quarter since the last pruning (amortised
+//! O(1) per key). A run that hands out more frames or vehicles than
+//! [`RunInfo`] announced gets no floor, or an error if a floor was used
+//! already; without [`Observer::start`], the floor stays 0.
+
+use crate::analysis::metrics::{
+    is_waves_label, Analysis, AnalyzeOptions, FuelAveraging, IntervalMetrics,
+};
+use crate::analysis::summary::Summary;
+use crate::error::{Result, StopgoError};
+use crate::observe::outcome::RunOutcome;
+use crate::observe::{Frame, Observer, RunInfo};
+use crate::scenario::Scenario;
+use crate::vehicle::Role;
+
+/// Tolerance of interval bounds, as in [`crate::analysis::panel::Panel::range`].
+const BOUND_EPS_S: f64 = 1e-9;
+/// Padding of the data's end for the last interval, as in [`crate::analysis::metrics::analyze`].
+const END_PAD_S: f64 = 1e-6;
+/// Relative margin of the floor below the bound on tau: covers the rounding of
+/// both sums over vehicles (far below 1e-6 for up to 1e9 vehicles).
+const FLOOR_MARGIN: f64 = 1e-6;
+/// Frames between refreshes of the floor.
+const FLOOR_EVERY: u64 = 8;
+/// Kept keys below which no pruning is tried.
+const PRUNE_MIN: usize = 32;
+/// Left entries a tracker keeps inline in its cold part (beyond its two hot ones).
+const COLD_LEFT: usize = 4;
+/// Open peaks a tracker keeps inline in its cold part (beyond its hot one).
+const COLD_OPEN: usize = 3;
+
+/// A stack whose first `N` entries are kept inline and the rest in a heap
+/// block made when needed (and dropped when the stack is back to `N / 2`).
+#[derive(Debug, Clone)]
+struct InlineStack<T, const N: usize> {
+    len: u32,
+    inline: [T; N],
+    // A pointer (8 bytes) rather than a Vec (24): most stacks never spill.
+    #[allow(clippy::box_collection)]
+    spill: Option<Box<Vec<T>>>,
+}
+
+impl<T: Copy + Default, const N: usize> Default for InlineStack<T, N> {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            inline: [T::default(); N],
+            spill: None,
+        }
+    }
+}
+
+impl<T: Copy + Default, const N: usize> InlineStack<T, N> {
+    #[inline]
+    fn len(&self) -> usize {
+        self.len as usize
+    }
+
+    #[inline]
+    fn last(&self) -> Option<T> {
+        let n = self.len as usize;
+        if n == 0 {
+            None
+        } else if n <= N {
+            Some(self.inline[n - 1])
+        } else {
+            self.spill.as_ref().and_then(|s| s.last().copied())
+        }
+    }
+
+    #[inline]
+    fn pop(&mut self) {
+        let n = self.len as usize;
+        if n == 0 {
+            return;
+        }
+        self.len -= 1;
+        if n > N {
+            if let Some(s) = self.spill.as_mut() {
+                s.pop();
+            }
+        } else if n - 1 == N / 2 && self.spill.is_some() {
+            self.spill = None;
+        }
+    }
+
+    #[inline]
+    fn push(&mut self, t: T) {
+        let n = self.len as usize;
+        if n < N {
+            self.inline[n] = t;
+        } else {
+            self.spill.get_or_insert_with(Default::default).push(t);
+        }
+        self.len += 1;
+    }
+
+    fn clear(&mut self) {
+        self.len = 0;
+        self.spill = None;
+    }
+}
+
+/// A peak whose right side is still open.
+#[derive(Debug, Clone, Copy, Default)]
+struct OpenPeak {
+    /// Height.
+    h: f64,
+    /// Lowest point between it and the nearest higher sample on the left (or the start).
+    left: f64,
+    /// Lowest sample after it up to the next open peak (or now).
+    seg: f64,
+}
+
+/// Online peak and prominence tracker over one signal, sample by sample.
+///
+/// Finds the peaks [`crate::analysis::metrics::count_peaks`] finds (local maxima, the
+/// middle of a flat top once, never the first or last sample) and hands out
+/// each peak's key `min(height, prominence)` as soon as it is fixed: when a
+/// higher sample arrives on the right, when the right side has gone as low as
+/// the left base (the prominence cannot change any more), or at
+/// [`PeakTracker::finish`]. `count_peaks(x, tau, tau)` is the number of keys
+/// `> tau`.
+///
+/// `floor` (given with each sample) says which peaks matter: a peak whose key
+/// cannot exceed it is not kept (its key is not handed out), and the left
+/// stack forgets what only such peaks would need. Any floors at or below a
+/// threshold `tau` keep the count of keys `> tau` exact, rising or not: a key
+/// handed out is exact, or no higher than a floor given before. Use 0 while the
+/// threshold is unknown (a key is never above a threshold >= 0 unless it is
+/// above 0), a lower bound of it when one is known, then the threshold.
+///
+/// Memory: two stacks, reset by [`PeakTracker::finish`]. The left stack holds
+/// samples with strictly decreasing values above the floor and strictly rising
+/// minima between them; the open peaks have non-increasing heights and rising
+/// left bases, each with its right side above its left base. Both only grow
+/// with nested swings (each swing inside the previous one's range, like a
+/// damped oscillation); one swing that leaves the range pops them. A tracker
+/// is 240 bytes: what a sample mostly needs (the previous sample, the top two
+/// left entries and the top open peak) in 72, the next entries of both stacks
+/// in the rest; it allocates only for deeper stacks.
+#[derive(Debug, Clone, Default)]
+pub struct PeakTracker {
+    hot: TrackerHot,
+    cold: TrackerCold,
+}
+
+/// The part of a tracker that most samples read and write.
+#[derive(Debug, Clone, Copy)]
+struct TrackerHot {
+    /// Previous finite sample (NaN before the first).
+    prev: f64,
+    /// The top entries of the left stack, top first: (value, lowest sample
+    /// since the entry below), values strictly decreasing down the stack.
+    left: [(f64, f64); 2],
+    /// The top open peak (a peak whose right side is open).
+    open: OpenPeak,
+    /// Entries of `left` and `open` in use; the rest of each stack is in the cold part.
+    n_left: u8,
+    n_open: u8,
+    /// Whether the cold part holds left entries, open peaks.
+    cold_left: bool,
+    cold_open: bool,
+    /// The samples since the last rise all equal `prev`: a flat top whose
+    /// left base is the top left entry's minimum.
+    plateau: bool,
+}
+
+impl Default for TrackerHot {
+    fn default() -> Self {
+        Self {
+            prev: f64::NAN,
+            left: [(0.0, 0.0); 2],
+            open: OpenPeak::default(),
+            n_left: 0,
+            n_open: 0,
+            cold_left: false,
+            cold_open: false,
+            plateau: false,
+        }
+    }
+}
+
+/// The entries of a tracker's stacks below the hot ones.
+#[derive(Debug, Clone, Default)]
+struct TrackerCold {
+    left: InlineStack<(f64, f64), COLD_LEFT>,
+    open: InlineStack<OpenPeak, COLD_OPEN>,
+}
+
+/// Entries in a tracker's stacks.
+fn held_by(hot: &TrackerHot, cold: &TrackerCold) -> usize {
+    hot.n_left as usize + hot.n_open as usize + cold.left.len() + cold.open.len()
+}
+
+/// A tracker's two parts, wherever they are kept.
+struct Tracker<'a> {
+    hot: &'a mut TrackerHot,
+    cold: &'a mut TrackerCold,
+}
+
+/// Hands out the key of open peak `p`, closed with `below` the lowest point on its right
+/// (a higher sample or the end came); returns the lowest point to the right of the
+/// peak below it on the stack.
+#[inline]
+fn emit_closed(p: OpenPeak, below: f64, key: &mut impl FnMut(f64)) -> f64 {
+    let below = lesser(below, p.seg);
+    key(lesser(
+        p.h,
+        p.h - if p.left > below { p.left } else { below },
+    ));
+    lesser(below, p.h)
+}
+
+/// The smaller of two numbers that are not NaN (`f64::min` without the NaN checks).
+#[inline(always)]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+impl Tracker<'_> {
+    /// The top left entry (moved from the cold part if needed).
+    #[inline(always)]
+    fn left_last(&mut self) -> Option<(f64, f64)> {
+        if self.hot.n_left == 0 {
+            if !self.hot.cold_left {
+                return None;
+            }
+            self.left_refill();
+        }
+        Some(self.hot.left[0])
+    }
+
+    /// Moves the cold part's top left entry to the hot part.
+    #[cold]
+    #[inline(never)]
+    fn left_refill(&mut self) {
+        let h = &mut *self.hot;
+        if let Some(e) = self.cold.left.last() {
+            h.left[0] = e;
+            self.cold.left.pop();
+            h.n_left = 1;
+        }
+        h.cold_left = self.cold.left.len() > 0;
+    }
+
+    /// Pops the top left entry (after `left_last` gave it).
+    #[inline(always)]
+    fn left_pop(&mut self) {
+        let h = &mut *self.hot;
+        h.left[0] = h.left[1];
+        h.n_left -= 1;
+    }
+
+    #[inline(always)]
+    fn left_push(&mut self, e: (f64, f64)) {
+        if self.hot.n_left == 2 {
+            self.cold_left_push(self.hot.left[1]);
+        } else {
+            self.hot.n_left += 1;
+        }
+        let h = &mut *self.hot;
+        h.left[1] = h.left[0];
+        h.left[0] = e;
+    }
+
+    #[inline(never)]
+    fn cold_left_push(&mut self, e: (f64, f64)) {
+        self.cold.left.push(e);
+        self.hot.cold_left = true;
+    }
+
+    /// The top open peak (moved from the cold part if needed).
+    #[inline(always)]
+    fn open_last(&mut self) -> Option<OpenPeak> {
+        if self.hot.n_open == 0 {
+            if !self.hot.cold_open {
+                return None;
+            }
+            self.open_refill();
+        }
+        Some(self.hot.open)
+    }
+
+    /// Moves the cold part's top open peak to the hot part.
+    #[cold]
+    #[inline(never)]
+    fn open_refill(&mut self) {
+        let h = &mut *self.hot;
+        if let Some(p) = self.cold.open.last() {
+            h.open = p;
+            self.cold.open.pop();
+            h.n_open = 1;
+        }
+        h.cold_open = self.cold.open.len() > 0;
+    }
+
+    /// Pops the top open peak (after `open_last` gave it).
+    #[inline(always)]
+    fn open_pop(&mut self) {
+        self.hot.n_open = 0;
+    }
+
+    #[inline(always)]
+    fn open_push(&mut self, p: OpenPeak) {
+        if self.hot.n_open == 1 {
+            self.cold_open_push(self.hot.open);
+        }
+        let h = &mut *self.hot;
+        h.open = p;
+        h.n_open = 1;
+    }
+
+    #[inline(never)]
+    fn cold_open_push(&mut self, p: OpenPeak) {
+        self.cold.open.push(p);
+        self.hot.cold_open = true;
+    }
+
+    #[inline(always)]
+    fn push(&mut self, x: f64, floor: f64, key: &mut impl FnMut(f64)) {
+        if !x.is_finite() {
+            return;
+        }
+        let prev = self.hot.prev;
+        self.hot.prev = x;
+        if prev.is_nan() {
+            self.push_left(x, floor);
+            return;
+        }
+        let mut rises = false;
+        if !self.hot.plateau {
+            rises = x > prev;
+        } else if x < prev {
+            // A flat top at prev ends: a peak, with the top left entry's minimum as its base.
+            self.hot.plateau = false;
+            let (h, left) = (prev, self.left_last().map_or(prev, |e| e.1));
+            if lesser(h, h - left) > floor {
+                self.open_push(OpenPeak {
+                    h,
+                    left,
+                    seg: f64::INFINITY,
+                });
+            }
+        } else if x > prev {
+            self.hot.plateau = false;
+            rises = true;
+        }
+        // Peaks lower than x: their right side ends here.
+        let mut below = f64::INFINITY;
+        while let Some(p) = self.open_last() {
+            if p.h >= x {
+                break;
+            }
+            self.open_pop();
+            below = emit_closed(p, below, key);
+        }
+        // Peaks whose right side has reached their left base: fixed.
+        while let Some(p) = self.open_last() {
+            if p.left < x {
+                break;
+            }
+            self.open_pop();
+            key(lesser(p.h, p.h - p.left));
+            below = lesser(lesser(below, p.seg), p.h);
+        }
+        if self.open_last().is_some() {
+            let p = &mut self.hot.open;
+            p.seg = lesser(lesser(p.seg, below), x);
+        }
+        self.push_left(x, floor);
+        if rises {
+            self.hot.plateau = true;
+        }
+    }
+
+    fn finish(&mut self, key: &mut impl FnMut(f64)) {
+        let mut below = f64::INFINITY;
+        while let Some(p) = self.open_last() {
+            self.open_pop();
+            below = emit_closed(p, below, key);
+        }
+        *self.hot = TrackerHot::default();
+        self.cold.left.clear();
+        self.cold.open.clear();
+    }
+
+    /// Pushes `x` on the left stack; its minimum is the left base of a peak
+    /// starting here: the lowest sample since the last one above `x`.
+    #[inline(always)]
+    fn push_left(&mut self, x: f64, floor: f64) {
+        // A value at or below the floor never stops a walk that matters (a NaN
+        // floor, tau unknown to be NaN, clips nothing).
+        let v = if floor > x { floor } else { x };
+        let mut lo = x;
+        while let Some((u, l)) = self.left_last() {
+            if u > v {
+                break;
+            }
+            lo = lesser(lo, l);
+            self.left_pop();
+        }
+        // An entry whose segment is no lower than everything after it changes
+        // no left base: a walk past it finds the same minimum.
+        while let Some((_, l)) = self.left_last() {
+            if l < lo {
+                break;
+            }
+            self.left_pop();
+        }
+        self.left_push((v, lo));
+    }
+}
+
+impl PeakTracker {
+    /// An empty tracker.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    #[inline(always)]
+    fn parts(&mut self) -> Tracker<'_> {
+        Tracker {
+            hot: &mut self.hot,
+            cold: &mut self.cold,
+        }
+    }
+
+    /// Number of values held now (both stacks), for memory checks.
+    pub fn held(&self) -> usize {
+        held_by(&self.hot, &self.cold)
+    }
+
+    /// Adds one sample; `key` gets the keys of the peaks fixed by it.
+    /// Non-finite samples are skipped, as `count_peaks` skips them.
+    #[inline]
+    pub fn push(&mut self, x: f64, floor: f64, key: &mut impl FnMut(f64)) {
+        self.parts().push(x, floor, key);
+    }
+
+    /// Ends the signal: hands out the keys of the open peaks and resets.
+    pub fn finish(&mut self, key: &mut impl FnMut(f64)) {
+        self.parts().finish(key);
+    }
+}
+
+/// Flags of [`HotColumns::flags`]: `n_left` in the low two bits, then these.
+const F_OPEN: u64 = 4;
+const F_COLD_LEFT: u64 = 8;
+const F_COLD_OPEN: u64 = 16;
+const F_PLATEAU: u64 = 32;
+
+/// The trackers' hot parts ([`TrackerHot`]) as columns, one entry per vehicle, so
+/// that a frame's samples go to all trackers in one pass that vectorises
+/// ([`push_hot_columns`]); the samples it cannot take go through [`Tracker::push`].
+#[derive(Debug, Clone, Default)]
+struct HotColumns {
+    prev: Vec<f64>,
+    /// The top two left entries: values and minima.
+    left0_u: Vec<f64>,
+    left0_l: Vec<f64>,
+    left1_u: Vec<f64>,
+    left1_l: Vec<f64>,
+    /// The top open peak: height, left base, lowest sample since.
+    open_h: Vec<f64>,
+    open_left: Vec<f64>,
+    open_seg: Vec<f64>,
+    /// `n_left`, and the `F_*` bits for `n_open`, `cold_left`, `cold_open`, `plateau`.
+    flags: Vec<u64>,
+}
+
+impl HotColumns {
+    fn len(&self) -> usize {
+        self.prev.len()
+    }
+
+    /// Tracker `i`'s hot part.
+    fn get(&self, i: usize) -> TrackerHot {
+        let f = self.flags[i];
+        TrackerHot {
+            prev: self.prev[i],
+            left: [
+                (self.left0_u[i], self.left0_l[i]),
+                (self.left1_u[i], self.left1_l[i]),
+            ],
+            open: OpenPeak {
+                h: self.open_h[i],
+                left: self.open_left[i],
+                seg: self.open_seg[i],
+            },
+            n_left: (f & 3) as u8,
+            n_open: u8::from(f & F_OPEN != 0),
+            cold_left: f & F_COLD_LEFT != 0,
+            cold_open: f & F_COLD_OPEN != 0,
+            plateau: f & F_PLATEAU != 0,
+        }
+    }
+
+    /// Sets tracker `i`'s hot part.
+    fn set(&mut self, i: usize, h: &TrackerHot) {
+        self.prev[i] = h.prev;
+        (self.left0_u[i], self.left0_l[i]) = h.left[0];
+        (self.left1_u[i], self.left1_l[i]) = h.left[1];
+        self.open_h[i] = h.open.h;
+        self.open_left[i] = h.open.left;
+        self.open_seg[i] = h.open.seg;
+        self.flags[i] = u64::from(h.n_left)
+            | if h.n_open > 0 { F_OPEN } else { 0 }
+            | if h.cold_left { F_COLD_LEFT } else { 0 }
+            | if h.cold_open { F_COLD_OPEN } else { 0 }
+            | if h.plateau { F_PLATEAU } else { 0 };
+    }
+
+    /// A new tracker.
+    fn push(&mut self) {
+        let h = TrackerHot::default();
+        for c in [
+            &mut self.prev,
+            &mut self.left0_u,
+            &mut self.left0_l,
+            &mut self.left1_u,
+            &mut self.left1_l,
+            &mut self.open_h,
+            &mut self.open_left,
+            &mut self.open_seg,
+        ] {
+            c.push(0.0);
+        }
+        self.flags.push(0);
+        self.set(self.len() - 1, &h);
+    }
+
+    /// [`Tracker::push`] of each braking sample `-a[i]` to tracker `i` (`cold` the cold
+    /// parts): the vectorised pass ([`push_hot_columns`]), then the tracker itself for the
+    /// samples the pass left, in vehicle order; `key(i, k)` gets the keys fixed. Returns
+    /// the samples the pass took (`done` is its scratch).
+    fn push_frame(
+        &mut self,
+        cold: &mut [TrackerCold],
+        a: &[f64],
+        floor: f64,
+        done: &mut Vec<u8>,
+        key: &mut impl FnMut(usize, f64),
+    ) -> usize {
+        done.resize(a.len(), 0);
+        push_hot_columns(
+            &mut self.prev,
+            &mut self.left0_u,
+            &mut self.left0_l,
+            &mut self.left1_u,
+            &mut self.left1_l,
+            &self.open_h,
+            &self.open_left,
+            &mut self.open_seg,
+            &mut self.flags,
+            a,
+            floor,
+            done,
+        );
+        let mut taken = 0;
+        for (i, &d) in done.iter().enumerate() {
+            if d != 0 {
+                taken += 1;
+                continue;
+            }
+            self.with(i, &mut cold[i], |tr| {
+                tr.push(-a[i], floor, &mut |k| key(i, k))
+            });
+        }
+        taken
+    }
+
+    /// Runs `f` on tracker `i` with its cold part.
+    #[inline]
+    fn with<R>(
+        &mut self,
+        i: usize,
+        cold: &mut TrackerCold,
+        f: impl FnOnce(&mut Tracker) -> R,
+    ) -> R {
+        let mut hot = self.get(i);
+        let r = f(&mut Tracker {
+            hot: &mut hot,
+            cold,
+        });
+        self.set(i, &hot);
+        r
+    }
+}
+
+crate::numeric::simd::dispatched! {
+    /// [`Tracker::push`] of the braking sample `-a[i]` to tracker `i`, for the samples
+    /// that change only its hot part and fix or start no peak (most samples of a smooth
+    /// signal, or of one that stays below the floor), branch-free so that it vectorises: the same
+    /// comparisons and results as `push`. `done[i]` says whether tracker `i` took its
+    /// sample (untouched where not; `push` must take it).
+    fn push_hot_columns(
+        prev: &mut [f64],
+        left0_u: &mut [f64],
+        left0_l: &mut [f64],
+        left1_u: &mut [f64],
+        left1_l: &mut [f64],
+        open_h: &[f64],
+        open_left: &[f64],
+        open_seg: &mut [f64],
+        flags: &mut [u64],
+        a: &[f64],
+        floor: f64,
+        done: &mut [u8],
+    ) {
+        let m = a.len().min(prev.len());
+        let (prev, left0_u, left0_l, left1_u, left1_l) = (
+            &mut prev[..m],
+            &mut left0_u[..m],
+            &mut left0_l[..m],
+            &mut left1_u[..m],
+            &mut left1_l[..m],
+        );
+        let (open_h, open_left, open_seg, flags, done) = (
+            &open_h[..m],
+            &open_left[..m],
+            &mut open_seg[..m],
+            &mut flags[..m],
+            &mut done[..m],
+        );
+        for j in 0..m {
+            let x = -a[j];
+            let p = prev[j];
+            let fl = flags[j];
+            let n_left = fl & 3;
+            let has_open = fl & F_OPEN != 0;
+            let plateau = fl & F_PLATEAU != 0;
+            let (u0, l0, u1, l1) = (left0_u[j], left0_l[j], left1_u[j], left1_l[j]);
+            // A finite sample after a first one.
+            let mut ok = x.is_finite() & !p.is_nan();
+            // No open peak ends here (none lower than x, none whose left base x reaches).
+            ok &= if has_open {
+                open_h[j] >= x && open_left[j] < x
+            } else {
+                fl & F_COLD_OPEN == 0
+            };
+            // The left entries the sample can reach are hot.
+            ok &= !(n_left < 2 && fl & F_COLD_LEFT != 0);
+            // A flat top that ends must not make a peak that matters.
+            let (rise, fall) = (x > p, x < p);
+            let base = if n_left > 0 { l0 } else { p };
+            ok &= !(plateau && fall && lesser(p, p - base) > floor);
+            let new_plateau = if plateau { !fall } else { rise };
+            // `push_left`, where it pops at most the top entry.
+            let v = if floor > x { floor } else { x };
+            let has_next = n_left == 2;
+            let pops_top = u0 <= v;
+            let lo = lesser(x, l0);
+            let replaces = !pops_top && l0 >= x;
+            ok &= if n_left == 0 {
+                true
+            } else if pops_top {
+                !has_next || (u1 > v && l1 < lo)
+            } else if replaces {
+                !has_next || l1 < x
+            } else {
+                !has_next
+            };
+            // Where the entry goes on top of the others (an empty stack, or one entry
+            // kept), the old top moves down, as `left_push` moves it.
+            let grows = n_left == 0 || (!pops_top && !replaces);
+            let new_l0 = if n_left > 0 && pops_top { lo } else { x };
+            let new_n = if grows { n_left + 1 } else { n_left };
+            let new_fl = (fl & !(3 | F_PLATEAU)) | new_n | if new_plateau { F_PLATEAU } else { 0 };
+            prev[j] = if ok { x } else { p };
+            left0_u[j] = if ok { v } else { u0 };
+            left0_l[j] = if ok { new_l0 } else { l0 };
+            left1_u[j] = if ok && grows { u0 } else { u1 };
+            left1_l[j] = if ok && grows { l0 } else { l1 };
+            let s = open_seg[j];
+            open_seg[j] = if ok && has_open { lesser(s, x) } else { s };
+            flags[j] = if ok { new_fl } else { fl };
+            done[j] = u8::from(ok);
+        }
+    }
+}
+
+/// Running mean and sum of squared deviations (Welford).
+#[derive(Debug, Clone, Copy, Default)]
+struct Welford {
+    n: usize,
+    /// (Read by the tests' reference push.)
+    #[cfg_attr(not(test), allow(dead_code))]
+    mean: f64,
+    m2: f64,
+}
+
+impl Welford {
+    /// One sample (the reference of [`push_finite`], tested against it).
+    #[cfg(test)]
+    fn push(&mut self, x: f64) {
+        self.n += 1;
+        let d = x - self.mean;
+        self.mean += d / self.n as f64;
+        self.m2 += d * (x - self.mean);
+    }
+    fn std(&self) -> Option<f64> {
+        (self.n >= 2).then(|| (self.m2.max(0.0) / (self.n - 1) as f64).sqrt())
+    }
+}
+
+crate::numeric::simd::dispatched! {
+    /// Every value finite (a whole pass, no early exit, so that it vectorises).
+    fn all_finite(xs: &[f64]) -> bool {
+        let mut ok = true;
+        for &x in xs {
+            ok &= x.is_finite();
+        }
+        ok
+    }
+}
+
+crate::numeric::simd::dispatched! {
+    /// No value finite (a frame without fuel rates).
+    fn no_finite(xs: &[f64]) -> bool {
+        let mut none = true;
+        for &x in xs {
+            none &= !x.is_finite();
+        }
+        none
+    }
+}
+
+crate::numeric::simd::dispatched! {
+    /// Each vehicle's distance grows by its finite speed times `dt`.
+    fn add_distances(dist_m: &mut [f64], v: &[f64], dt: f64) {
+        let n = dist_m.len().min(v.len());
+        let (dist_m, v) = (&mut dist_m[..n], &v[..n]);
+        for j in 0..n {
+            let x = v[j];
+            dist_m[j] = if x.is_finite() { dist_m[j] + x * dt } else { dist_m[j] };
+        }
+    }
+}
+
+/// Each vehicle's [`Welford`] accumulator, as columns (so that a frame's push
+/// vectorises without gathers); the counts as doubles (exact to 2^53).
+#[derive(Debug, Clone, Default)]
+struct Welfords {
+    n: Vec<f64>,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Welfords {
+    fn len(&self) -> usize {
+        self.n.len()
+    }
+
+    /// Vehicle by vehicle.
+    fn iter(&self) -> impl Iterator<Item = Welford> + '_ {
+        (0..self.len()).map(|i| Welford {
+            n: self.n[i] as usize,
+            mean: self.mean[i],
+            m2: self.m2[i],
+        })
+    }
+}
+
+/// Adds a frame's finite samples `a` (panel order) to the vehicles' accumulators.
+fn push_column(ws: &mut Welfords, a: &[f64]) {
+    if ws.len() < a.len() {
+        for c in [&mut ws.n, &mut ws.mean, &mut ws.m2] {
+            c.resize(a.len(), 0.0);
+        }
+    }
+    push_finite(&mut ws.n, &mut ws.mean, &mut ws.m2, a);
+}
+
+crate::numeric::simd::dispatched! {
+    /// [`Welford::push`] of each finite `a[i]` into vehicle `i`'s accumulator (count,
+    /// mean, sum of squared deviations), branch-free so that it vectorises (the same
+    /// operations, so the same bits).
+    fn push_finite(n: &mut [f64], mean: &mut [f64], m2: &mut [f64], a: &[f64]) {
+        let m = a.len().min(n.len());
+        let (n, mean, m2, a) = (&mut n[..m], &mut mean[..m], &mut m2[..m], &a[..m]);
+        for j in 0..m {
+            let x = a[j];
+            let f = x.is_finite();
+            let k = n[j] + if f { 1.0 } else { 0.0 };
+            let d = x - mean[j];
+            let mu = mean[j] + d / k;
+            let s = m2[j] + d * (x - mu);
+            n[j] = k;
+            mean[j] = if f { mu } else { mean[j] };
+            m2[j] = if f { s } else { m2[j] };
+        }
+    }
+}
+
+/// A lower bound on the mean std of `ws` once at most `remaining` more samples
+/// reach each vehicle, over at most `vehicles` vehicles (see the module docs).
+fn std_floor(ws: impl Iterator<Item = Welford>, remaining: u64, vehicles: usize) -> f64 {
+    if vehicles == 0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for w in ws {
+        if w.n >= 2 {
+            sum += (w.m2.max(0.0) / (w.n as u64 + remaining - 1) as f64).sqrt();
+        }
+    }
+    sum / vehicles as f64 * (1.0 - FLOOR_MARGIN)
+}
+
+/// Braking keys kept while tau is unknown, in the order found, each with its
+/// vehicle: 8 bytes per key and its vehicle's distance from the previous
+/// key's (wrapping), as a LEB128 varint (1 byte for most keys).
+#[derive(Debug, Clone, Default)]
+struct KeyLog {
+    keys: Vec<f64>,
+    owners: Vec<u8>,
+    last_owner: u32,
+}
+
+/// Appends `d` as a LEB128 varint.
+#[inline]
+fn put_varint(out: &mut Vec<u8>, mut d: u32) {
+    while d >= 0x80 {
+        out.push(d as u8 | 0x80);
+        d >>= 7;
+    }
+    out.push(d as u8);
+}
+
+/// Reads a LEB128 varint at `*at`, moving past it.
+#[inline]
+fn get_varint(bytes: &[u8], at: &mut usize) -> u32 {
+    let mut d = 0u32;
+    let mut shift = 0;
+    loop {
+        let b = bytes[*at];
+        *at += 1;
+        d |= ((b & 0x7f) as u32) << shift;
+        if b < 0x80 {
+            return d;
+        }
+        shift += 7;
+    }
+}
+
+impl KeyLog {
+    #[inline]
+    fn push(&mut self, owner: u32, key: f64) {
+        put_varint(&mut self.owners, owner.wrapping_sub(self.last_owner));
+        self.last_owner = owner;
+        self.keys.push(key);
+    }
+
+    fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Calls `f(vehicle, key)` for each key, in order.
+    fn for_each(&self, mut f: impl FnMut(usize, f64)) {
+        let (mut at, mut owner) = (0, 0u32);
+        for &k in &self.keys {
+            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
+            f(owner as usize, k);
+        }
+    }
+
+    /// Keeps the keys above `floor`, in place.
+    ///
+    /// A kept key's new distance sums the distances of the dropped keys before
+    /// it and its own; its varint is no longer than theirs together (a sum of
+    /// values below 128^a, 128^b, ... is below 128^(a+b+...), and wrapping
+    /// only lowers it), so the writing never overtakes the reading.
+    fn retain_above(&mut self, floor: f64) {
+        let (mut at, mut owner) = (0, 0u32);
+        let (mut kept, mut kept_owner) = (0, 0u32);
+        let mut out = 0;
+        let mut buf = Vec::with_capacity(5);
+        for r in 0..self.keys.len() {
+            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
+            let k = self.keys[r];
+            if k > floor {
+                self.keys[kept] = k;
+                kept += 1;
+                buf.clear();
+                put_varint(&mut buf, owner.wrapping_sub(kept_owner));
+                kept_owner = owner;
+                self.owners[out..out + buf.len()].copy_from_slice(&buf);
+                out += buf.len();
+            }
+        }
+        self.keys.truncate(kept);
+        self.owners.truncate(out);
+        self.last_owner = kept_owner;
+        shrink(&mut self.keys);
+        shrink(&mut self.owners);
+    }
+}
+
+/// Gives back a vector's memory when it holds less than half its capacity.
+fn shrink<T>(v: &mut Vec<T>) {
+    if v.len() < v.capacity() / 2 {
+        v.shrink_to_fit();
+    }
+}
+
+/// Sums of one interval.
+#[derive(Debug, Clone, Default)]
+struct IntervalSums {
+    /// Frames in the interval (the batch path's time indices).
+    frames: usize,
+    /// Frames from its start to the next start, ignoring `end_s` (which only
+    /// bounds the last interval): what decides whether a middle interval is empty.
+    raw_frames: usize,
+    /// Finite velocity samples, their sum, and their mean and squared deviations.
+    n: usize,
+    sum_v: f64,
+    mean_v: f64,
+    m2_v: f64,
+    fuel_l: f64,
+    fuel_dist_m: f64,
+    fuel_samples: usize,
+    fuel_sum_c: f64,
+    /// Sum over vehicles of peaks / km, where tau was known when the interval closed.
+    braking: f64,
+    /// Vehicles with a positive distance.
+    braking_vehicles: usize,
+    /// While tau was unknown at the close: per vehicle with kept keys, (distance m, key count) ...
+    deferred: Vec<(f64, u32)>,
+    /// ... and the keys, vehicle after vehicle.
+    deferred_keys: Vec<f64>,
+}
+
+impl IntervalSums {
+    fn merge_frame(&mut self, k: usize, sum: f64, mean: f64, ss: f64) {
+        if k == 0 {
+            return;
+        }
+        self.sum_v += sum;
+        if self.n == 0 {
+            self.n = k;
+            self.mean_v = mean;
+            self.m2_v = ss;
+            return;
+        }
+        let (na, nb) = (self.n as f64, k as f64);
+        let n = na + nb;
+        let d = mean - self.mean_v;
+        self.mean_v += d * (nb / n);
+        self.m2_v += ss + d * d * (na * nb / n);
+        self.n += k;
+    }
+
+    /// Sum over vehicles (in order) of peaks above `tau` per km.
+    fn braking_sum(&self, tau: f64) -> f64 {
+        let mut sum = self.braking;
+        let mut at = 0;
+        for &(dist, len) in &self.deferred {
+            let keys = &self.deferred_keys[at..at + len as usize];
+            at += len as usize;
+            let c = keys.iter().filter(|&&k| k > tau).count();
+            sum += c as f64 / (dist / 1000.0);
+        }
+        sum
+    }
+
+    /// Braking events per vehicle-km with threshold `tau`.
+    fn braking(&self, tau: f64) -> f64 {
+        if self.braking_vehicles > 0 {
+            self.braking_sum(tau) / self.braking_vehicles as f64
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Drops the kept keys at or below `floor` (a vehicle left without keys
+    /// adds 0 to the sum, so it is dropped too).
+    fn prune_deferred(&mut self, floor: f64) {
+        let (mut at, mut out, mut vehicles) = (0, 0, 0);
+        for d in 0..self.deferred.len() {
+            let (dist, len) = self.deferred[d];
+            let mut kept = 0u32;
+            for r in at..at + len as usize {
+                let k = self.deferred_keys[r];
+                if k > floor {
+                    self.deferred_keys[out] = k;
+                    out += 1;
+                    kept += 1;
+                }
+            }
+            at += len as usize;
+            if kept > 0 {
+                self.deferred[vehicles] = (dist, kept);
+                vehicles += 1;
+            }
+        }
+        self.deferred.truncate(vehicles);
+        self.deferred_keys.truncate(out);
+        shrink(&mut self.deferred);
+        shrink(&mut self.deferred_keys);
+    }
+}
+
+/// A labelled interval start and its sums.
+#[derive(Debug, Clone)]
+struct Slot {
+    id: usize,
+    label: String,
+    start_s: f64,
+    waves: bool,
+    sums: IntervalSums,
+}
+
+/// Where tau comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum TauSource {
+    /// The waves-labelled interval with this slot id.
+    Waves(usize),
+    /// From the onset to the next start.
+    Onset,
+    /// The whole record.
+    Whole,
+}
+
+/// A frame in the panel's vehicle order (NaN for a vehicle not in it).
+#[derive(Debug, Clone, Default)]
+struct Columns {
+    t_s: f64,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    fuel: Vec<f64>,
+}
+
+impl Columns {
+    /// Makes room for `n` vehicles (NaN for the new ones).
+    fn extend_to(&mut self, n: usize) {
+        for c in [&mut self.v, &mut self.a] {
+            c.resize(n, f64::NAN);
+        }
+        // An empty fuel column (a frame without rates) stays empty.
+        if !self.fuel.is_empty() {
+            self.fuel.resize(n, f64::NAN);
+        }
+    }
+}
+
+/// What [`RunInfo`] announced: the bounds the floor relies on.
+#[derive(Debug, Clone, Copy)]
+struct RunBounds {
+    frames: u64,
+    vehicles: usize,
+}
+
+/// The paper's metrics of a run, computed frame by frame (see the module docs).
+///
+/// ```
+/// use stopgo_core::analysis::metrics::AnalyzeOptions;
+/// use stopgo_core::analysis::online::OnlineMetrics;
+/// use stopgo_core::{Scenario, Sim};
+///
+/// let mut sc = Scenario::built_in("ring-human-22").unwrap();
+/// sc.duration_s = 20.0;
+/// let mut online = OnlineMetrics::new(&sc, &AnalyzeOptions::default());
+/// Sim::new(&sc).unwrap().run(&mut [&mut online], &mut |_| {}).unwrap();
+/// let analysis = online.analysis().unwrap();
+/// assert_eq!(analysis.intervals[0].label, "Exp. start");
+/// assert_eq!(online.summary().vehicles, 22);
+/// ```
+#[derive(Debug, Clone)]
+pub struct OnlineMetrics {
+    name: String,
+    ring_length_m: f64,
+    threshold_mps: f64,
+    /// Whether tau may come from the onset's range (else the whole record).
+    tau_from_onset: bool,
+    end_s: Option<f64>,
+    fuel: FuelAveraging,
+    keep_series: bool,
+    /// The scenario gives its own intervals (no onset interval then).
+    own_intervals: bool,
+    /// Start of the first labelled event (the onset interval must come before it).
+    first_event_s: f64,
+    slots: Vec<Slot>,
+    next_slot_id: usize,
+    // Per vehicle, in the panel's order.
+    /// An AV in some frame.
+    av: Vec<bool>,
+    /// Distance in the open interval, m.
+    dist_m: Vec<f64>,
+    /// Peaks above tau in the open interval (tau known).
+    count: Vec<u32>,
+    /// Peak trackers, as [`PeakTracker`]'s two parts.
+    hot: HotColumns,
+    /// Which trackers took the frame's sample in [`push_hot_columns`].
+    done: Vec<u8>,
+    cold: Vec<TrackerCold>,
+    /// Acceleration statistics for tau: whole record, onset range, waves interval
+    /// (each as long as the vehicles seen while it takes samples).
+    acc_whole: Welfords,
+    acc_onset: Welfords,
+    acc_waves: Welfords,
+    /// Keys above the floor in the open interval (tau unknown).
+    keys: KeyLog,
+    /// (id, panel index), sorted by id.
+    index: Vec<(u32, u32)>,
+    /// Panel index of each position of the last frame's ids ...
+    order: Vec<u32>,
+    order_ids: Vec<u32>,
+    /// ... and whether that is every vehicle in the panel's order.
+    in_order: bool,
+    /// The frame waiting for the next one (its dt).
+    cols: Columns,
+    has_pending: bool,
+    frames: u64,
+    last_key: Option<i64>,
+    first_t_s: f64,
+    last_t_s: f64,
+    last_dt_s: f64,
+    inst_mean: Vec<f64>,
+    inst_std: Vec<f64>,
+    speed_n: usize,
+    speed_sum: f64,
+    max_std: f64,
+    onset_s: Option<f64>,
+    /// The onset range is still taking frames.
+    onset_open: bool,
+    onset_closed: bool,
+    /// Slot id of the interval the frames go to now.
+    open: Option<usize>,
+    /// The waves-labelled interval whose accelerations were gathered, and whether it ended.
+    waves_slot: Option<usize>,
+    waves_closed: bool,
+    tau: Option<(f64, TauSource)>,
+    /// What the run announced (None: not announced, or exceeded).
+    bounds: Option<RunBounds>,
+    /// Frames processed.
+    processed: u64,
+    /// Peaks whose key is at or below this cannot count: tau once known, before
+    /// that a lower bound of it (0 while there is none).
+    floor: f64,
+    /// A positive floor was used before tau was known.
+    floor_used: bool,
+    /// The floor at the last pruning, and the keys kept after it.
+    pruned_floor: f64,
+    kept_after_prune: usize,
+    failure: Option<StopgoError>,
+    finished: bool,
+}
+
+impl OnlineMetrics {
+    /// Metrics of a run of `sc` with `opts`, as [`crate::study::analyze_run`] gives them.
+    ///
+    /// `opts.end_s`, if given, ends the last interval and the tau ranges there, as
+    /// in [`crate::analysis::metrics::analyze`]. The instantaneous series are not kept
+    /// (see [`OnlineMetrics::keep_instantaneous`]).
+    pub fn new(sc: &Scenario, opts: &AnalyzeOptions) -> Self {
+        let opts = &sc.analyze_options(opts);
+        let own_intervals = !sc.intervals.is_empty();
+        let mut starts: Vec<(String, f64)> = Vec::new();
+        let mut first_event_s = f64::INFINITY;
+        if own_intervals {
+            starts.extend(sc.intervals.iter().map(|i| (i.label.clone(), i.start_s)));
+        } else {
+            let labelled = sc.interval_starts();
+            first_event_s = labelled.first().map(|i| i.start_s).unwrap_or(f64::INFINITY);
+            starts.push(("Exp. start".into(), 0.0));
+            starts.extend(labelled.into_iter().map(|i| (i.label, i.start_s)));
+        }
+        let slots: Vec<Slot> = starts
+            .into_iter()
+            .enumerate()
+            .map(|(id, (label, start_s))| Slot {
+                id,
+                waves: is_waves_label(&label),
+                label,
+                start_s,
+                sums: IntervalSums::default(),
+            })
+            .collect();
+        Self {
+            name: sc.name.clone(),
+            ring_length_m: sc.road.length_m(),
+            threshold_mps: opts.wave_threshold_mps,
+            tau_from_onset: opts.tau_from == crate::analysis::metrics::TauFrom::WavesOrOnset,
+            end_s: opts.end_s,
+            fuel: opts.fuel,
+            keep_series: false,
+            own_intervals,
+            first_event_s,
+            next_slot_id: slots.len(),
+            slots,
+            av: Vec::new(),
+            dist_m: Vec::new(),
+            count: Vec::new(),
+            hot: HotColumns::default(),
+            done: Vec::new(),
+            cold: Vec::new(),
+            acc_whole: Welfords::default(),
+            acc_onset: Welfords::default(),
+            acc_waves: Welfords::default(),
+            keys: KeyLog::default(),
+            index: Vec::new(),
+            order: Vec::new(),
+            order_ids: Vec::new(),
+            in_order: false,
+            cols: Columns::default(),
+            has_pending: false,
+            frames: 0,
+            last_key: None,
+            first_t_s: 0.0,
+            last_t_s: 0.0,
+            last_dt_s: 0.0,
+            inst_mean: Vec::new(),
+            inst_std: Vec::new(),
+            speed_n: 0,
+            speed_sum: 0.0,
+            max_std: 0.0,
+            onset_s: None,
+            onset_open: false,
+            onset_closed: false,
+            open: None,
+            waves_slot: None,
+            waves_closed: false,
+            tau: None,
+            bounds: None,
+            processed: 0,
+            floor: 0.0,
+            floor_used: false,
+            pruned_floor: 0.0,
+            kept_after_prune: 0,
+            failure: None,
+            finished: false,
+        }
+    }
+
+    /// Whether to keep the instantaneous mean and std per frame (`inst_mean_mps`,
+    /// `inst_std_mps` of the analysis): two values per frame. Off by default,
+    /// leaving them empty.
+    pub fn keep_instantaneous(mut self, on: bool) -> Self {
+        self.keep_series = on;
+        self
+    }
+
+    /// Frames seen so far.
+    pub fn frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// Number of values held beyond the fixed per-vehicle and per-interval state:
+    /// the peak trackers' stacks and the braking keys kept until tau is known
+    /// (the instantaneous series, if kept, not counted).
+    pub fn held_values(&self) -> usize {
+        self.cold
+            .iter()
+            .enumerate()
+            .map(|(i, c)| held_by(&self.hot.get(i), c))
+            .sum::<usize>()
+            + self.keys.len()
+            + self
+                .slots
+                .iter()
+                .map(|s| s.sums.deferred_keys.len() + 2 * s.sums.deferred.len())
+                .sum::<usize>()
+    }
+
+    /// Number of braking keys kept until tau is known (part of
+    /// [`OnlineMetrics::held_values`]): what grows with the run's length while
+    /// the floor is 0.
+    pub fn kept_keys(&self) -> usize {
+        self.keys.len()
+            + self
+                .slots
+                .iter()
+                .map(|s| s.sums.deferred_keys.len())
+                .sum::<usize>()
+    }
+
+    /// The current floor on braking keys (see the module docs): tau once it is
+    /// known, before that a lower bound of it, 0 while there is none.
+    pub fn braking_floor(&self) -> f64 {
+        self.floor
+    }
+
+    /// The analysis, as [`crate::study::analyze_run`] gives it for the run's
+    /// trajectory (with the instantaneous series only if kept). Before the run
+    /// has finished, the analysis of the frames so far.
+    ///
+    /// Errs where the batch path errs (no frames, fewer than 2 vehicles,
+    /// intervals out of order, an interval without samples), with the same
+    /// message, and where it could not be followed exactly: a non-finite speed
+    /// or acceleration (the batch path derives those from the neighbours),
+    /// frames that do not come after each other to the microsecond, or more
+    /// frames or vehicles than the run announced once the floor was in use.
+    pub fn analysis(&self) -> Result<Analysis> {
+        if self.finished {
+            self.build_analysis()
+        } else {
+            let mut done = self.clone();
+            done.finalize();
+            done.build_analysis()
+        }
+    }
+
+    /// The summary, as [`Summary::of`] gives it for the run's panel. Before the
+    /// run has finished, the summary of the frames so far.
+    pub fn summary(&self) -> Summary {
+        if self.finished {
+            self.build_summary()
+        } else {
+            let mut done = self.clone();
+            done.finalize();
+            done.build_summary()
+        }
+    }
+
+    fn fail(&mut self, message: String) {
+        if self.failure.is_none() {
+            self.failure = Some(StopgoError::Invalid(format!(
+                "{}: online metrics: {message}",
+                self.name
+            )));
+        }
+    }
+
+    fn slot_pos(&self, id: usize) -> Option<usize> {
+        self.slots.iter().position(|s| s.id == id)
+    }
+
+    /// Which slots survive a data end at `t_end` (run_interval_starts).
+    fn kept(&self, t_end: f64) -> Vec<bool> {
+        let mut keep: Vec<bool> = self.slots.iter().map(|s| s.start_s < t_end).collect();
+        if !keep.iter().any(|k| *k) {
+            if let Some(k) = keep.first_mut() {
+                *k = true;
+            }
+        }
+        keep
+    }
+
+    /// Maps the frame's ids to panel indices, adding new vehicles in the order
+    /// they appear.
+    fn map_ids(&mut self, f: &Frame) {
+        if self.order_ids.as_slice() == f.ids {
+            return;
+        }
+        let find = |index: &[(u32, u32)], id: u32| {
+            index
+                .binary_search_by_key(&id, |e| e.0)
+                .ok()
+                .map(|k| index[k].1)
+        };
+        // New ids, each once, in the order of first appearance.
+        let mut new: Vec<(u32, usize)> = f
+            .ids
+            .iter()
+            .enumerate()
+            .filter(|&(_, &id)| find(&self.index, id).is_none())
+            .map(|(pos, &id)| (id, pos))
+            .collect();
+        if !new.is_empty() {
+            new.sort_unstable();
+            new.dedup_by_key(|e| e.0);
+            new.sort_unstable_by_key(|e| e.1);
+            for &(id, _) in &new {
+                let i = self.hot.len() as u32;
+                self.index.push((id, i));
+                self.av.push(false);
+                self.dist_m.push(0.0);
+                self.count.push(0);
+                self.hot.push();
+                self.cold.push(TrackerCold::default());
+            }
+            self.index.sort_unstable();
+        }
+        self.order.clear();
+        for &id in f.ids {
+            self.order.push(find(&self.index, id).unwrap_or(0));
+        }
+        self.in_order = self.order.len() == self.hot.len()
+            && self.order.iter().enumerate().all(|(k, &i)| i as usize == k);
+        self.order_ids.clear();
+        self.order_ids.extend_from_slice(f.ids);
+    }
+
+    /// Copies frame `f` (its ids mapped) into the pending columns.
+    fn take_frame(&mut self, f: &Frame, t: f64) {
+        let n = self.hot.len();
+        let c = &mut self.cols;
+        c.t_s = t;
+        if self.in_order {
+            for (col, src) in [(&mut c.v, f.speed_mps), (&mut c.a, f.accel_mps2)] {
+                col.clear();
+                col.extend_from_slice(src);
+            }
+            // A frame without fuel rates (no fuel model) leaves the column empty: no
+            // finite rate either way.
+            c.fuel.clear();
+            if !no_finite(f.fuel_l_per_h) {
+                c.fuel.extend_from_slice(f.fuel_l_per_h);
+            }
+        } else {
+            for col in [&mut c.v, &mut c.a, &mut c.fuel] {
+                col.clear();
+                col.resize(n, f64::NAN);
+            }
+            for (pos, &i) in self.order.iter().enumerate() {
+                let i = i as usize;
+                c.v[i] = f.speed_mps[pos];
+                c.a[i] = f.accel_mps2[pos];
+                c.fuel[i] = f.fuel_l_per_h[pos];
+            }
+        }
+        for (pos, &r) in f.roles.iter().enumerate() {
+            if r == Role::Av {
+                let i = if self.in_order {
+                    pos
+                } else {
+                    self.order[pos] as usize
+                };
+                self.av[i] = true;
+            }
+        }
+    }
+
+    /// Processes the pending frame as the last one and closes the open interval.
+    fn finalize(&mut self) {
+        if self.finished {
+            return;
+        }
+        self.finished = true;
+        if self.has_pending {
+            self.has_pending = false;
+            let dt = if self.frames >= 2 {
+                self.last_dt_s
+            } else {
+                0.0
+            };
+            self.cols.extend_to(self.hot.len());
+            self.process(dt, true);
+        }
+        // The data's end is known: so is tau's range, and tau.
+        if self.tau.is_none() && self.frames > 0 {
+            let (source, _) = self.tau_range();
+            let value = match source {
+                TauSource::Waves(id) if self.waves_slot == Some(id) => {
+                    mean_std(self.acc_waves.iter())
+                }
+                TauSource::Waves(_) => f64::NAN,
+                TauSource::Onset => mean_std(self.acc_onset.iter()),
+                TauSource::Whole => mean_std(self.acc_whole.iter()),
+            };
+            self.set_tau(value, source);
+        }
+        if let Some(id) = self.open {
+            self.close(id);
+        }
+    }
+
+    /// Whether a frame can still have an instantaneous std above the threshold.
+    fn onset_possible(&self) -> bool {
+        self.threshold_mps < f64::INFINITY
+    }
+
+    /// A lower bound on tau from the frames so far, 0 while tau's range is not
+    /// settled or has not begun (see the module docs).
+    fn bound_floor(&self) -> f64 {
+        let Some(b) = self.bounds else { return 0.0 };
+        let acc = if self.waves_slot.is_some() {
+            &self.acc_waves
+        } else if self.slots.iter().any(|s| s.waves)
+            || (!self.own_intervals
+                && self.onset_s.is_none()
+                && self.onset_possible()
+                && is_waves_label("Waves start"))
+        {
+            // A waves interval may still begin.
+            return 0.0;
+        } else if self.onset_s.is_some() && self.tau_from_onset {
+            &self.acc_onset
+        } else if self.onset_possible() && self.tau_from_onset {
+            return 0.0;
+        } else {
+            &self.acc_whole
+        };
+        let remaining = b.frames.saturating_sub(self.processed);
+        std_floor(acc.iter(), remaining, b.vehicles.max(self.hot.len()))
+    }
+
+    /// Raises the floor to the bound on tau and prunes the kept keys when
+    /// they have grown by a quarter since the last pruning.
+    fn update_floor(&mut self) {
+        if self.tau.is_some() {
+            return;
+        }
+        let f = self.bound_floor();
+        if f > self.floor {
+            self.floor = f;
+            self.floor_used = true;
+        }
+        let kept = self.kept_keys();
+        // Pruning costs the keys kept; it comes after a quarter more were
+        // added: amortised O(1) per key.
+        let due = self.kept_after_prune.max(PRUNE_MIN) / 4 * 5;
+        if self.floor > self.pruned_floor && kept >= due {
+            let floor = self.floor;
+            self.keys.retain_above(floor);
+            for s in &mut self.slots {
+                s.sums.prune_deferred(floor);
+            }
+            self.pruned_floor = floor;
+            self.kept_after_prune = self.kept_keys();
+        }
+    }
+
+    /// Adds the pending frame with its forward dt; `last`: the data ends with it.
+    fn process(&mut self, dt: f64, last: bool) {
+        let c = std::mem::take(&mut self.cols);
+        self.process_columns(&c, dt, last);
+        self.cols = c;
+        self.processed += 1;
+        if !last && self.processed.is_multiple_of(FLOOR_EVERY) {
+            self.update_floor();
+        }
+    }
+
+    fn process_columns(&mut self, c: &Columns, dt: f64, last: bool) {
+        let t = c.t_s;
+        let nv = self.hot.len();
+        // Instantaneous statistics, as instantaneous_stats computes them (its sums in
+        // eight lanes, which vectorise, so they agree to rounding).
+        let (k, sum, ss) = crate::analysis::metrics::finite_sums(&c.v);
+        let (mut mean, mut std) = (f64::NAN, f64::NAN);
+        if k > 0 {
+            mean = sum / k as f64;
+            if k >= 2 {
+                std = (ss / (k - 1) as f64).sqrt();
+            }
+        }
+        if self.keep_series {
+            self.inst_mean.push(mean);
+            self.inst_std.push(std);
+        }
+        self.speed_n += k;
+        self.speed_sum += sum;
+        if std.is_finite() {
+            self.max_std = self.max_std.max(std);
+        }
+        if self.onset_s.is_none() && std > self.threshold_mps {
+            self.onset_s = Some(t);
+            if !self.own_intervals && t > 0.0 && t < self.first_event_s {
+                let id = self.next_slot_id;
+                self.next_slot_id += 1;
+                self.slots.insert(
+                    1.min(self.slots.len()),
+                    Slot {
+                        id,
+                        label: "Waves start".into(),
+                        start_s: t,
+                        waves: is_waves_label("Waves start"),
+                        sums: IntervalSums::default(),
+                    },
+                );
+            }
+            self.onset_open = true;
+        }
+        // Which starts count: at a frame before the last, every start at or
+        // before it lies before the data's end; the last sees the kept ones.
+        let keep = last.then(|| self.kept(t));
+        let kept = |i: usize| keep.as_ref().is_none_or(|k| k[i]);
+        let in_end = match self.end_s {
+            Some(e) => t < e - BOUND_EPS_S,
+            None => !last || t < (t + END_PAD_S) - BOUND_EPS_S,
+        };
+        let raw = self
+            .slots
+            .iter()
+            .enumerate()
+            .rfind(|(i, s)| kept(*i) && t >= s.start_s - BOUND_EPS_S)
+            .map(|(_, s)| s.id);
+        if let Some(p) = raw.and_then(|id| self.slot_pos(id)) {
+            self.slots[p].sums.raw_frames += 1;
+        }
+        // A frame at or after end_s is in no interval: were it in one before the
+        // last, the last would be empty and the analysis an error anyway.
+        let cur = if in_end { raw } else { None };
+        if cur != self.open {
+            if let Some(id) = self.open {
+                self.close(id);
+            }
+            self.open = cur;
+        }
+        // Tau ranges. Once an onset is detected where tau may come from it, the whole
+        // record can no longer be tau's range (see `tau_range`): its statistics stop.
+        let tau_open = self.tau.is_none();
+        let whole_possible = !(self.tau_from_onset && self.onset_s.is_some());
+        let whole = tau_open && in_end && whole_possible;
+        let mut onset = false;
+        if tau_open && self.onset_open {
+            let o = self.onset_s.unwrap_or(f64::NAN);
+            let next_started = self
+                .slots
+                .iter()
+                .enumerate()
+                .any(|(i, s)| kept(i) && s.start_s > o && t >= s.start_s - BOUND_EPS_S);
+            if in_end && !next_started {
+                onset = true;
+            } else {
+                self.onset_open = false;
+                self.onset_closed = true;
+            }
+        }
+        let mut waves = false;
+        let pos = cur.and_then(|id| self.slot_pos(id));
+        if let Some(p) = pos {
+            let s = &self.slots[p];
+            if tau_open
+                && s.waves
+                && !self.waves_closed
+                && self.waves_slot.is_none_or(|w| w == s.id)
+            {
+                self.waves_slot = Some(s.id);
+                waves = true;
+            }
+            let sums = &mut self.slots[p].sums;
+            sums.frames += 1;
+            sums.merge_frame(k, sum, mean, ss);
+        }
+        if whole {
+            push_column(&mut self.acc_whole, &c.a);
+        }
+        if onset {
+            push_column(&mut self.acc_onset, &c.a);
+        }
+        if waves {
+            push_column(&mut self.acc_waves, &c.a);
+        }
+        if let Some(p) = pos {
+            let sums = &mut self.slots[p].sums;
+            let (mut fuel_l, mut fuel_dist_m) = (sums.fuel_l, sums.fuel_dist_m);
+            let (mut fuel_sum_c, mut fuel_samples) = (sums.fuel_sum_c, sums.fuel_samples);
+            add_distances(&mut self.dist_m, &c.v, dt);
+            if !no_finite(&c.fuel) {
+                for (&v, &f) in c.v.iter().zip(&c.fuel) {
+                    if v.is_finite() && f.is_finite() {
+                        fuel_l += f / 3600.0 * dt;
+                        fuel_dist_m += v * dt;
+                        if v >= 1.0 {
+                            fuel_sum_c += f / (v * 3.6) * 100.0;
+                            fuel_samples += 1;
+                        }
+                    }
+                }
+            }
+            sums.fuel_l = fuel_l;
+            sums.fuel_dist_m = fuel_dist_m;
+            sums.fuel_sum_c = fuel_sum_c;
+            sums.fuel_samples = fuel_samples;
+            self.push_braking(&c.a[..nv]);
+        }
+        if !last && self.tau.is_none() {
+            self.try_resolve_tau(t);
+        }
+    }
+
+    /// Pushes a frame's braking samples (`-a`, panel order) to the vehicles' trackers:
+    /// the vectorised pass, then [`Tracker::push`] for the samples it left.
+    fn push_braking(&mut self, a: &[f64]) {
+        let floor = self.floor;
+        let (count, log, tau) = (&mut self.count, &mut self.keys, self.tau);
+        self.hot.push_frame(
+            &mut self.cold,
+            a,
+            floor,
+            &mut self.done,
+            &mut |i, key| match tau {
+                Some((tau, _)) if key > tau => count[i] += 1,
+                None if key > floor => log.push(i as u32, key),
+                _ => {}
+            },
+        );
+    }
+
+    /// Fixes tau as soon as its range has ended and no later start can change it.
+    fn try_resolve_tau(&mut self, t: f64) {
+        let (value, source) = if let (Some(id), true) = (self.waves_slot, self.waves_closed) {
+            (mean_std(self.acc_waves.iter()), TauSource::Waves(id))
+        } else if self.waves_slot.is_none()
+            && self.tau_from_onset
+            && self.onset_closed
+            && !self
+                .slots
+                .iter()
+                .any(|s| s.waves && t < s.start_s - BOUND_EPS_S)
+        {
+            (mean_std(self.acc_onset.iter()), TauSource::Onset)
+        } else {
+            return;
+        };
+        self.set_tau(value, source);
+    }
+
+    /// Takes tau as known: counts the kept keys and the closed intervals' braking.
+    fn set_tau(&mut self, value: f64, source: TauSource) {
+        self.tau = Some((value, source));
+        self.floor = value;
+        let count = &mut self.count;
+        std::mem::take(&mut self.keys).for_each(|i, k| {
+            if k > value {
+                count[i] += 1;
+            }
+        });
+        for s in &mut self.slots {
+            if !s.sums.deferred.is_empty() {
+                s.sums.braking = s.sums.braking_sum(value);
+                s.sums.deferred = Vec::new();
+                s.sums.deferred_keys = Vec::new();
+            }
+        }
+    }
+
+    /// Closes the interval `id`: ends each vehicle's peak signal and banks its braking.
+    fn close(&mut self, id: usize) {
+        let Some(p) = self.slot_pos(id) else { return };
+        let floor = self.floor;
+        match self.tau {
+            Some((tau, _)) => {
+                for (i, (cold, n)) in self.cold.iter_mut().zip(&mut self.count).enumerate() {
+                    self.hot.with(i, cold, |tr| {
+                        tr.finish(&mut |key| {
+                            if key > tau {
+                                *n += 1;
+                            }
+                        })
+                    });
+                }
+            }
+            None => {
+                let log = &mut self.keys;
+                for (i, cold) in self.cold.iter_mut().enumerate() {
+                    self.hot.with(i, cold, |tr| {
+                        tr.finish(&mut |key| {
+                            if key > floor {
+                                log.push(i as u32, key);
+                            }
+                        })
+                    });
+                }
+            }
+        }
+        let sums = &mut self.slots[p].sums;
+        let known = self.tau.is_some();
+        for (&d, &n) in self.dist_m.iter().zip(&self.count) {
+            if d > 0.0 {
+                sums.braking_vehicles += 1;
+                if known {
+                    sums.braking += n as f64 / (d / 1000.0);
+                }
+            }
+        }
+        if !known {
+            // Keys by vehicle, in vehicle order (the counts are 0 while tau is
+            // unknown, so they hold each vehicle's keys, then where they go).
+            let log = std::mem::take(&mut self.keys);
+            log.for_each(|i, _| self.count[i] += 1);
+            let mut at = sums.deferred_keys.len() as u32;
+            for (&d, n) in self.dist_m.iter().zip(&mut self.count) {
+                if d > 0.0 && *n > 0 {
+                    sums.deferred.push((d, *n));
+                    let start = at;
+                    at += *n;
+                    *n = start;
+                } else {
+                    *n = u32::MAX;
+                }
+            }
+            sums.deferred_keys.resize(at as usize, 0.0);
+            let (keys, count) = (&mut sums.deferred_keys, &mut self.count);
+            log.for_each(|i, k| {
+                if count[i] != u32::MAX {
+                    keys[count[i] as usize] = k;
+                    count[i] += 1;
+                }
+            });
+        }
+        self.count.fill(0);
+        self.dist_m.fill(0.0);
+        if self.waves_slot == Some(id) {
+            self.waves_closed = true;
+        }
+        if self.open == Some(id) {
+            self.open = None;
+        }
+    }
+
+    fn build_summary(&self) -> Summary {
+        Summary {
+            vehicles: self.hot.len(),
+            avs: self.av.iter().filter(|a| **a).count(),
+            duration_s: if self.frames > 0 {
+                self.last_t_s - self.first_t_s
+            } else {
+                0.0
+            },
+            mean_speed_mps: if self.speed_n > 0 {
+                self.speed_sum / self.speed_n as f64
+            } else {
+                f64::NAN
+            },
+            max_inst_std_mps: self.max_std,
+            onset_s: self.onset_s,
+        }
+    }
+
+    /// The kept slots and where each ends (data end `t_end`).
+    fn bounds_at_end(&self) -> Vec<(&Slot, f64)> {
+        let t_end = self.last_t_s;
+        let keep = self.kept(t_end);
+        let kept: Vec<&Slot> = self
+            .slots
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(s, _)| s)
+            .collect();
+        let end = self.end_s.unwrap_or(t_end + END_PAD_S);
+        kept.iter()
+            .enumerate()
+            .map(|(k, s)| (*s, kept.get(k + 1).map(|n| n.start_s).unwrap_or(end)))
+            .collect()
+    }
+
+    /// tau's source and range by the batch rule, for the data so far.
+    fn tau_range(&self) -> (TauSource, (String, f64, f64)) {
+        let bounds = self.bounds_at_end();
+        let end = self.end_s.unwrap_or(self.last_t_s + END_PAD_S);
+        match bounds.iter().find(|(s, _)| s.waves) {
+            Some((s, e)) => (TauSource::Waves(s.id), (s.label.clone(), s.start_s, *e)),
+            None => match self.onset_s.filter(|_| self.tau_from_onset) {
+                Some(o) => {
+                    let next = bounds
+                        .iter()
+                        .map(|(s, _)| s.start_s)
+                        .find(|&s| s > o)
+                        .unwrap_or(end);
+                    (TauSource::Onset, ("onset".to_string(), o, next))
+                }
+                None => (
+                    TauSource::Whole,
+                    ("whole record".to_string(), self.first_t_s, end),
+                ),
+            },
+        }
+    }
+
+    fn build_analysis(&self) -> Result<Analysis> {
+        if let Some(e) = &self.failure {
+            return Err(e.clone());
+        }
+        if self.frames == 0 {
+            return Err(StopgoError::Invalid(format!("{}: no rows", self.name)));
+        }
+        if self.hot.len() < 2 {
+            return Err(StopgoError::Invalid(format!(
+                "{}: needs at least 2 vehicles, found {}",
+                self.name,
+                self.hot.len()
+            )));
+        }
+        let bounds = self.bounds_at_end();
+        for w in bounds.windows(2) {
+            if w[1].0.start_s < w[0].0.start_s {
+                return Err(StopgoError::Invalid(format!(
+                    "interval `{}` starts before `{}`",
+                    w[1].0.label, w[0].0.label
+                )));
+            }
+        }
+        let (source, tau_interval) = self.tau_range();
+        for (k, (s, e)) in bounds.iter().enumerate() {
+            let frames = if k + 1 < bounds.len() {
+                s.sums.raw_frames
+            } else {
+                s.sums.frames
+            };
+            if frames == 0 {
+                return Err(StopgoError::Invalid(format!(
+                    "interval `{}` ({} s to {} s) holds no samples",
+                    s.label, s.start_s, e
+                )));
+            }
+        }
+        let tau = match self.tau {
+            Some((tau, src)) if src == source => tau,
+            Some(_) => {
+                return Err(StopgoError::Invalid(format!(
+                "{}: online metrics: tau was taken from another interval than the batch rule gives",
+                self.name
+            )))
+            }
+            None => match source {
+                TauSource::Waves(id) if self.waves_slot == Some(id) => {
+                    mean_std(self.acc_waves.iter())
+                }
+                TauSource::Waves(_) => f64::NAN,
+                TauSource::Onset => mean_std(self.acc_onset.iter()),
+                TauSource::Whole => mean_std(self.acc_whole.iter()),
+            },
+        };
+        let n_veh = self.hot.len() as f64;
+        let intervals = bounds
+            .iter()
+            .map(|(s, e)| {
+                let m = &s.sums;
+                let mean = if m.n > 0 {
+                    m.sum_v / m.n as f64
+                } else {
+                    f64::NAN
+                };
+                let std = if m.n >= 2 {
+                    (m.m2_v.max(0.0) / (m.n - 1) as f64).sqrt()
+                } else {
+                    f64::NAN
+                };
+                let fuel_l_per_100km = match self.fuel {
+                    FuelAveraging::TotalOverDistance if m.fuel_dist_m > 0.0 => {
+                        m.fuel_l / (m.fuel_dist_m / 1e5)
+                    }
+                    FuelAveraging::PerSample if m.fuel_samples > 0 => {
+                        m.fuel_sum_c / m.fuel_samples as f64
+                    }
+                    _ => f64::NAN,
+                };
+                IntervalMetrics {
+                    label: s.label.clone(),
+                    start_s: s.start_s,
+                    end_s: *e,
+                    mean_velocity_mps: mean,
+                    velocity_std_mps: std,
+                    fuel_l_per_100km,
+                    braking_events_per_veh_km: m.braking(tau),
+                    throughput_veh_per_h: n_veh / self.ring_length_m * mean * 3600.0,
+                }
+            })
+            .collect();
+        Ok(Analysis {
+            onset_s: self.onset_s,
+            tau_mps2: tau,
+            tau_interval,
+            intervals,
+            inst_mean_mps: self.inst_mean.clone(),
+            inst_std_mps: self.inst_std.clone(),
+            wave_speed_mps: Vec::new(),
+        })
+    }
+}
+
+/// Mean over vehicles of the acceleration std (vehicles with two samples or more).
+fn mean_std(ws: impl Iterator<Item = Welford>) -> f64 {
+    let (mut sum, mut k) = (0.0, 0usize);
+    for w in ws {
+        if let Some(s) = w.std() {
+            sum += s;
+            k += 1;
+        }
+    }
+    if k == 0 {
+        f64::NAN
+    } else {
+        sum / k as f64
+    }
+}
+
+impl Observer for OnlineMetrics {
+    fn start(&mut self, info: &RunInfo) -> Result<()> {
+        if self.frames > 0 || self.finished {
+            return Err(StopgoError::Invalid(format!(
+                "{}: online metrics watch one run; make a new OnlineMetrics",
+                self.name
+            )));
+        }
+        self.bounds = Some(RunBounds {
+            frames: info.frames,
+            vehicles: info.ids.len(),
+        });
+        Ok(())
+    }
+
+    fn observe(&mut self, f: &Frame) -> Result<()> {
+        if self.failure.is_some() {
+            return Ok(());
+        }
+        if self.finished {
+            self.fail("a frame came after the run finished".into());
+            return Ok(());
+        }
+        if !f.t_s.is_finite() {
+            self.fail(format!("frame {} has time {}", f.index, f.t_s));
+            return Ok(());
+        }
+        let key = (f.t_s * 1e6).round() as i64;
+        if self.last_key.is_some_and(|k| key <= k) {
+            self.fail(format!(
+                "frame {} at {} s does not come after the previous one (to the microsecond)",
+                f.index, f.t_s
+            ));
+            return Ok(());
+        }
+        self.last_key = Some(key);
+        let t = key as f64 / 1e6;
+        self.map_ids(f);
+        if !(all_finite(f.speed_mps) && all_finite(f.accel_mps2)) {
+            let pos = (0..f.len())
+                .find(|&p| !(f.speed_mps[p].is_finite() && f.accel_mps2[p].is_finite()))
+                .unwrap_or(0);
+            let (v, a) = (f.speed_mps[pos], f.accel_mps2[pos]);
+            // The batch path would derive such a value from its neighbours.
+            self.fail(format!(
+                "vehicle {} at {} s has speed {v} and acceleration {a}; only finite values are supported",
+                f.ids[pos], f.t_s
+            ));
+            return Ok(());
+        }
+        if let Some(b) = self.bounds {
+            if self.frames >= b.frames || self.hot.len() > b.vehicles {
+                self.bounds = None;
+                if self.floor_used {
+                    self.fail(
+                        "more frames or vehicles than the run announced, after a floor on \
+                         braking keys was used"
+                            .into(),
+                    );
+                    return Ok(());
+                }
+            }
+        }
+        let n = self.hot.len();
+        if self.has_pending {
+            self.cols.extend_to(n);
+            let dt = t - self.cols.t_s;
+            self.process(dt, false);
+            self.last_dt_s = dt;
+        } else {
+            self.first_t_s = t;
+        }
+        self.take_frame(f, t);
+        self.has_pending = true;
+        self.last_t_s = t;
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn finish(&mut self, _outcome: &RunOutcome) -> Result<()> {
+        self.finalize();
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::strategy::Strategy;
+
+    fn two_pass(xs: &[f64]) -> (f64, f64) {
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        let ss: f64 = xs.iter().map(|x| (x - m).powi(2)).sum();
+        (m, (ss / (xs.len() - 1) as f64).sqrt())
+    }
+
+    /// The bits of a tracker's hot part, every field (unused stack slots too).
+    fn hot_bits(h: &TrackerHot) -> Vec<u64> {
+        let mut b = vec![h.prev.to_bits()];
+        for (u, l) in h.left {
+            b.extend([u.to_bits(), l.to_bits()]);
+        }
+        b.extend([
+            h.open.h.to_bits(),
+            h.open.left.to_bits(),
+            h.open.seg.to_bits(),
+        ]);
+        b.extend([
+            u64::from(h.n_left),
+            u64::from(h.n_open),
+            u64::from(h.cold_left),
+            u64::from(h.cold_open),
+            u64::from(h.plateau),
+        ]);
+        b
+    }
+
+    /// Pushes frames `xs` (per frame, one sample per tracker) under `floors` (per frame)
+    /// through the columns and through [`Tracker::push`] alone, asserting after every frame
+    /// that each tracker's state is the same, and at the end that the keys are; returns
+    /// the samples the vectorised pass took and the keys handed out.
+    fn columns_against_trackers(xs: &[Vec<f64>], floors: &[f64]) -> (usize, usize) {
+        let nv = xs.first().map_or(0, Vec::len);
+        let mut reference: Vec<PeakTracker> = (0..nv).map(|_| PeakTracker::new()).collect();
+        let mut ref_keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
+        let mut cols = HotColumns::default();
+        let mut cold: Vec<TrackerCold> = (0..nv).map(|_| TrackerCold::default()).collect();
+        (0..nv).for_each(|_| cols.push());
+        let mut keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
+        let mut done = Vec::new();
+        let mut fast = 0usize;
+        for (k, (x, &floor)) in xs.iter().zip(floors).enumerate() {
+            for (i, t) in reference.iter_mut().enumerate() {
+                t.push(x[i], floor, &mut |key| ref_keys[i].push(key.to_bits()));
+            }
+            let a: Vec<f64> = x.iter().map(|v| -v).collect();
+            fast += cols.push_frame(&mut cold, &a, floor, &mut done, &mut |i, key| {
+                keys[i].push(key.to_bits())
+            });
+            for (i, t) in reference.iter().enumerate() {
+                assert_eq!(
+                    hot_bits(&cols.get(i)),
+                    hot_bits(&t.hot),
+                    "tracker {i}, frame {k}"
+                );
+                assert_eq!(
+                    cold[i].left.len(),
+                    t.cold.left.len(),
+                    "tracker {i}, frame {k}"
+                );
+                assert_eq!(
+                    cold[i].open.len(),
+                    t.cold.open.len(),
+                    "tracker {i}, frame {k}"
+                );
+            }
+        }
+        assert_eq!(keys, ref_keys);
+        (fast, ref_keys.iter().map(Vec::len).sum())
+    }
+
+    /// Frame by frame, the columns' vectorised push and its fallback give every tracker
+    /// the state and keys that [`Tracker::push`] alone gives: smooth, rough, flat-topped,
+    /// stepped, damped (deep stacks) and gappy signals, under a rising floor and a NaN one.
+    #[test]
+    fn the_column_push_is_the_tracker_push() {
+        let nv = 61;
+        let frames = 600;
+        let mut lcg = 12345u64;
+        let mut walk = vec![0.0f64; nv];
+        let mut signal = |i: usize, k: usize| -> f64 {
+            lcg = lcg
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let r = (lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+            let kf = k as f64;
+            match i % 8 {
+                0 => (0.05 * kf * (1.0 + i as f64 / 100.0)).sin() * 1.5,
+                6 => ((0.07 * kf + i as f64).sin() * 4.0).round() * 0.5,
+                7 => {
+                    walk[i] += (r * 3.0).round() * 0.5;
+                    walk[i]
+                }
+                1 => {
+                    walk[i] += r;
+                    walk[i]
+                }
+                2 => ((k * 7919 + i * 31) % 9) as f64 * 0.5 - 2.0,
+                3 if k % 37 == 5 => f64::NAN,
+                3 if k % 53 == 7 => f64::INFINITY,
+                3 => (0.11 * kf).sin() + 0.05 * r,
+                4 => (0.3 * kf).sin() * (-kf / 150.0).exp() * 2.0 + 1e-3 * r,
+                _ => (0.02 * kf).cos() * 0.3 + 1e-9 * r,
+            }
+        };
+        let xs: Vec<Vec<f64>> = (0..frames)
+            .map(|k| (0..nv).map(|i| signal(i, k)).collect())
+            .collect();
+        let rising: Vec<f64> = (0..frames).map(|k| (k / 150) as f64 * 0.2).collect();
+        let (fast, emitted) = columns_against_trackers(&xs, &rising);
+        // Most samples take the vectorised path; the rest still occur.
+        let all = nv * frames;
+        assert!(fast > all / 2 && fast < all, "{fast} of {all}");
+        assert!(emitted > 500, "{emitted} keys");
+        // A NaN floor keeps no peak (a NaN tau counts none).
+        let (_, emitted) = columns_against_trackers(&xs, &vec![f64::NAN; frames]);
+        assert_eq!(emitted, 0);
+    }
+
+    /// The same at the lower SIMD levels (`STOPGO_SIMD`): the test binary reruns those tests.
+    #[test]
+    fn the_column_push_is_the_tracker_push_at_every_simd_level() {
+        if std::env::var_os("STOPGO_SIMD").is_some() {
+            return;
+        }
+        let exe = std::env::current_exe().unwrap();
+        for level in ["baseline", "avx2"] {
+            // The fixed signals and the property test (this test itself returns at once).
+            let out = std::process::Command::new(&exe)
+                .args([
+                    "online::tests::the_column_push_is_the_tracker_push",
+                    "--test-threads",
+                    "1",
+                ])
+                .env("STOPGO_SIMD", level)
+                .output()
+                .unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success() && text.contains("3 passed"),
+                "{level}: {text}"
+            );
+        }
+    }
+
+    proptest::proptest! {
+        /// The same on signals of a few levels (many ties), with signed zeros, infinities and
+        /// NaN among them, under any floors (NaN and infinite ones too).
+        #[test]
+        fn the_column_push_is_the_tracker_push_on_levels(
+            xs in proptest::collection::vec(
+                proptest::collection::vec(
+                    proptest::prop_oneof![
+                        12 => (-4i32..=4).prop_map(|k| f64::from(k) * 0.5),
+                        1 => proptest::sample::select(vec![
+                            -0.0,
+                            f64::NAN,
+                            f64::INFINITY,
+                            f64::NEG_INFINITY,
+                        ]),
+                    ],
+                    9,
+                ),
+                1..80,
+            ),
+            floors in proptest::collection::vec(
+                proptest::prop_oneof![
+                    8 => (-2i32..=6).prop_map(|k| f64::from(k) * 0.25),
+                    1 => proptest::sample::select(vec![-0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY]),
+                ],
+                80,
+            ),
+        ) {
+            columns_against_trackers(&xs, &floors);
+        }
+    }
+
+    #[test]
+    fn the_branch_free_column_push_is_the_plain_push() {
+        let a: Vec<f64> = (0..37)
+            .map(|k| match k % 9 {
+                4 => f64::NAN,
+                7 => f64::INFINITY,
+                _ => (k as f64 * 0.37).sin() * 3.0,
+            })
+            .collect();
+        let (mut fast, mut plain) = (Welfords::default(), vec![Welford::default(); 37]);
+        for step in 0..5 {
+            let col: Vec<f64> = a.iter().map(|x| x * (step as f64 + 1.0)).collect();
+            push_column(&mut fast, &col);
+            for (w, &x) in plain.iter_mut().zip(&col) {
+                if x.is_finite() {
+                    w.push(x);
+                }
+            }
+        }
+        assert_eq!(fast.len(), 37);
+        for (f, p) in fast.iter().zip(&plain) {
+            assert_eq!(f.n, p.n);
+            assert_eq!(f.mean.to_bits(), p.mean.to_bits());
+            assert_eq!(f.m2.to_bits(), p.m2.to_bits());
+        }
+    }
+
+    #[test]
+    fn frame_merges_and_welford_match_two_pass_statistics() {
+        // Frames of 7 speeds near 6 m/s with a tiny spread: the merge keeps it.
+        let xs: Vec<f64> = (0..700)
+            .map(|k| 6.0 + 1e-6 * (((k * 7919) % 101) as f64 - 50.0))
+            .collect();
+        let mut sums = IntervalSums::default();
+        let mut w = Welford::default();
+        for f in xs.chunks(7) {
+            let (m, _) = two_pass(f);
+            let ss: f64 = f.iter().map(|x| (x - m).powi(2)).sum();
+            sums.merge_frame(f.len(), f.iter().sum(), m, ss);
+            f.iter().for_each(|x| w.push(*x));
+        }
+        let (m, s) = two_pass(&xs);
+        assert!((sums.sum_v / sums.n as f64 - m).abs() <= 1e-12 * m);
+        let merged = (sums.m2_v / (sums.n - 1) as f64).sqrt();
+        assert!((merged - s).abs() <= 1e-9 * s, "{merged} vs {s}");
+        assert!((w.std().unwrap() - s).abs() <= 1e-9 * s);
+        assert_eq!(Welford::default().std(), None);
+    }
+
+    #[test]
+    fn kept_braking_keys_count_once_tau_is_known() {
+        let sums = IntervalSums {
+            braking_vehicles: 3,
+            deferred: vec![(500.0, 2), (2000.0, 1)],
+            deferred_keys: vec![0.2, 0.9, 0.6],
+            ..IntervalSums::default()
+        };
+        // tau 0.5: 1 peak over 0.5 km, 1 over 2 km, a third vehicle without peaks.
+        assert_eq!(sums.braking(0.5), (2.0 + 0.5) / 3.0);
+        assert_eq!(sums.braking(1.0), 0.0);
+        assert!(sums.braking(f64::NAN) == 0.0);
+    }
+
+    #[test]
+    fn key_log_keeps_vehicles_and_prunes_in_place() {
+        // Vehicles far apart and wrapping back (multi-byte distances).
+        let owners = [0u32, 3, 3, 200, 70_000, 5, 4_000_000_000, 1, 0, 129, 128];
+        let mut log = KeyLog::default();
+        let mut naive = Vec::new();
+        for (k, &o) in owners.iter().cycle().take(500).enumerate() {
+            let key = ((k * 7919) % 1000) as f64 / 100.0;
+            log.push(o, key);
+            naive.push((o as usize, key));
+        }
+        let mut got = Vec::new();
+        log.for_each(|i, k| got.push((i, k)));
+        assert_eq!(got, naive);
+        for floor in [0.5, 2.0, 7.5, 9.99] {
+            log.retain_above(floor);
+            naive.retain(|&(_, k)| k > floor);
+            let mut got = Vec::new();
+            log.for_each(|i, k| got.push((i, k)));
+            assert_eq!(got, naive, "floor {floor}");
+            // Pushing after pruning continues from the last kept vehicle.
+            log.push(17, 100.0);
+            naive.push((17, 100.0));
+        }
+        assert_eq!(log.len(), naive.len());
+    }
+
+    #[test]
+    fn tracker_parts_have_the_documented_sizes() {
+        assert_eq!(std::mem::size_of::<TrackerHot>(), 72);
+        assert_eq!(std::mem::size_of::<TrackerCold>(), 168);
+        assert_eq!(std::mem::size_of::<PeakTracker>(), 240);
+    }
+
+    #[test]
+    fn inline_stack_spills_and_comes_back() {
+        let mut s: InlineStack<u32, 4> = InlineStack::default();
+        for k in 0..20 {
+            s.push(k);
+            assert_eq!(s.last(), Some(k));
+        }
+        for k in (0..20).rev() {
+            assert_eq!(s.last(), Some(k));
+            s.pop();
+        }
+        assert_eq!(s.len(), 0);
+        assert!(s.spill.is_none());
+        assert_eq!(s.last(), None);
+        s.pop();
+        assert_eq!(s.len(), 0);
+    }
+
+    #[test]
+    fn the_floor_bounds_tau_from_below() {
+        // Samples so far, then the rest of the range: the bound from the first
+        // part, with the rest's frame count, is below the final mean std.
+        let xs: Vec<Vec<f64>> = (0..5)
+            .map(|v| {
+                (0..60)
+                    .map(|k| ((k * (v + 3) * 7919) % 97) as f64 / 40.0 - 1.2)
+                    .collect()
+            })
+            .collect();
+        for cut in [2usize, 10, 30, 59, 60] {
+            let mut ws = [Welford::default(); 5];
+            for (w, x) in ws.iter_mut().zip(&xs) {
+                x[..cut].iter().for_each(|a| w.push(*a));
+            }
+            // One vehicle more than the ones with samples, and 10 spare frames.
+            let floor = std_floor(ws.iter().copied(), (60 - cut) as u64 + 10, 6);
+            let mut fin = [Welford::default(); 5];
+            for (w, x) in fin.iter_mut().zip(&xs) {
+                x.iter().for_each(|a| w.push(*a));
+            }
+            let tau = mean_std(fin.iter().copied());
+            assert!(floor <= tau && floor > 0.0, "cut {cut}: {floor} vs {tau}");
+            if cut == 60 {
+                assert!(floor > 0.5 * tau, "{floor} vs {tau}");
+            }
+        }
+        assert_eq!(std_floor(std::iter::empty(), 10, 0), 0.0);
+    }
+}

@@ -1,0 +1,237 @@
+//! A trajectory aligned on a common time grid: one series per vehicle, NaN
+//! where a vehicle has no sample. Recorded files with gaps and "nan" values
+//! become panels the metrics can use.
+
+use crate::error::{Result, StopgoError};
+use crate::observe::trajectory::{Role, Trajectory};
+use std::collections::HashMap;
+
+/// Half-width (samples) of the smoothing differentiator.
+pub const DIFF_HALF_WINDOW: usize = 4;
+
+/// Time-aligned per-vehicle series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Panel {
+    /// Sample times in s, increasing.
+    pub times_s: Vec<f64>,
+    /// Vehicle ids.
+    pub ids: Vec<u32>,
+    /// Roles.
+    pub roles: Vec<Role>,
+    /// Speed per vehicle and time, m/s (NaN missing).
+    pub velocity_mps: Vec<Vec<f64>>,
+    /// Acceleration per vehicle and time, m/s^2 (NaN missing).
+    pub accel_mps2: Vec<Vec<f64>>,
+    /// Fuel rate per vehicle and time, l/h (NaN missing).
+    pub fuel_l_per_h: Vec<Vec<f64>>,
+    /// Position on the ring (m, NaN unknown).
+    pub position_m: Vec<Vec<f64>>,
+    /// Ring length where known.
+    pub ring_length_m: Option<f64>,
+    /// How many velocity values were derived from cam_distance.
+    pub derived_velocity: usize,
+    /// How many acceleration values were derived from velocity.
+    pub derived_accel: usize,
+}
+
+/// Slope of a least-squares line through the valid points within `half` samples of each point.
+pub fn smooth_derivative(t: &[f64], y: &[f64], half: usize) -> Vec<f64> {
+    let n = y.len();
+    let mut out = vec![f64::NAN; n];
+    for i in 0..n {
+        if !y[i].is_finite() {
+            continue;
+        }
+        let lo = i.saturating_sub(half);
+        let hi = (i + half + 1).min(n);
+        let (mut k, mut st, mut sy) = (0.0, 0.0, 0.0);
+        for j in lo..hi {
+            if y[j].is_finite() {
+                k += 1.0;
+                st += t[j];
+                sy += y[j];
+            }
+        }
+        if k < 2.0 {
+            continue;
+        }
+        let (tm, ym) = (st / k, sy / k);
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for j in lo..hi {
+            if y[j].is_finite() {
+                sxy += (t[j] - tm) * (y[j] - ym);
+                sxx += (t[j] - tm) * (t[j] - tm);
+            }
+        }
+        if sxx > 0.0 {
+            out[i] = sxy / sxx;
+        }
+    }
+    out
+}
+
+impl Panel {
+    /// Aligns a trajectory; `source` names it in errors. `ring_length_m` overrides the file's.
+    pub fn from_trajectory(
+        tr: &Trajectory,
+        source: &str,
+        ring_length_m: Option<f64>,
+    ) -> Result<Panel> {
+        let bad = |m: String| StopgoError::Invalid(format!("{source}: {m}"));
+        if tr.is_empty() {
+            return Err(bad("no rows".into()));
+        }
+        let key = |t: f64| (t * 1e6).round() as i64;
+        let mut keys: Vec<i64> = Vec::with_capacity(tr.len());
+        for (k, &t) in tr.timestamp_s.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(bad(format!(
+                    "row {}: timestamp is missing or not a number",
+                    k + 1
+                )));
+            }
+            keys.push(key(t));
+        }
+        let mut uniq = keys.clone();
+        uniq.sort_unstable();
+        uniq.dedup();
+        let tindex: HashMap<i64, usize> = uniq.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+        let ids = tr.vehicle_ids();
+        if ids.len() < 2 {
+            return Err(bad(format!(
+                "needs at least 2 vehicles, found {}",
+                ids.len()
+            )));
+        }
+        let vindex: HashMap<u32, usize> = ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+        let (nv, nt) = (ids.len(), uniq.len());
+        let nan = || vec![vec![f64::NAN; nt]; nv];
+        let (mut vel, mut acc, mut fuel, mut pos, mut dist) = (nan(), nan(), nan(), nan(), nan());
+        let mut roles = vec![Role::Human; nv];
+        let mut last: Vec<Option<i64>> = vec![None; nv];
+        for k in 0..tr.len() {
+            let vi = vindex[&tr.veh_id[k]];
+            if let Some(prev) = last[vi] {
+                if keys[k] < prev {
+                    return Err(bad(format!(
+                        "row {}: timestamp {} s of vehicle {} goes backwards (after {} s)",
+                        k + 1,
+                        tr.timestamp_s[k],
+                        tr.veh_id[k],
+                        prev as f64 / 1e6
+                    )));
+                }
+            }
+            last[vi] = Some(keys[k]);
+            let ti = tindex[&keys[k]];
+            vel[vi][ti] = tr.velocity_mps[k];
+            acc[vi][ti] = tr.acceleration_mps2[k];
+            fuel[vi][ti] = tr.fuel_rate_l_per_h[k];
+            pos[vi][ti] = tr.position_m[k];
+            dist[vi][ti] = tr.distance_m[k];
+            if tr.role[k] == Role::Av {
+                roles[vi] = Role::Av;
+            }
+        }
+        let times: Vec<f64> = uniq.iter().map(|&k| k as f64 / 1e6).collect();
+        let ring = ring_length_m.or(tr.ring_length_m);
+        let (mut dv, mut da) = (0, 0);
+        for vi in 0..nv {
+            // Unwrap cam_distance that wraps at the ring length.
+            if let Some(l) = ring {
+                let mut offset = 0.0;
+                let mut prev = f64::NAN;
+                for d in dist[vi].iter_mut() {
+                    if d.is_finite() {
+                        if prev.is_finite() && *d + offset < prev - 0.5 * l {
+                            offset += l;
+                        }
+                        *d += offset;
+                        prev = *d;
+                    }
+                }
+            }
+            if vel[vi].iter().any(|v| v.is_nan()) {
+                let der = smooth_derivative(&times, &dist[vi], DIFF_HALF_WINDOW);
+                for (v, d) in vel[vi].iter_mut().zip(der) {
+                    if v.is_nan() && d.is_finite() {
+                        *v = d.max(0.0);
+                        dv += 1;
+                    }
+                }
+            }
+            if acc[vi].iter().any(|a| a.is_nan()) {
+                let der = smooth_derivative(&times, &vel[vi], DIFF_HALF_WINDOW);
+                for (a, d) in acc[vi].iter_mut().zip(der) {
+                    if a.is_nan() && d.is_finite() {
+                        *a = d;
+                        da += 1;
+                    }
+                }
+            }
+            if let Some(l) = ring {
+                for (p, d) in pos[vi].iter_mut().zip(&dist[vi]) {
+                    if p.is_nan() && d.is_finite() {
+                        *p = d.rem_euclid(l);
+                    }
+                }
+            }
+        }
+        Ok(Panel {
+            times_s: times,
+            ids,
+            roles,
+            velocity_mps: vel,
+            accel_mps2: acc,
+            fuel_l_per_h: fuel,
+            position_m: pos,
+            ring_length_m: ring,
+            derived_velocity: dv,
+            derived_accel: da,
+        })
+    }
+
+    /// Fills missing fuel samples from `model` at the sample's speed and acceleration;
+    /// returns how many were filled. Samples with recorded fuel are kept.
+    pub fn fill_missing_fuel(&mut self, model: &dyn crate::vehicle::fuel::FuelModel) -> usize {
+        let mut filled = 0;
+        for vi in 0..self.ids.len() {
+            for j in 0..self.times_s.len() {
+                let (v, a) = (self.velocity_mps[vi][j], self.accel_mps2[vi][j]);
+                if self.fuel_l_per_h[vi][j].is_nan() && v.is_finite() && a.is_finite() {
+                    self.fuel_l_per_h[vi][j] = model.rate_l_per_h(v, a);
+                    filled += 1;
+                }
+            }
+        }
+        filled
+    }
+
+    /// Number of vehicles.
+    pub fn n_vehicles(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Sample spacing at each time (forward difference; the last repeats the previous).
+    pub fn dt_s(&self) -> Vec<f64> {
+        let n = self.times_s.len();
+        (0..n)
+            .map(|j| {
+                if j + 1 < n {
+                    self.times_s[j + 1] - self.times_s[j]
+                } else if n >= 2 {
+                    self.times_s[n - 1] - self.times_s[n - 2]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// Index range of samples with start <= t < end.
+    pub fn range(&self, start_s: f64, end_s: f64) -> std::ops::Range<usize> {
+        let lo = self.times_s.partition_point(|&t| t < start_s - 1e-9);
+        let hi = self.times_s.partition_point(|&t| t < end_s - 1e-9);
+        lo..hi.max(lo)
+    }
+}
