@@ -449,6 +449,16 @@ pub struct AnalyzeOptions {
     pub tau_from: TauFrom,
 }
 
+impl AnalyzeOptions {
+    /// These options with `sc`'s choice of where tau comes from (`braking_tau_from`).
+    pub fn with_scenario(&self, sc: &crate::scenario::Scenario) -> AnalyzeOptions {
+        AnalyzeOptions {
+            tau_from: sc.braking_tau_from,
+            ..self.clone()
+        }
+    }
+}
+
 impl Default for AnalyzeOptions {
     fn default() -> Self {
         Self {
@@ -460,19 +470,7 @@ impl Default for AnalyzeOptions {
     }
 }
 
-/// Where the braking threshold tau comes from (appendix: the waves interval).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TauFrom {
-    /// The interval labelled as waves; without one, the detected onset to the next start;
-    /// without an onset, the whole record (the default).
-    #[default]
-    WavesOrOnset,
-    /// The interval labelled as waves; without one, the whole record (never the onset). A
-    /// run that states this up front lets the online metrics bound tau from the start and
-    /// keep few braking peaks (docs/metrics.md).
-    WavesOrWholeRecord,
-}
+pub use crate::scenario::TauFrom;
 
 /// Whether a label names the uncontrolled waves interval.
 pub fn is_waves_label(label: &str) -> bool {

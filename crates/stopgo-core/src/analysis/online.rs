@@ -1214,7 +1214,7 @@ impl OnlineMetrics {
     /// in [`crate::analysis::metrics::analyze`]. The instantaneous series are not kept
     /// (see [`OnlineMetrics::keep_instantaneous`]).
     pub fn new(sc: &Scenario, opts: &AnalyzeOptions) -> Self {
-        let opts = &sc.analyze_options(opts);
+        let opts = &opts.with_scenario(sc);
         let own_intervals = !sc.intervals.is_empty();
         let mut starts: Vec<(String, f64)> = Vec::new();
         let mut first_event_s = f64::INFINITY;

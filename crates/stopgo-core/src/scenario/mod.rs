@@ -30,6 +30,20 @@ pub const MAX_VEHICLE_STEPS: f64 = 1e14;
 /// frame: 5e7 frames is under 2 GB, 19 days at 30 Hz).
 pub const MAX_FRAMES: f64 = 5e7;
 
+/// Where the braking threshold tau comes from (appendix: the waves interval).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TauFrom {
+    /// The interval labelled as waves; without one, the detected onset to the next start;
+    /// without an onset, the whole record (the default).
+    #[default]
+    WavesOrOnset,
+    /// The interval labelled as waves; without one, the whole record (never the onset). A
+    /// run that states this up front lets the online metrics bound tau from the start and
+    /// keep few braking peaks (docs/metrics.md).
+    WavesOrWholeRecord,
+}
+
 /// What the engine does when two vehicles collide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -517,7 +531,7 @@ pub struct Scenario {
     /// Where the braking threshold tau comes from when no interval is labelled as waves
     /// (`waves-or-onset`, the paper's rule, or `waves-or-whole-record`).
     #[serde(default)]
-    pub braking_tau_from: crate::analysis::metrics::TauFrom,
+    pub braking_tau_from: TauFrom,
     /// The paper experiment this reproduces ("A", "B", "C"), for reports.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paper_experiment: Option<String>,
@@ -780,17 +794,6 @@ impl Scenario {
             )));
         }
         Ok(whole as u64)
-    }
-
-    /// `opts` with this scenario's choice of where tau comes from.
-    pub fn analyze_options(
-        &self,
-        opts: &crate::analysis::metrics::AnalyzeOptions,
-    ) -> crate::analysis::metrics::AnalyzeOptions {
-        crate::analysis::metrics::AnalyzeOptions {
-            tau_from: self.braking_tau_from,
-            ..opts.clone()
-        }
     }
 
     /// The same ring at the same density with `n` vehicles (the road scaled to fit).

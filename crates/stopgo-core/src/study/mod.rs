@@ -181,7 +181,7 @@ fn all_run_interval_starts(
 pub fn analyze_run(sc: &Scenario, tr: &Trajectory, opts: &AnalyzeOptions) -> Result<Analysis> {
     let panel = Panel::from_trajectory(tr, &sc.name, Some(sc.road.length_m()))?;
     let starts = run_interval_starts(sc, &panel, opts);
-    analyze(&panel, &starts, &sc.analyze_options(opts))
+    analyze(&panel, &starts, &opts.with_scenario(sc))
 }
 
 /// A trajectory made ready for metrics, tables and figures.
@@ -228,7 +228,7 @@ pub fn prepare(
         Intervals::Detected => scenario_interval_starts(&[], summary.onset_s),
     };
     let opts = match intervals {
-        Intervals::Scenario(sc) => sc.analyze_options(opts),
+        Intervals::Scenario(sc) => opts.with_scenario(sc),
         _ => opts.clone(),
     };
     let analysis = analyze(&panel, &starts, &opts)

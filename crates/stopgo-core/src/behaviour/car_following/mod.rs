@@ -553,7 +553,7 @@ impl HumanModelSpec {
             if !value.is_finite() {
                 return Err(format!("`{name}` must be a finite number, got {value}"));
             }
-            crate::study::sweep::set_path(&mut root, name, toml::Value::Float(*value))
+            crate::toml_path::set(&mut root, name, toml::Value::Float(*value))
                 .map_err(|e| format!("`{name}`: {e}"))?;
         }
         let spec: HumanModelSpec = root

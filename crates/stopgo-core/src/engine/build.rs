@@ -1,0 +1,197 @@
+//! Building a run from its scenario: vehicles, drivers, noise, AV stack, timeline, output.
+
+use super::*;
+
+impl Sim {
+    /// Builds the simulation of a validated scenario.
+    pub fn new(sc: &Scenario) -> Result<Sim> {
+        sc.validate(&sc.name)?;
+        let n = sc.vehicles.count;
+        let ring = sc.road.length_m();
+        let lengths = sc.lengths_m();
+        let uniform_length_m = lengths
+            .first()
+            .copied()
+            .filter(|&l| lengths.iter().all(|&x| x.to_bits() == l.to_bits()));
+        let ids = sc.vehicle_ids();
+        let dt = sc.step_s;
+        let seed = sc.seed;
+
+        let groups = sc.human.build_groups(n, seed, dt)?;
+        let equilibrium = |i: usize, g: f64| {
+            groups
+                .iter()
+                .find(|gr| gr.members().binary_search(&i).is_ok())
+                .map(|gr| gr.equilibrium_speed_of(i, g))
+                .unwrap_or(0.0)
+        };
+
+        // Initial positions and speeds.
+        let (mut x, v): (Vec<f64>, Vec<f64>) = match sc.vehicles.start {
+            StartKind::UniformRest => (
+                (0..n).map(|i| i as f64 * ring / n as f64).collect(),
+                vec![0.0; n],
+            ),
+            StartKind::UniformEquilibrium => {
+                let total: f64 = lengths.iter().sum();
+                let g = (ring - total) / n as f64;
+                let mut x = vec![0.0; n];
+                for i in 1..n {
+                    x[i] = x[i - 1] + g + lengths[i];
+                }
+                let v = (0..n).map(|i| equilibrium(i, g)).collect();
+                (x, v)
+            }
+            StartKind::Explicit => (
+                sc.vehicles.positions_m.clone().unwrap_or_default(),
+                sc.vehicles.speeds_mps.clone().unwrap_or_default(),
+            ),
+        };
+        x[0] += sc.vehicles.perturbation_m;
+
+        // AV slots for every vehicle some event automates.
+        let mut slot_of = vec![usize::MAX; n];
+        let mut slots = Vec::new();
+        let control_dt = 1.0 / sc.av.lowlevel.rate_hz;
+        // Own-speed history for laws that average over it (PI with saturation's window).
+        let cap = (sc.speed_history_s() / control_dt).ceil() as usize;
+        for id in sc.av_ids() {
+            let i = (id - 1) as usize;
+            slot_of[i] = slots.len();
+            slots.push(AvSlot {
+                vehicle: i,
+                sensor: GapSensor::new(
+                    sc.av.sensing,
+                    crate::random::stream(seed, crate::random::AV_SENSOR + i as u64),
+                ),
+                set_point: SetPoint {
+                    u_mps: None,
+                    source: USource::Fixed,
+                    lap_start_t_s: 0.0,
+                    lap_start_distance_m: 0.0,
+                    lap_speed_integral: 0.0,
+                    last_lap_mean_mps: None,
+                },
+                law: Law {
+                    controller: None,
+                    name: "human",
+                    control_dt_s: control_dt,
+                    next_control_tick: 0,
+                    v_cmd_mps: 0.0,
+                    u_mps: None,
+                    emergency: false,
+                    beyond_safe_speed: false,
+                    last_v_lead_mps: None,
+                    history: VecDeque::with_capacity(cap + 1),
+                    history_cap: cap,
+                },
+                low: LowLevel {
+                    pid: TwoModePid::new(sc.av.lowlevel),
+                    plant: Plant::new(sc.av.plant),
+                    pedal: 0.0,
+                },
+            });
+        }
+        let roles = (0..n)
+            .map(|i| {
+                if slot_of[i] != usize::MAX {
+                    Role::Av
+                } else {
+                    Role::Human
+                }
+            })
+            .collect();
+        let fuel = sc.fuel.build_groups(
+            &ids,
+            sc.vehicles.fleet == Some(Fleet::Paper) && sc.vehicles.lengths_m.is_none(),
+        );
+        let events = sc
+            .events
+            .iter()
+            .map(|e| TimedEvent {
+                spec: e.clone(),
+                targets: sc
+                    .event_vehicles(e)
+                    .into_iter()
+                    .map(|id| (id - 1) as usize)
+                    .collect(),
+            })
+            .collect();
+        let total_steps = sc.total_steps();
+        let mut sim = Sim {
+            name: sc.name.clone(),
+            seed,
+            road: sc.road,
+            clock: Clock {
+                dt_s: dt,
+                steps: 0,
+                total_steps,
+            },
+            state: VehicleState {
+                ids,
+                length_m: lengths,
+                roles,
+                x0_m: x.clone(),
+                x_m: x,
+                v_mps: v,
+                a_mps2: vec![0.0; n],
+                gap_m: vec![0.0; n],
+                v_lead_mps: vec![0.0; n],
+            },
+            humans: HumanDrivers {
+                groups,
+                accel_min: sc.human.min_accel_mps2.unwrap_or(f64::NEG_INFINITY),
+                accel_max: sc.human.max_accel_mps2.unwrap_or(f64::INFINITY),
+            },
+            noise: DriverNoise {
+                stepper: NoiseStepper::new(sc.noise, dt),
+                state: vec![0.0; n],
+                key: counter_rng::key_of(seed),
+            },
+            avs: AvStack {
+                slots,
+                slot_of,
+                ideal_actuation: sc.av.ideal_actuation,
+                aeb_ttc_s: sc.av.aeb_ttc_s,
+                safe_reaction_s: sc.av.safe_reaction_s,
+                safe_gap_m: sc.av.safe_gap_m,
+                safe_horizon_s: sc.av.safe_reaction_s + sc.av.plant.brake_lag_s,
+                plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
+            },
+            timeline: Timeline { events, next: 0 },
+            collisions: CollisionLog {
+                policy: sc.on_collision,
+                records: Vec::new(),
+            },
+            output: Output {
+                hz: sc.output_hz,
+                frames: sc.total_frames(),
+                next_tick: 0,
+                fuel,
+                controller_names: vec!["human"],
+                controller: vec![0; n],
+                x: vec![0.0; n],
+                v: vec![0.0; n],
+                a: vec![0.0; n],
+                gap: vec![0.0; n],
+                fuel_rate: vec![f64::NAN; n],
+                v_cmd: vec![f64::NAN; n],
+                u: vec![f64::NAN; n],
+            },
+            timings: StageTimings::default(),
+            timings_enabled: false,
+            fusable: false,
+            force_staged: false,
+            state_finite: false,
+            gaps_positive: false,
+            uniform_length_m,
+            threads: 1,
+            chunks: Self::chunks_of(n, 1),
+            pool: None,
+        };
+        sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
+            && !sim.noise.stepper.is_velocity_kick();
+        sim.state.sense(&sim.road);
+        Ok(sim)
+    }
+}

@@ -1,0 +1,36 @@
+//! Stage `collisions`: a gap at or below zero ends the run or is resolved.
+
+use super::*;
+
+/// Stage `collisions`: a gap at or below zero ends the run or is resolved.
+pub(in crate::engine) fn stage_collisions(
+    log: &mut CollisionLog,
+    st: &mut VehicleState,
+    road: &Road,
+    t: f64,
+) -> Result<()> {
+    let n = st.len();
+    for i in 0..n {
+        if st.gap_m[i] > 0.0 {
+            continue;
+        }
+        let l = road.leader_of(i, n).unwrap_or(i);
+        let rec = CollisionRecord {
+            t_s: t,
+            follower_id: st.ids[i],
+            leader_id: st.ids[l],
+            gap_m: st.gap_m[i],
+        };
+        match log.policy {
+            CollisionPolicy::Stop => return Err(rec.into()),
+            CollisionPolicy::Continue => {
+                log.records.push(rec);
+                let wrap = if l < i { road.length_m() } else { 0.0 };
+                st.x_m[i] = st.x_m[l] + wrap - st.length_m[l] - 0.01;
+                st.v_mps[i] = st.v_mps[i].min(st.v_mps[l]);
+                st.gap_m[i] = 0.01;
+            }
+        }
+    }
+    Ok(())
+}
