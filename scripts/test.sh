@@ -4,11 +4,16 @@
 #   scripts/test.sh            both
 #   scripts/test.sh rust       the Rust tests only (cargo test --release --workspace)
 #   scripts/test.sh python     the Python tests only
+# Before the Rust tests, scripts/install-test-deps.sh installs the system packages they need
+# where missing (headless Chromium; Slurm and munge as root) with apt-get; opt out with
+# STOPGO_SKIP_BROWSER_TESTS=1 and STOPGO_SKIP_SLURM_TEST=1 (that file says more).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what="${1:-all}"
 
 if [ "$what" = all ] || [ "$what" = rust ]; then
+  # Sourced: it exports PATH (sbin, for Slurm's daemons) and STOPGO_REQUIRE_SLURM.
+  . scripts/install-test-deps.sh
   cargo test --release --workspace
 fi
 

@@ -3,8 +3,9 @@
 //! (`--remote-debugging-pipe`: fd 3 in, fd 4 out, messages ended by NUL), so
 //! it needs no web server and no WebSocket client.
 //!
-//! Chromium comes from Debian's `chromium` package, which .ci/run installs.
-//! Without it the test fails, unless STOPGO_SKIP_BROWSER_TESTS=1 is set.
+//! Chromium comes from Debian's `chromium` package, which scripts/test.sh installs where
+//! it is missing (scripts/install-test-deps.sh). Without it the test fails, unless
+//! STOPGO_SKIP_BROWSER_TESTS=1 is set.
 #![cfg(unix)]
 
 mod common;

@@ -5,8 +5,9 @@
 //! slurmctld and slurmd of Debian's `slurm-wlm` and `munge` packages, started as root into
 //! a temporary state folder on free ports, stopped at the end); the jobs are submitted with
 //! `examples/slurm/submit.sh --wait`. Without `sbatch` and `slurmctld` on PATH, or when not
-//! root, the test prints a note and passes, unless STOPGO_REQUIRE_SLURM=1 (as .ci/run sets),
-//! where that is a failure. STOPGO_SLURM_STATE_DIR names a state folder to use instead of a
+//! root, the test prints a note and passes, unless STOPGO_REQUIRE_SLURM=1 (as scripts/test.sh
+//! sets when it runs as root), where that is a failure. STOPGO_SKIP_SLURM_TEST=1 skips it
+//! always. STOPGO_SLURM_STATE_DIR names a state folder to use instead of a
 //! temporary one; a cluster already up there is reused and left running.
 #![cfg(unix)]
 
@@ -292,6 +293,10 @@ fn first_difference(a: &[u8], b: &[u8]) -> String {
 
 #[test]
 fn slurm_array_and_merge_give_the_local_sweep_bytes() {
+    if std::env::var("STOPGO_SKIP_SLURM_TEST").as_deref() == Ok("1") {
+        eprintln!("note: slurm test skipped: STOPGO_SKIP_SLURM_TEST=1");
+        return;
+    }
     if let Some(why) = missing_slurm() {
         if std::env::var("STOPGO_REQUIRE_SLURM").as_deref() == Ok("1") {
             panic!("STOPGO_REQUIRE_SLURM=1 but Slurm cannot run here: {why}");
