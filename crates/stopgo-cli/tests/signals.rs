@@ -1,5 +1,6 @@
 //! Interrupted runs: SIGINT and SIGTERM remove the temporary file being written
-//! and exit with status 130 and one line; a closed stdout (`| head`) is not a panic.
+//! and exit with status 130 and one line; a run killed with SIGKILL leaves it, and
+//! the next run to the same output removes it; a closed stdout (`| head`) is not a panic.
 
 use std::io::Read;
 use std::path::Path;
@@ -140,4 +141,45 @@ fn an_interrupted_sweep_keeps_its_journal_and_resumes_to_the_same_bytes() {
     let whole = d.path().join("whole.csv");
     assert!(sweep(&whole).status().unwrap().success());
     assert_eq!(std::fs::read(&out).unwrap(), std::fs::read(&whole).unwrap());
+}
+
+#[test]
+fn a_killed_runs_temporary_file_is_removed_by_the_next_run_to_the_same_output() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stopgo"))
+        .args(["run", "ring-human-22", "--duration", "200000", "--out"])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while files(d.path()).is_empty() {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no temporary file"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL: nothing is removed
+    child.wait().unwrap();
+    let left = files(d.path());
+    assert!(
+        left.len() == 1 && left[0].starts_with(&format!(".t.csv.tmp-{}-", child.id())),
+        "{left:?}"
+    );
+    // A leftover of a live process (this test's) must stay.
+    let live = format!(".t.csv.tmp-{}-0", std::process::id());
+    std::fs::write(d.path().join(&live), "x").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_stopgo"))
+        .args(["run", "ring-human-22", "--duration", "2", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut left = files(d.path());
+    left.sort();
+    assert_eq!(left, [live, "t.csv".to_string()]);
 }

@@ -77,7 +77,8 @@ pub fn format_of(path: &Path) -> Result<Format> {
     }
 }
 
-/// A temporary name beside `path`, unique within this process.
+/// A temporary name beside `path`, unique within this process and carrying its id
+/// ([`cleanup::temp_name`]), so that a later writer can tell a dead process's leftover.
 fn temp_path(path: &Path) -> PathBuf {
     static NEXT: AtomicU64 = AtomicU64::new(0);
     let name = path
@@ -85,7 +86,7 @@ fn temp_path(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| "out".into());
     let k = NEXT.fetch_add(1, Ordering::Relaxed);
-    path.with_file_name(format!(".{name}.tmp-{}-{k}", std::process::id()))
+    path.with_file_name(cleanup::temp_name(&name, std::process::id(), Some(k)))
 }
 
 /// A file being written under a temporary name in its target folder: `commit`
@@ -98,7 +99,9 @@ pub(crate) struct PendingFile {
 }
 
 impl PendingFile {
-    /// Checks that `path`'s folder exists and creates the temporary file.
+    /// Checks that `path`'s folder exists, removes the temporary files that killed
+    /// writers of `path` left there ([`cleanup::remove_dead_leftovers`]) and creates
+    /// the temporary file.
     pub(crate) fn create(path: &Path) -> Result<(Self, File)> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !dir.is_dir() {
@@ -111,6 +114,7 @@ impl PendingFile {
         if path.is_dir() {
             return Err(IoError::at(path, "cannot write: it is a folder"));
         }
+        cleanup::remove_dead_leftovers(path);
         let tmp = temp_path(path);
         let f = File::create(&tmp).map_err(|e| IoError::at(path, format!("cannot write: {e}")))?;
         cleanup::register(&tmp);

@@ -149,7 +149,14 @@ impl TempFolder {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "report".into());
-        let path = dir.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
+        // A killed report's folder (its process gone) is removed; this process's own
+        // name is reused.
+        stopgo_io::cleanup::remove_dead_leftovers(dir);
+        let path = dir.with_file_name(stopgo_io::cleanup::temp_name(
+            &name,
+            std::process::id(),
+            None,
+        ));
         let _ = std::fs::remove_dir_all(&path);
         create_folder(&path)?;
         stopgo_io::cleanup::register(&path);
