@@ -260,6 +260,9 @@ REPLAY = {
     "speed-huge": replay({"v_av_mps": "1e300"}),
     "time-not-increasing": replay({"t_s": "0.0"}),
     "time-text": replay({"t_s": "soon"}),
+    "time-1e300": RH + "0,10,5,5,6\n1e300,10,5,5,6\n",
+    "time-step-10s": RH + "0,10,5,5,6\n10,10,5,5,6\n20,10,5,5,6\n",
+    "time-step-1ns": RH + "0,10,5,5,6\n0.000000001,10,5,5,6\n",
     "header-only": RH,
     "missing-column": "t_s,gap_m,v_av_mps\n0,10,5\n",
 }

@@ -4,6 +4,9 @@
 
 use crate::{write_atomically, IoError, Result};
 use std::path::Path;
+use stopgo_core::controllers::replay::{
+    check_times, MAX_REPLAY_PERIOD_S, MAX_REPLAY_TIME_S, MIN_REPLAY_PERIOD_S, MIN_REPLAY_STEP_S,
+};
 use stopgo_core::controllers::{replay, ControllerSpec, ReplayError, ReplaySample};
 
 /// The columns a replay input must have.
@@ -25,8 +28,10 @@ pub struct ReplayTable {
 
 /// Reads a replay input. Errors name the file, the line and the column: a
 /// missing required column, a cell that is not a number (required cells must
-/// be finite), a `t_s` that does not increase, a file without rows, a negative
-/// gap, speed or set point (or one above [`MAX_REPLAY_SPEED_MPS`]).
+/// be finite), a file without rows, a negative gap, speed or set point (or one
+/// above [`MAX_REPLAY_SPEED_MPS`]), times that fail
+/// [`stopgo_core::controllers::replay::check_times`] (beyond 1e10 s, not
+/// increasing by 1 µs, a median step outside 1 ms to 1 s).
 pub fn read_replay_csv(path: &Path) -> Result<ReplayTable> {
     let mut rd =
         csv::Reader::from_path(path).map_err(|e| IoError::at(path, format!("cannot read: {e}")))?;
@@ -100,14 +105,6 @@ pub fn read_replay_csv(path: &Path) -> Result<ReplayTable> {
                 ));
             }
         }
-        if let Some(prev) = samples.last() {
-            if v[0] <= prev.t_s {
-                return Err(IoError::at(
-                    path,
-                    format!("line {line}: t_s {} does not increase", v[0]),
-                ));
-            }
-        }
         samples.push(ReplaySample {
             t_s: v[0],
             gap_m: v[1],
@@ -120,6 +117,33 @@ pub fn read_replay_csv(path: &Path) -> Result<ReplayTable> {
     if samples.is_empty() {
         return Err(IoError::at(path, "no rows"));
     }
+    check_times(&samples).map_err(|e| {
+        let line = |k: usize| k + 2;
+        let n = stopgo_core::error::show_number;
+        IoError::at(
+            path,
+            match e {
+                ReplayError::NotIncreasing { index, t_s } => {
+                    format!("line {}: t_s {t_s} does not increase", line(index))
+                }
+                ReplayError::TimeOutOfRange { index, t_s } => format!(
+                    "line {}, column `t_s`: {} s is not a time (at most {MAX_REPLAY_TIME_S:e} s in magnitude)",
+                    line(index),
+                    n(t_s)
+                ),
+                ReplayError::StepTooShort { index, t_s } => format!(
+                    "line {}, column `t_s`: {} s is under {MIN_REPLAY_STEP_S:e} s after the time before",
+                    line(index),
+                    n(t_s)
+                ),
+                ReplayError::ControlPeriod { dt_s } => format!(
+                    "column `t_s`: the median time step, the law's control period, is {} s: it must be from {MIN_REPLAY_PERIOD_S} to {MAX_REPLAY_PERIOD_S} s",
+                    n(dt_s)
+                ),
+                e => e.to_string(),
+            },
+        )
+    })?;
     Ok(ReplayTable {
         headers: headers.iter().map(str::to_string).collect(),
         records,
@@ -245,6 +269,30 @@ mod tests {
                 "pi-saturation"
             ),
             "line 3: t_s 0 does not increase"
+        );
+        assert_eq!(
+            err(
+                "huge.csv",
+                &format!("{h}\n0,10,5,5\n1e300,10,5,5\n"),
+                "pi-saturation"
+            ),
+            "line 3, column `t_s`: 1e300 s is not a time (at most 1e10 s in magnitude)"
+        );
+        assert_eq!(
+            err(
+                "slow.csv",
+                &format!("{h}\n0,10,5,5\n10,10,5,5\n20,10,5,5\n"),
+                "pi-saturation"
+            ),
+            "column `t_s`: the median time step, the law's control period, is 10 s: it must be from 0.001 to 1 s"
+        );
+        assert_eq!(
+            err(
+                "ns.csv",
+                &format!("{h}\n0,10,5,5\n0.000000001,10,5,5\n"),
+                "pi-saturation"
+            ),
+            "line 3, column `t_s`: 1e-9 s is under 1e-6 s after the time before"
         );
         let e = replay_csv(
             &spec("pi-saturation"),

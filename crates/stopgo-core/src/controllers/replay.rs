@@ -41,6 +41,79 @@ pub enum ReplayError {
     /// The `external` law takes its commands from outside: there is nothing to replay.
     #[error("law `external` takes its commands from outside and cannot be replayed")]
     External,
+    /// A time beyond [`MAX_REPLAY_TIME_S`] in magnitude (or not finite).
+    #[error("sample {index}: t_s {} s is not a time (at most {MAX_REPLAY_TIME_S:e} s in magnitude)", crate::error::show_number(*.t_s))]
+    TimeOutOfRange {
+        /// Index of the sample, from 0.
+        index: usize,
+        /// Its time in s.
+        t_s: f64,
+    },
+    /// A step between two samples under [`MIN_REPLAY_STEP_S`].
+    #[error("sample {index}: t_s {} s is under {MIN_REPLAY_STEP_S:e} s after the one before", crate::error::show_number(*.t_s))]
+    StepTooShort {
+        /// Index of the sample, from 0.
+        index: usize,
+        /// Its time in s.
+        t_s: f64,
+    },
+    /// The series' median time step, the law's control period, outside
+    /// [[`MIN_REPLAY_PERIOD_S`], [`MAX_REPLAY_PERIOD_S`]].
+    #[error("the median time step (the law's control period) is {} s: it must be from {MIN_REPLAY_PERIOD_S} to {MAX_REPLAY_PERIOD_S} s", crate::error::show_number(*.dt_s))]
+    ControlPeriod {
+        /// The median step in s.
+        dt_s: f64,
+    },
+}
+
+/// Largest magnitude of a replayed time, s (as for a recorded trajectory's
+/// timestamps: Unix times in seconds fit, with steps of a microsecond still
+/// representable).
+pub const MAX_REPLAY_TIME_S: f64 = 1e10;
+/// Shortest step between two samples, s.
+pub const MIN_REPLAY_STEP_S: f64 = 1e-6;
+/// Shortest control period (median step) a law is replayed at, s: 1 kHz, faster
+/// than any sensor of the field experiments (PI with saturation's 38 s window then
+/// holds 38,000 speeds).
+pub const MIN_REPLAY_PERIOD_S: f64 = 1e-3;
+/// Longest control period (median step) a law is replayed at, s: the longest step
+/// a scenario may take (`step_s`), the laws tick every step.
+pub const MAX_REPLAY_PERIOD_S: f64 = 1.0;
+
+/// Checks the times of a series: each finite and within [`MAX_REPLAY_TIME_S`],
+/// increasing by at least [`MIN_REPLAY_STEP_S`], and a median step (the law's
+/// control period; 0.05 s for one sample) within [[`MIN_REPLAY_PERIOD_S`],
+/// [`MAX_REPLAY_PERIOD_S`]]. Steps apart from the median may be longer (a
+/// recording's dropouts): the law sees each as it is.
+pub fn check_times(samples: &[ReplaySample]) -> Result<(), ReplayError> {
+    for (k, s) in samples.iter().enumerate() {
+        if !s.t_s.is_finite() || s.t_s.abs() > MAX_REPLAY_TIME_S {
+            return Err(ReplayError::TimeOutOfRange {
+                index: k,
+                t_s: s.t_s,
+            });
+        }
+        if k > 0 {
+            let prev = samples[k - 1].t_s;
+            if s.t_s <= prev {
+                return Err(ReplayError::NotIncreasing {
+                    index: k,
+                    t_s: s.t_s,
+                });
+            }
+            if s.t_s - prev < MIN_REPLAY_STEP_S {
+                return Err(ReplayError::StepTooShort {
+                    index: k,
+                    t_s: s.t_s,
+                });
+            }
+        }
+    }
+    let dt_s = median_dt_s(samples);
+    if !(MIN_REPLAY_PERIOD_S..=MAX_REPLAY_PERIOD_S).contains(&dt_s) {
+        return Err(ReplayError::ControlPeriod { dt_s });
+    }
+    Ok(())
 }
 
 /// Names of the laws [`replay`] runs (every registered law but `external`), for messages.
@@ -69,7 +142,8 @@ pub fn median_dt_s(samples: &[ReplaySample]) -> f64 {
 
 /// The velocity (m/s, never negative) a fresh instance of `spec` commands at
 /// each sample. The law ticks at the series' median time step, is activated at
-/// the first sample, and sees the velocity difference `v_lead - v_AV`.
+/// the first sample, and sees the velocity difference `v_lead - v_AV`. The times
+/// must pass [`check_times`].
 pub fn replay(spec: &ControllerSpec, samples: &[ReplaySample]) -> Result<Vec<f64>, ReplayError> {
     if matches!(spec, ControllerSpec::External(_)) {
         return Err(ReplayError::External);
@@ -77,12 +151,7 @@ pub fn replay(spec: &ControllerSpec, samples: &[ReplaySample]) -> Result<Vec<f64
     if samples.is_empty() {
         return Err(ReplayError::Empty);
     }
-    if let Some(k) = samples.windows(2).position(|w| w[1].t_s <= w[0].t_s) {
-        return Err(ReplayError::NotIncreasing {
-            index: k + 1,
-            t_s: samples[k + 1].t_s,
-        });
-    }
+    check_times(samples)?;
     let dt = median_dt_s(samples);
     let mut c = spec.build(dt);
     if c.needs_desired_speed() && samples.iter().any(|s| s.u_mps.is_none()) {
@@ -160,6 +229,52 @@ mod tests {
             assert_eq!(a, replay(&spec, &s).unwrap(), "{law}");
             assert!(a.iter().all(|v| v.is_finite() && *v >= 0.0), "{law}: {a:?}");
         }
+    }
+
+    #[test]
+    fn absurd_times_and_control_periods_are_refused() {
+        let fs = replay_law("pi-saturation").unwrap();
+        let two = |t1: f64| {
+            let mut s = series(2, None);
+            s[1].t_s = t1;
+            replay(&fs, &s)
+        };
+        assert_eq!(
+            two(1e300),
+            Err(ReplayError::TimeOutOfRange {
+                index: 1,
+                t_s: 1e300
+            })
+        );
+        assert_eq!(
+            two(1e300).unwrap_err().to_string(),
+            "sample 1: t_s 1e300 s is not a time (at most 1e10 s in magnitude)"
+        );
+        assert_eq!(
+            two(1000.0),
+            Err(ReplayError::ControlPeriod { dt_s: 1000.0 })
+        );
+        // A step of 1 ns would make PI's 38 s window 38e9 speeds long.
+        assert_eq!(
+            two(1e-9),
+            Err(ReplayError::StepTooShort {
+                index: 1,
+                t_s: 1e-9
+            })
+        );
+        assert_eq!(two(1e-4), Err(ReplayError::ControlPeriod { dt_s: 1e-4 }));
+        let mut s = series(3, None);
+        s[0].t_s = f64::NAN;
+        assert!(matches!(
+            replay(&fs, &s),
+            Err(ReplayError::TimeOutOfRange { index: 0, .. })
+        ));
+        // The bounds themselves, and a dropout away from the median, replay.
+        assert!(two(1.0).is_ok() && two(1e-3).is_ok());
+        let mut s = series(5, None);
+        s[4].t_s = 1e9;
+        assert!(replay(&fs, &s).is_ok());
+        assert!(replay(&fs, &series(1, None)).is_ok());
     }
 
     #[test]
