@@ -215,6 +215,9 @@ TRAJ = {
     "speed-inf": with_cell("cam_velocity", "inf"),
     "speed-text": with_cell("cam_velocity", "fast"),
     "no-usable-speed": to_csv([{**r, "cam_velocity": "", "cam_distance": ""} for r in rows()]),
+    # Velocities missing and one distance per vehicle (the first frame's): none can be derived.
+    "no-derivable-speed": to_csv([{**r, "cam_velocity": "", "cam_distance": r["cam_distance"] if k < 3 else ""}
+                                  for k, r in enumerate(rows())]),
     "accel-huge": with_cell("cam_acceleration", "1e6"),
     "length-negative": with_cell("length", "-4.5"),
     "length-zero": with_cell("length", "0"),

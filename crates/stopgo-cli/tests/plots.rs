@@ -924,6 +924,71 @@ fn view_writes_one_self_contained_page() {
     assert!(links(&html).is_empty(), "{:?}", links(&html));
 }
 
+/// The float32 array `key` of a viewer page's data.
+fn page_series(html: &str, key: &str) -> Vec<f32> {
+    use base64::Engine as _;
+    let tag = "id=\"stopgo-data\">";
+    let start = html.find(tag).unwrap() + tag.len();
+    let end = start + html[start..].find("</script>").unwrap();
+    let v: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    base64::engine::general_purpose::STANDARD
+        .decode(v[key].as_str().unwrap())
+        .unwrap()
+        .chunks(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect()
+}
+
+#[test]
+fn view_derives_missing_velocities_from_distances_or_refuses_the_file() {
+    // The corpus's good file with every cam_velocity empty: the speeds come from
+    // cam_distance, as in `analyze`, and the page holds no NaN.
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad_inputs/traj/ok.csv"),
+    )
+    .unwrap();
+    let mut lines = good.lines();
+    let header = lines.next().unwrap();
+    let col = header.split(',').position(|c| c == "cam_velocity").unwrap();
+    let mut body = format!("{header}\n");
+    for l in lines {
+        let mut cells: Vec<&str> = l.split(',').collect();
+        cells[col] = "";
+        body.push_str(&cells.join(","));
+        body.push('\n');
+    }
+    let traj = write(dir.path(), "no-velocity.csv", &body);
+    let page = dir.path().join("ring.html");
+    ok(&["view", &traj, "--out", page.to_str().unwrap()]);
+    let html = std::fs::read_to_string(&page).unwrap();
+    let v = page_series(&html, "velocity_mps");
+    assert_eq!(v.len(), 30);
+    assert!(v.iter().all(|x| (x - 6.0).abs() < 1e-3), "{v:?}");
+    assert!(page_series(&html, "inst_std_mps")
+        .iter()
+        .all(|x| x.is_finite()));
+    let analyzed = ok(&["analyze", &traj]);
+    assert!(
+        analyzed.contains("derived from cam_distance: 30 velocity"),
+        "{analyzed}"
+    );
+    // Where no distance gives a speed either, both refuse the file, naming the column.
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad_inputs/traj");
+    let none = corpus.join("no-derivable-speed.csv");
+    let none = none.to_str().unwrap();
+    let out = dir.path().join("none.html");
+    fails_with(
+        &["view", none, "--out", out.to_str().unwrap()],
+        &["no-derivable-speed.csv", "cam_velocity"],
+    );
+    fails_with(
+        &["analyze", none],
+        &["no-derivable-speed.csv", "cam_velocity"],
+    );
+    assert!(!out.exists());
+}
+
 /// A recorded-style file: a simulated run cut down to the data set's own
 /// columns (no role, no ring_position), so positions come from cam_distance.
 fn recorded_style(dir: &Path) -> PathBuf {

@@ -72,6 +72,9 @@ pub fn smooth_derivative(t: &[f64], y: &[f64], half: usize) -> Vec<f64> {
 
 impl Panel {
     /// Aligns a trajectory; `source` names it in errors. `ring_length_m` overrides the file's.
+    /// Missing velocities are derived from `cam_distance` where it has two samples of the
+    /// vehicle within [`DIFF_HALF_WINDOW`] samples; a trajectory with no speed at all after
+    /// that is an error (naming `cam_velocity`).
     pub fn from_trajectory(
         tr: &Trajectory,
         source: &str,
@@ -177,6 +180,14 @@ impl Panel {
                 }
             }
         }
+        // A file whose speeds are all missing, with no vehicle's distance giving one,
+        // has nothing to measure: refused, as a file without velocities or distances
+        // is (never a page or a table of nothing but NaN).
+        if !vel.iter().flatten().any(|v| v.is_finite()) {
+            return Err(bad(format!(
+                "no usable speed: column `cam_velocity` is missing in every row and `cam_distance` gives none (a speed needs two distances of one vehicle within {DIFF_HALF_WINDOW} samples)"
+            )));
+        }
         Ok(Panel {
             times_s: times,
             ids,
@@ -233,5 +244,61 @@ impl Panel {
         let lo = self.times_s.partition_point(|&t| t < start_s - 1e-9);
         let hi = self.times_s.partition_point(|&t| t < end_s - 1e-9);
         lo..hi.max(lo)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trajectory::Row;
+
+    /// Two vehicles over 10 samples at 6 m/s, velocities missing; `distance(k, i)`
+    /// gives row k's cam_distance of vehicle i.
+    fn without_velocities(distance: impl Fn(usize, u32) -> f64) -> Trajectory {
+        let mut tr = Trajectory::new("t", Some(260.0));
+        for k in 0..10 {
+            for i in 0..2u32 {
+                tr.push(&Row {
+                    veh_id: i + 1,
+                    length_m: 4.5,
+                    timestamp_s: k as f64 * 0.1,
+                    distance_m: distance(k, i),
+                    velocity_mps: f64::NAN,
+                    acceleration_mps2: f64::NAN,
+                    leader_id: None,
+                    leader_gap_m: f64::NAN,
+                    follower_id: None,
+                    follower_gap_m: f64::NAN,
+                    fuel_rate_l_per_h: f64::NAN,
+                    role: Role::Human,
+                    controller: 0,
+                    position_m: f64::NAN,
+                    v_cmd_mps: f64::NAN,
+                    u_mps: f64::NAN,
+                });
+            }
+        }
+        tr
+    }
+
+    #[test]
+    fn missing_velocities_come_from_distances_or_the_panel_is_refused() {
+        let every = without_velocities(|k, i| 100.0 * i as f64 + 0.6 * k as f64);
+        let p = Panel::from_trajectory(&every, "every.csv", None).unwrap();
+        assert_eq!(p.derived_velocity, 20);
+        assert!(p
+            .velocity_mps
+            .iter()
+            .flatten()
+            .all(|v| (v - 6.0).abs() < 1e-9));
+        // One distance per vehicle: no speed anywhere.
+        let once = without_velocities(|k, i| if k == 0 { 100.0 * i as f64 } else { f64::NAN });
+        let e = Panel::from_trajectory(&once, "once.csv", None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("once.csv: no usable speed: column `cam_velocity`"),
+            "{e}"
+        );
     }
 }
