@@ -476,6 +476,89 @@ fn report_prints_the_papers_numbers_beside() {
     );
 }
 
+/// Runs and expects success; gives stdout and the `stopgo: note:` lines of stderr.
+fn ok_with_notes(args: &[&str]) -> (String, Vec<String>) {
+    let o = stopgo(args);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{args:?}: {err}");
+    let notes = err
+        .lines()
+        .filter(|l| l.starts_with("stopgo: note:"))
+        .map(String::from)
+        .collect();
+    (out, notes)
+}
+
+#[test]
+fn thread_counts_beyond_what_the_work_and_machine_use_are_capped_with_a_note() {
+    // 3000 threads for 2 runs: 2 at most, whatever the machine (never thousands of
+    // stacks, which under a memory limit failed or aborted), the same result.
+    let study = |threads: &str| {
+        ok_with_notes(&[
+            "study",
+            "ring-human-22",
+            "--duration",
+            "5",
+            "--seeds",
+            "2",
+            "--format",
+            "csv",
+            "--threads",
+            threads,
+        ])
+    };
+    let (two, notes) = study("2");
+    assert!(notes.is_empty(), "{notes:?}");
+    let (many, notes) = study("3000");
+    assert_eq!(two, many);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("stopgo: note: --threads 3000: ") && notes[0].contains(" (2 runs, "),
+        "{notes:?}"
+    );
+    // One run's steps: 22 vehicles are one block of 512, so one thread.
+    let (one, notes) = ok_with_notes(&["run", "ring-human-22", "--duration", "2"]);
+    assert!(notes.is_empty(), "{notes:?}");
+    let (eight, notes) =
+        ok_with_notes(&["run", "ring-human-22", "--duration", "2", "--threads", "8"]);
+    assert_eq!(one, eight);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("stopgo: note: --threads 8: 1 used (1 block of 512 vehicles, "),
+        "{notes:?}"
+    );
+    // A sweep of 4 runs.
+    let d = tempfile::tempdir().unwrap();
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad_inputs/sweep/ok.toml");
+    let out = |n: &str| d.path().join(n).to_str().unwrap().to_string();
+    let (_, notes) = ok_with_notes(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        &out("a.csv"),
+        "--threads",
+        "1",
+    ]);
+    assert!(notes.is_empty(), "{notes:?}");
+    let (_, notes) = ok_with_notes(&[
+        "sweep",
+        spec.to_str().unwrap(),
+        "--out",
+        &out("b.csv"),
+        "--threads",
+        "3000",
+    ]);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].contains("--threads 3000: ") && notes[0].contains(" (4 runs, "),
+        "{notes:?}"
+    );
+    assert_eq!(
+        std::fs::read(out("a.csv")).unwrap(),
+        std::fs::read(out("b.csv")).unwrap()
+    );
+}
+
 #[test]
 fn study_runs_seeds_in_parallel_with_the_same_result_as_one_thread() {
     let args = |threads: &str| {

@@ -27,6 +27,7 @@ pub mod soak;
 pub mod stability;
 pub mod study;
 pub mod sweep;
+pub mod threads;
 pub mod trajectory;
 pub mod waves;
 

@@ -225,7 +225,7 @@ pub fn soak(
     progress: &(dyn Fn(&SoakCase, &SoakOutcome) + Sync),
 ) -> Result<SoakReport> {
     use rayon::prelude::*;
-    let pool = crate::study::worker_pool(threads)?;
+    let pool = crate::study::worker_pool(threads, usize::try_from(runs).unwrap_or(usize::MAX))?;
     let results: Vec<(SoakCase, SoakOutcome)> = pool.install(|| {
         (first..first + runs)
             .into_par_iter()

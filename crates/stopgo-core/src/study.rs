@@ -88,7 +88,8 @@ pub fn simulate_online(
 pub struct EngineSettings {
     /// Time each engine stage ([`crate::engine::StageTimings`]).
     pub timings: bool,
-    /// Threads for one run's steps ([`Sim::set_threads`]; 1: the calling thread).
+    /// Threads for one run's steps ([`Sim::set_threads`]; 1: the calling thread),
+    /// capped at what the vehicles can use ([`crate::threads::for_vehicles`]).
     pub threads: usize,
 }
 
@@ -111,7 +112,7 @@ pub fn simulate_online_with(
 ) -> Result<OnlineRun> {
     let timings = engine.timings;
     let mut sim = Sim::new(sc)?;
-    sim.set_threads(engine.threads)?;
+    sim.set_threads(crate::threads::for_vehicles(engine.threads, sc.vehicles.count).used)?;
     sim.enable_timings(timings);
     let mut online = OnlineMetrics::new(sc, opts);
     let outcome = {
@@ -536,12 +537,11 @@ pub struct StudyResult {
     pub collisions: usize,
 }
 
-/// A pool of `threads` worker threads (`None`: one per core), for runs in parallel.
-pub fn worker_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.unwrap_or(0))
-        .build()
-        .map_err(|e| crate::StopgoError::Invalid(format!("cannot start the worker threads: {e}")))
+/// A pool of `threads` worker threads (`None`: one per core) for `runs` runs in
+/// parallel, capped at the runs and the cores ([`crate::threads::capped`]: the
+/// results never depend on the count).
+pub fn worker_pool(threads: Option<usize>, runs: usize) -> Result<rayon::ThreadPool> {
+    crate::threads::capped(threads, runs).pool()
 }
 
 /// Runs `sc` with every seed of `seeds` in parallel on `threads` worker
@@ -566,7 +566,9 @@ pub fn run_study(
             "a study needs at least one thread".into(),
         ));
     }
-    let pool = worker_pool(threads)?;
+    let runs = usize::try_from(seeds.end().saturating_sub(*seeds.start()))
+        .map_or(usize::MAX, |n| n.saturating_add(1));
+    let pool = worker_pool(threads, runs)?;
     let results: Vec<Result<SeedResult>> = pool.install(|| {
         seeds
             .into_par_iter()

@@ -445,16 +445,14 @@ impl RingBatch {
         for (l, n) in [(lo, nlo), (hi, nhi)] {
             episode_scenario(&cfg, 0, l, n).map_err(py_err)?;
         }
-        let pool = if threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(py_err)?,
-            )
+        // As many threads as asked, capped at the rings and the cores.
+        let threads = stopgo_core::threads::capped(Some(threads), num_rings);
+        let pool = if threads.used > 1 {
+            Some(threads.pool().map_err(py_err)?)
         } else {
             None
         };
+        let threads = threads.used;
         Ok(RingBatch {
             rings: (0..num_rings).map(|_| None).collect(),
             cfg,
@@ -481,7 +479,8 @@ impl RingBatch {
         self.cfg.obs_dim()
     }
 
-    /// Worker threads of a batch step.
+    /// Worker threads of a batch step (the count asked for, capped at the rings and
+    /// the cores).
     #[getter]
     fn threads(&self) -> usize {
         self.threads

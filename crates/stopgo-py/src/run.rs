@@ -189,7 +189,8 @@ pub fn run<'py>(
                 policy.call_method0("reset")?;
             }
             let mut sim = Sim::new(&sc).map_err(py_err)?;
-            sim.set_threads(threads).map_err(py_err)?;
+            sim.set_threads(stopgo_core::threads::for_vehicles(threads, sc.vehicles.count).used)
+                .map_err(py_err)?;
             let mut online = OnlineMetrics::new(&sc, &opts);
             let avs: Vec<(usize, u32)> = sim
                 .roles()

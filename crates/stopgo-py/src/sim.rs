@@ -122,7 +122,8 @@ impl Sim {
             sc.seed = s;
         }
         let mut sim = stopgo_core::Sim::new(&sc).map_err(py_err)?;
-        sim.set_threads(threads).map_err(py_err)?;
+        sim.set_threads(stopgo_core::threads::for_vehicles(threads, sc.vehicles.count).used)
+            .map_err(py_err)?;
         let online = if metrics {
             let mut o = OnlineMetrics::new(&sc, &AnalyzeOptions::default());
             o.start(&sim.run_info()).map_err(py_err)?;

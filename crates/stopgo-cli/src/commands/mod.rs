@@ -152,3 +152,11 @@ pub fn parse_param(s: &str) -> Result<(String, f64)> {
         .map_err(|_| anyhow!("--param `{name}`: `{value}` is not a number"))?;
     Ok((name.trim().to_string(), v))
 }
+
+/// Prints the one-line note `stopgo: note: --threads N: K used (...)` on stderr where
+/// `t` is fewer threads than asked for (the results never depend on the count).
+pub fn note_threads(t: &stopgo_core::threads::Threads, work: (&str, &str)) {
+    if let Some(n) = t.note("--threads", work) {
+        eprintln!("stopgo: note: {n}");
+    }
+}

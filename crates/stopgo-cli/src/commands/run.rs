@@ -78,9 +78,15 @@ pub fn run(a: Args) -> Result<()> {
         extra.push(r);
     }
     let opts = AnalyzeOptions::default();
+    let threads = stopgo_core::threads::for_vehicles(a.threads as usize, sc.vehicles.count);
+    let (one, many) = (
+        format!("block of {} vehicles", stopgo_core::pass::BLOCK),
+        format!("blocks of {} vehicles", stopgo_core::pass::BLOCK),
+    );
+    super::note_threads(&threads, (&one, &many));
     let engine = stopgo_core::study::EngineSettings {
         timings: a.timings,
-        threads: a.threads as usize,
+        threads: threads.used,
     };
     let run = progress::simulate_online(&sc, &opts, &mut extra, engine)?;
     drop(extra);

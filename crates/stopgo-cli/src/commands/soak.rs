@@ -38,6 +38,10 @@ pub fn run(a: Args) -> Result<()> {
         print!("{}", SoakCase::new(a.first).scenario()?.to_toml());
         return Ok(());
     }
+    super::note_threads(
+        &stopgo_core::threads::capped(a.threads, usize::try_from(a.runs).unwrap_or(usize::MAX)),
+        ("run", "runs"),
+    );
     let bar = crate::progress::seeds_bar(a.runs);
     let start = std::time::Instant::now();
     let tick = |c: &SoakCase, o: &SoakOutcome| {

@@ -51,6 +51,10 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--threads must be at least 1");
     }
     let sc = Scenario::load(&a.scenario)?.with_overrides(None, a.duration, &a.scenario)?;
+    super::note_threads(
+        &stopgo_core::threads::capped(a.threads, usize::try_from(n).unwrap_or(usize::MAX)),
+        ("run", "runs"),
+    );
     let bar = progress::seeds_bar(n);
     let tick = || {
         if let Some(b) = &bar {

@@ -102,6 +102,10 @@ pub fn run(a: Args) -> Result<()> {
                 threads: a.threads,
                 shard: a.shard.unwrap_or(Shard::WHOLE),
             };
+            super::note_threads(
+                &stopgo_core::threads::capped(a.threads, sw.shard_runs(opts.shard).len()),
+                ("run", "runs"),
+            );
             let start = Instant::now();
             let bar = std::io::stderr().is_terminal().then(|| {
                 let b = indicatif::ProgressBar::new(0);

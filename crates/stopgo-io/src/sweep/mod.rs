@@ -115,7 +115,7 @@ pub fn run_sweep(
         .copied()
         .filter(|r| !done.contains_key(r))
         .collect();
-    let pool = stopgo_core::study::worker_pool(opts.threads)?;
+    let pool = stopgo_core::study::worker_pool(opts.threads, runs.len())?;
     let journal = Mutex::new(journal);
     let results = Mutex::new(done);
     let finished = AtomicU64::new(resumed);
@@ -200,7 +200,7 @@ pub fn run_table(
     }
     let runs = sweep.shard_runs(opts.shard);
     let total = runs.len() as u64;
-    let pool = stopgo_core::study::worker_pool(opts.threads)?;
+    let pool = stopgo_core::study::worker_pool(opts.threads, runs.len())?;
     let finished = AtomicU64::new(0);
     let results: Vec<RunResult> = pool.install(|| {
         runs.par_iter()
