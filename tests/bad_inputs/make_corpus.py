@@ -215,6 +215,9 @@ TRAJ = {
     "speed-inf": with_cell("cam_velocity", "inf"),
     "speed-text": with_cell("cam_velocity", "fast"),
     "no-usable-speed": to_csv([{**r, "cam_velocity": "", "cam_distance": ""} for r in rows()]),
+    # Velocities missing and one distance per vehicle (the first frame's): none can be derived.
+    "no-derivable-speed": to_csv([{**r, "cam_velocity": "", "cam_distance": r["cam_distance"] if k < 3 else ""}
+                                  for k, r in enumerate(rows())]),
     "accel-huge": with_cell("cam_acceleration", "1e6"),
     "length-negative": with_cell("length", "-4.5"),
     "length-zero": with_cell("length", "0"),
@@ -260,6 +263,9 @@ REPLAY = {
     "speed-huge": replay({"v_av_mps": "1e300"}),
     "time-not-increasing": replay({"t_s": "0.0"}),
     "time-text": replay({"t_s": "soon"}),
+    "time-1e300": RH + "0,10,5,5,6\n1e300,10,5,5,6\n",
+    "time-step-10s": RH + "0,10,5,5,6\n10,10,5,5,6\n20,10,5,5,6\n",
+    "time-step-1ns": RH + "0,10,5,5,6\n0.000000001,10,5,5,6\n",
     "header-only": RH,
     "missing-column": "t_s,gap_m,v_av_mps\n0,10,5\n",
 }

@@ -3,8 +3,8 @@
 //!
 //! The folders are its layers, each using only those above it in this list:
 //!
-//! - [`error`], [`random`], [`numeric`]: errors, the named random streams, vector
-//!   kernels and fast functions;
+//! - [`error`], [`random`], [`numeric`], [`threads`]: errors, the named random streams,
+//!   vector kernels and fast functions, thread counts capped at what the work can use;
 //! - [`network`]: the road the vehicles move on;
 //! - [`vehicle`]: what a vehicle is (role, fleet, fuel and energy models);
 //! - [`behaviour`]: how humans drive (car-following models, driver noise);
@@ -28,6 +28,7 @@ pub mod random;
 mod registry;
 pub mod scenario;
 pub mod study;
+pub mod threads;
 pub mod toml_path;
 pub mod vehicle;
 
