@@ -4,7 +4,8 @@
 //! batch path ([`crate::study::analyze_run`] on a recorded trajectory, and
 //! [`Summary::of`] on its panel) gives for the same run, without keeping the
 //! run: its memory is a few hundred bytes per vehicle, a few values per
-//! interval, and the braking keys described below.
+//! interval, and at most a fixed budget of the braking keys described below
+//! (the rest go to a temporary file), whatever the run's length.
 //!
 //! How each batch quantity is reproduced:
 //!
@@ -33,8 +34,11 @@
 //!   min(height, prominence) as soon as it is known. A peak counts when its key
 //!   exceeds tau ([`crate::metrics::count_peaks`] with height and prominence
 //!   tau). Once tau is known, peaks are counted at once. Until then, the keys
-//!   above a floor are kept, per interval with their vehicle, and counted when
-//!   tau is known (at the latest when the run ends).
+//!   above a floor are kept, in the order found with their vehicle, each
+//!   interval's followed by an end record (the interval's per-vehicle
+//!   distances wait beside it), and counted when tau is known (at the latest
+//!   when the run ends): per vehicle, then over the vehicles in order, as at a
+//!   close with tau known, so the counts and sums are the same bits.
 //!
 //! The floor is a lower bound on tau, so a key at or below it can never count.
 //! It is 0 while tau's range is not settled or has not begun: while a waves
@@ -58,6 +62,27 @@
 //! O(1) per key). A run that hands out more frames or vehicles than
 //! [`RunInfo`] announced gets no floor, or an error if a floor was used
 //! already; without [`Observer::start`], the floor stays 0.
+//!
+//! The kept keys in memory are bounded; beyond that they go to a file. No
+//! bound in memory can be exact: until tau's source is settled, tau may come
+//! from frames not seen yet (an onset at any later frame starts the range tau
+//! is taken from, and what follows it can make tau any value), so a key kept
+//! now may count or not for any threshold, and the count of keys above tau
+//! needs every one of them (no upper bound on tau exists either). With the
+//! paper's rule and no waves interval, that lasts to the end of the run.
+//! So the log holds at most [`OnlineMetrics::spill_keys_after`] records in
+//! memory (2^18 by default: 2 MiB of keys and their varints); when it is full
+//! it first drops the keys at or below the floor, and if half of it or more is
+//! left it appends them as one chunk to a temporary file in
+//! [`std::env::temp_dir`] (`TMPDIR`), 9 bytes or so per key. The file is
+//! unlinked as soon as it is made (Unix), so the system removes it when the
+//! metrics are dropped or the process ends, on an error, a panic or a kill
+//! alike; elsewhere it is removed when dropped. When tau is known the chunks
+//! are read back in order, one at a time, and the file is dropped. A clone
+//! (what [`OnlineMetrics::analysis`] makes before the end) reads the chunks
+//! written so far, which never change, and spills to a file of its own. Where
+//! no file can be made or written, the keys stay in memory: the results are
+//! the same, only the bound is lost.
 
 use crate::engine::RunOutcome;
 use crate::error::{Result, StopgoError};
@@ -66,6 +91,11 @@ use crate::observer::{Frame, Observer, RunInfo};
 use crate::scenario::Scenario;
 use crate::study::Summary;
 use crate::trajectory::Role;
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering as AtomicOrdering};
+use std::sync::{Arc, Mutex};
 
 /// Tolerance of interval bounds, as in [`crate::panel::Panel::range`].
 const BOUND_EPS_S: f64 = 1e-9;
@@ -78,6 +108,9 @@ const FLOOR_MARGIN: f64 = 1e-6;
 const FLOOR_EVERY: u64 = 8;
 /// Kept keys below which no pruning is tried.
 const PRUNE_MIN: usize = 32;
+/// Records of the braking key log kept in memory before they go to its
+/// temporary file (2 MiB of keys and their varints).
+const SPILL_KEYS: usize = 1 << 18;
 /// Left entries a tracker keeps inline in its cold part (beyond its two hot ones).
 const COLD_LEFT: usize = 4;
 /// Open peaks a tracker keeps inline in its cold part (beyond its hot one).
@@ -866,14 +899,167 @@ fn std_floor(ws: impl Iterator<Item = Welford>, remaining: u64, vehicles: usize)
     sum / vehicles as f64 * (1.0 - FLOOR_MARGIN)
 }
 
+/// A temporary file of spilled braking keys. Its name is removed as soon as it
+/// is made where the system allows that (Unix: the system frees the file when
+/// the last handle closes, however the process ends), else when it is dropped.
+#[derive(Debug)]
+struct TempFile {
+    /// The open file (None only while dropping); positioned reads and writes
+    /// go through the lock, so clones sharing the file never race on its cursor.
+    file: Mutex<Option<File>>,
+    /// The name still to remove, where removing it at once failed.
+    path: Option<PathBuf>,
+}
+
+impl TempFile {
+    /// A new empty file in [`std::env::temp_dir`] (`TMPDIR` on Unix).
+    fn new() -> std::io::Result<TempFile> {
+        static NEXT: AtomicU64 = AtomicU64::new(0);
+        let dir = std::env::temp_dir();
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos());
+        let mut last = None;
+        for _ in 0..16 {
+            let n = NEXT.fetch_add(1, AtomicOrdering::Relaxed);
+            let path = dir.join(format!(
+                "stopgo-braking-keys-{}-{nanos}-{n}",
+                std::process::id()
+            ));
+            match std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
+                Ok(file) => {
+                    let path = std::fs::remove_file(&path).err().map(|_| path);
+                    return Ok(TempFile {
+                        file: Mutex::new(Some(file)),
+                        path,
+                    });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
+                Err(e) => return Err(e),
+            }
+        }
+        Err(last.unwrap_or_else(|| std::io::Error::other("no free temporary file name")))
+    }
+
+    /// Runs `f` on the file positioned at byte `at`.
+    fn at<R>(
+        &self,
+        at: u64,
+        f: impl FnOnce(&mut File) -> std::io::Result<R>,
+    ) -> std::io::Result<R> {
+        let mut file = self.file.lock().unwrap_or_else(|e| e.into_inner());
+        let file = file
+            .as_mut()
+            .ok_or_else(|| std::io::Error::other("the file is closed"))?;
+        file.seek(SeekFrom::Start(at))?;
+        f(file)
+    }
+
+    fn write_at(&self, at: u64, bytes: &[u8]) -> std::io::Result<()> {
+        self.at(at, |f| f.write_all(bytes))
+    }
+
+    fn read_at(&self, at: u64, buf: &mut [u8]) -> std::io::Result<()> {
+        self.at(at, |f| f.read_exact(buf))
+    }
+}
+
+impl Drop for TempFile {
+    fn drop(&mut self) {
+        // Closed first: some systems remove no open file.
+        drop(
+            self.file
+                .get_mut()
+                .unwrap_or_else(|e| e.into_inner())
+                .take(),
+        );
+        if let Some(p) = &self.path {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// One record of a [`KeyLog`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rec {
+    /// A braking key and its vehicle (panel index).
+    Key(usize, f64),
+    /// The interval with this slot id closed (tau unknown): the keys since
+    /// the previous end are its keys.
+    End(usize),
+}
+
 /// Braking keys kept while tau is unknown, in the order found, each with its
-/// vehicle: 8 bytes per key and its vehicle's distance from the previous
-/// key's (wrapping), as a LEB128 varint (1 byte for most keys).
-#[derive(Debug, Clone, Default)]
+/// vehicle, and the ends of the intervals they belong to: 8 bytes per key and
+/// its vehicle's distance from the previous key's (wrapping), as a LEB128
+/// varint (1 byte for most keys); an end is a NaN key (no key is NaN) with
+/// the slot id as its varint.
+///
+/// At most `budget` records are kept in memory: then the keys at or below the
+/// floor are dropped, and if half the budget or more is left, the records go
+/// to the end of a temporary file as one chunk (8 bytes of header: the record
+/// count and the varint bytes, as u32; the keys' bits, little-endian; the
+/// varints; each chunk's varints start from vehicle 0). Memory is then the
+/// budget whatever the run's length; the file grows by 9 bytes or so per key.
+/// A clone reads its original's chunks written so far (they never change) and
+/// writes its own to a file of its own. Where no file can be made or written,
+/// the keys stay in memory (exact as before, without the bound).
+#[derive(Debug)]
 struct KeyLog {
     keys: Vec<f64>,
     owners: Vec<u8>,
     last_owner: u32,
+    /// Keys in `keys` (ends left out).
+    mem_keys: usize,
+    /// Records kept in memory before spilling.
+    budget: usize,
+    /// Spilled chunks: each file, with the bytes of it that are this log's.
+    files: Vec<(Arc<TempFile>, u64)>,
+    /// The last file is this log's own, to append to.
+    own_file: bool,
+    /// Keys on file.
+    file_keys: u64,
+    /// The floor (keys at or below it never count), the floor of the last
+    /// pruning, and the keys in memory after it.
+    floor: f64,
+    pruned_floor: f64,
+    kept_after_prune: usize,
+}
+
+impl Default for KeyLog {
+    fn default() -> Self {
+        KeyLog {
+            keys: Vec::new(),
+            owners: Vec::new(),
+            last_owner: 0,
+            mem_keys: 0,
+            budget: SPILL_KEYS,
+            files: Vec::new(),
+            own_file: false,
+            file_keys: 0,
+            floor: 0.0,
+            pruned_floor: 0.0,
+            kept_after_prune: 0,
+        }
+    }
+}
+
+impl Clone for KeyLog {
+    fn clone(&self) -> Self {
+        KeyLog {
+            keys: self.keys.clone(),
+            owners: self.owners.clone(),
+            files: self.files.clone(),
+            // The original goes on appending to its file: the clone must not.
+            own_file: false,
+            ..*self
+        }
+    }
 }
 
 /// Appends `d` as a LEB128 varint.
@@ -902,47 +1088,175 @@ fn get_varint(bytes: &[u8], at: &mut usize) -> u32 {
     }
 }
 
+/// Calls `f` for each record of keys `keys` with varints `owners` (from vehicle 0).
+fn decode(keys: impl Iterator<Item = f64>, owners: &[u8], f: &mut impl FnMut(Rec)) {
+    let (mut at, mut owner) = (0, 0u32);
+    for k in keys {
+        let d = get_varint(owners, &mut at);
+        if k.is_nan() {
+            f(Rec::End(d as usize));
+        } else {
+            owner = owner.wrapping_add(d);
+            f(Rec::Key(owner as usize, k));
+        }
+    }
+}
+
 impl KeyLog {
     #[inline]
     fn push(&mut self, owner: u32, key: f64) {
         put_varint(&mut self.owners, owner.wrapping_sub(self.last_owner));
         self.last_owner = owner;
         self.keys.push(key);
-    }
-
-    fn len(&self) -> usize {
-        self.keys.len()
-    }
-
-    /// Calls `f(vehicle, key)` for each key, in order.
-    fn for_each(&self, mut f: impl FnMut(usize, f64)) {
-        let (mut at, mut owner) = (0, 0u32);
-        for &k in &self.keys {
-            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
-            f(owner as usize, k);
+        self.mem_keys += 1;
+        if self.keys.len() >= self.budget {
+            self.make_room();
         }
     }
 
-    /// Keeps the keys above `floor`, in place.
+    /// Marks the end of the interval with slot id `slot`.
+    fn end_interval(&mut self, slot: usize) {
+        put_varint(&mut self.owners, slot as u32);
+        self.keys.push(f64::NAN);
+        if self.keys.len() >= self.budget {
+            self.make_room();
+        }
+    }
+
+    /// Keys kept, in memory and on file.
+    fn len(&self) -> usize {
+        self.mem_keys + self.file_keys as usize
+    }
+
+    /// Records (keys and ends) in memory.
+    fn in_memory(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Raises the floor to `floor` and drops the keys at or below it when they
+    /// have grown by a quarter since the last pruning (amortised O(1) per key).
+    fn raise_floor(&mut self, floor: f64) {
+        if floor > self.floor {
+            self.floor = floor;
+        }
+        let due = self.kept_after_prune.max(PRUNE_MIN) / 4 * 5;
+        if self.floor > self.pruned_floor && self.mem_keys >= due {
+            self.prune();
+        }
+    }
+
+    fn prune(&mut self) {
+        self.retain_above(self.floor);
+        self.pruned_floor = self.floor;
+        self.kept_after_prune = self.mem_keys;
+    }
+
+    /// The budget is full: prunes to the floor, then spills if half of it or more is left.
+    #[cold]
+    #[inline(never)]
+    fn make_room(&mut self) {
+        if self.floor > self.pruned_floor {
+            self.prune();
+        }
+        if self.keys.len() >= self.budget / 2 {
+            if let Err(_e) = self.spill() {
+                // Keep them in memory: exact, without the bound.
+                self.budget = usize::MAX;
+            }
+        }
+    }
+
+    /// Writes the records in memory to the end of the file as one chunk.
+    fn spill(&mut self) -> std::io::Result<()> {
+        if !self.own_file {
+            self.files.push((Arc::new(TempFile::new()?), 0));
+            self.own_file = true;
+        }
+        let (Ok(n), Ok(m)) = (
+            u32::try_from(self.keys.len()),
+            u32::try_from(self.owners.len()),
+        ) else {
+            return Err(std::io::Error::other("chunk too large"));
+        };
+        let mut bytes = Vec::with_capacity(8 + 8 * self.keys.len() + self.owners.len());
+        bytes.extend_from_slice(&n.to_le_bytes());
+        bytes.extend_from_slice(&m.to_le_bytes());
+        for k in &self.keys {
+            bytes.extend_from_slice(&k.to_bits().to_le_bytes());
+        }
+        bytes.extend_from_slice(&self.owners);
+        let Some((file, len)) = self.files.last_mut() else {
+            return Err(std::io::Error::other("no file"));
+        };
+        file.write_at(*len, &bytes)?;
+        *len += bytes.len() as u64;
+        self.file_keys += self.mem_keys as u64;
+        self.keys.clear();
+        self.owners.clear();
+        self.last_owner = 0;
+        self.mem_keys = 0;
+        self.kept_after_prune = 0;
+        Ok(())
+    }
+
+    /// Calls `f` for each record, in order: those on file, then those in memory.
+    fn for_each(&self, mut f: impl FnMut(Rec)) -> std::io::Result<()> {
+        let mut buf = Vec::new();
+        for (file, len) in &self.files {
+            let mut at = 0;
+            while at < *len {
+                let mut head = [0u8; 8];
+                file.read_at(at, &mut head)?;
+                let n = u32::from_le_bytes([head[0], head[1], head[2], head[3]]) as usize;
+                let m = u32::from_le_bytes([head[4], head[5], head[6], head[7]]) as usize;
+                buf.clear();
+                buf.resize(8 * n + m, 0);
+                file.read_at(at + 8, &mut buf)?;
+                at += 8 + buf.len() as u64;
+                let (keys, owners) = buf.split_at(8 * n);
+                let keys = keys.chunks_exact(8).map(|c| {
+                    f64::from_bits(u64::from_le_bytes([
+                        c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7],
+                    ]))
+                });
+                decode(keys, owners, &mut f);
+            }
+        }
+        decode(self.keys.iter().copied(), &self.owners, &mut f);
+        Ok(())
+    }
+
+    /// Keeps the keys in memory above `floor` (and the ends), in place.
     ///
     /// A kept key's new distance sums the distances of the dropped keys before
     /// it and its own; its varint is no longer than theirs together (a sum of
     /// values below 128^a, 128^b, ... is below 128^(a+b+...), and wrapping
-    /// only lowers it), so the writing never overtakes the reading.
+    /// only lowers it), and an end's is unchanged, so the writing never
+    /// overtakes the reading.
     fn retain_above(&mut self, floor: f64) {
         let (mut at, mut owner) = (0, 0u32);
-        let (mut kept, mut kept_owner) = (0, 0u32);
+        let (mut kept, mut kept_keys, mut kept_owner) = (0, 0, 0u32);
         let mut out = 0;
         let mut buf = Vec::with_capacity(5);
         for r in 0..self.keys.len() {
-            owner = owner.wrapping_add(get_varint(&self.owners, &mut at));
+            let d = get_varint(&self.owners, &mut at);
             let k = self.keys[r];
-            if k > floor {
+            let put = if k.is_nan() {
+                Some(d)
+            } else {
+                owner = owner.wrapping_add(d);
+                (k > floor).then(|| {
+                    kept_keys += 1;
+                    let d = owner.wrapping_sub(kept_owner);
+                    kept_owner = owner;
+                    d
+                })
+            };
+            if let Some(d) = put {
                 self.keys[kept] = k;
                 kept += 1;
                 buf.clear();
-                put_varint(&mut buf, owner.wrapping_sub(kept_owner));
-                kept_owner = owner;
+                put_varint(&mut buf, d);
                 self.owners[out..out + buf.len()].copy_from_slice(&buf);
                 out += buf.len();
             }
@@ -950,6 +1264,7 @@ impl KeyLog {
         self.keys.truncate(kept);
         self.owners.truncate(out);
         self.last_owner = kept_owner;
+        self.mem_keys = kept_keys;
         shrink(&mut self.keys);
         shrink(&mut self.owners);
     }
@@ -983,10 +1298,9 @@ struct IntervalSums {
     braking: f64,
     /// Vehicles with a positive distance.
     braking_vehicles: usize,
-    /// While tau was unknown at the close: per vehicle with kept keys, (distance m, key count) ...
-    deferred: Vec<(f64, u32)>,
-    /// ... and the keys, vehicle after vehicle.
-    deferred_keys: Vec<f64>,
+    /// While tau was unknown at the close: each vehicle's distance (m) at each
+    /// close whose keys wait in the key log for tau (up to an end record each).
+    deferred_dist: Vec<Vec<f64>>,
 }
 
 impl IntervalSums {
@@ -1009,53 +1323,28 @@ impl IntervalSums {
         self.n += k;
     }
 
-    /// Sum over vehicles (in order) of peaks above `tau` per km.
-    fn braking_sum(&self, tau: f64) -> f64 {
-        let mut sum = self.braking;
-        let mut at = 0;
-        for &(dist, len) in &self.deferred {
-            let keys = &self.deferred_keys[at..at + len as usize];
-            at += len as usize;
-            let c = keys.iter().filter(|&&k| k > tau).count();
-            sum += c as f64 / (dist / 1000.0);
-        }
-        sum
-    }
-
-    /// Braking events per vehicle-km with threshold `tau`.
-    fn braking(&self, tau: f64) -> f64 {
+    /// Braking events per vehicle-km (tau known when it closed, or since).
+    fn braking(&self) -> f64 {
         if self.braking_vehicles > 0 {
-            self.braking_sum(tau) / self.braking_vehicles as f64
+            self.braking / self.braking_vehicles as f64
         } else {
             f64::NAN
         }
     }
 
-    /// Drops the kept keys at or below `floor` (a vehicle left without keys
-    /// adds 0 to the sum, so it is dropped too).
-    fn prune_deferred(&mut self, floor: f64) {
-        let (mut at, mut out, mut vehicles) = (0, 0, 0);
-        for d in 0..self.deferred.len() {
-            let (dist, len) = self.deferred[d];
-            let mut kept = 0u32;
-            for r in at..at + len as usize {
-                let k = self.deferred_keys[r];
-                if k > floor {
-                    self.deferred_keys[out] = k;
-                    out += 1;
-                    kept += 1;
-                }
-            }
-            at += len as usize;
-            if kept > 0 {
-                self.deferred[vehicles] = (dist, kept);
-                vehicles += 1;
+    /// Banks the braking of a close whose keys waited for tau: `count`, each
+    /// vehicle's keys above tau, over its distance (in vehicle order, as at a
+    /// close with tau known: a vehicle without keys adds +0).
+    fn bank_deferred(&mut self, count: &[u32]) {
+        if self.deferred_dist.is_empty() {
+            return;
+        }
+        let dist = self.deferred_dist.remove(0);
+        for (&d, &n) in dist.iter().zip(count) {
+            if d > 0.0 {
+                self.braking += n as f64 / (d / 1000.0);
             }
         }
-        self.deferred.truncate(vehicles);
-        self.deferred_keys.truncate(out);
-        shrink(&mut self.deferred);
-        shrink(&mut self.deferred_keys);
     }
 }
 
@@ -1198,9 +1487,6 @@ pub struct OnlineMetrics {
     floor: f64,
     /// A positive floor was used before tau was known.
     floor_used: bool,
-    /// The floor at the last pruning, and the keys kept after it.
-    pruned_floor: f64,
-    kept_after_prune: usize,
     failure: Option<StopgoError>,
     finished: bool,
 }
@@ -1284,8 +1570,6 @@ impl OnlineMetrics {
             processed: 0,
             floor: 0.0,
             floor_used: false,
-            pruned_floor: 0.0,
-            kept_after_prune: 0,
             failure: None,
             finished: false,
         }
@@ -1313,11 +1597,12 @@ impl OnlineMetrics {
             .enumerate()
             .map(|(i, c)| held_by(&self.hot.get(i), c))
             .sum::<usize>()
-            + self.keys.len()
+            + self.keys.in_memory()
             + self
                 .slots
                 .iter()
-                .map(|s| s.sums.deferred_keys.len() + 2 * s.sums.deferred.len())
+                .flat_map(|s| &s.sums.deferred_dist)
+                .map(Vec::len)
                 .sum::<usize>()
     }
 
@@ -1326,11 +1611,21 @@ impl OnlineMetrics {
     /// the floor is 0.
     pub fn kept_keys(&self) -> usize {
         self.keys.len()
-            + self
-                .slots
-                .iter()
-                .map(|s| s.sums.deferred_keys.len())
-                .sum::<usize>()
+    }
+
+    /// Number of the kept braking keys (part of [`OnlineMetrics::kept_keys`])
+    /// that went to the temporary file (see the module docs).
+    pub fn spilled_keys(&self) -> usize {
+        self.keys.file_keys as usize
+    }
+
+    /// How many braking keys and interval ends to keep in memory before they go
+    /// to a temporary file (default 262,144; at least 2). Results do not
+    /// depend on it; memory does, and a small value makes a short run use
+    /// the file (the tests compare both ways).
+    pub fn spill_keys_after(mut self, records: usize) -> Self {
+        self.keys.budget = records.max(2);
+        self
     }
 
     /// The current floor on braking keys (see the module docs): tau once it is
@@ -1555,19 +1850,7 @@ impl OnlineMetrics {
             self.floor = f;
             self.floor_used = true;
         }
-        let kept = self.kept_keys();
-        // Pruning costs the keys kept; it comes after a quarter more were
-        // added: amortised O(1) per key.
-        let due = self.kept_after_prune.max(PRUNE_MIN) / 4 * 5;
-        if self.floor > self.pruned_floor && kept >= due {
-            let floor = self.floor;
-            self.keys.retain_above(floor);
-            for s in &mut self.slots {
-                s.sums.prune_deferred(floor);
-            }
-            self.pruned_floor = floor;
-            self.kept_after_prune = self.kept_keys();
-        }
+        self.keys.raise_floor(self.floor);
     }
 
     /// Adds the pending frame with its forward dt; `last`: the data ends with it.
@@ -1761,18 +2044,32 @@ impl OnlineMetrics {
     fn set_tau(&mut self, value: f64, source: TauSource) {
         self.tau = Some((value, source));
         self.floor = value;
-        let count = &mut self.count;
-        std::mem::take(&mut self.keys).for_each(|i, k| {
-            if k > value {
-                count[i] += 1;
+        // The counts are 0 while tau is unknown: they count each closed
+        // interval's keys above tau up to its end record, then the open one's.
+        let empty = KeyLog {
+            budget: self.keys.budget,
+            ..KeyLog::default()
+        };
+        let log = std::mem::replace(&mut self.keys, empty);
+        let (count, slots) = (&mut self.count, &mut self.slots);
+        let read = log.for_each(|r| match r {
+            Rec::Key(i, k) => {
+                if k > value {
+                    count[i] += 1;
+                }
+            }
+            Rec::End(id) => {
+                if let Some(s) = slots.iter_mut().find(|s| s.id == id) {
+                    s.sums.bank_deferred(count);
+                }
+                count.fill(0);
             }
         });
-        for s in &mut self.slots {
-            if !s.sums.deferred.is_empty() {
-                s.sums.braking = s.sums.braking_sum(value);
-                s.sums.deferred = Vec::new();
-                s.sums.deferred_keys = Vec::new();
-            }
+        drop(log);
+        if let Err(e) = read {
+            self.fail(format!(
+                "could not read back the braking keys kept in a temporary file: {e}"
+            ));
         }
     }
 
@@ -1816,29 +2113,9 @@ impl OnlineMetrics {
             }
         }
         if !known {
-            // Keys by vehicle, in vehicle order (the counts are 0 while tau is
-            // unknown, so they hold each vehicle's keys, then where they go).
-            let log = std::mem::take(&mut self.keys);
-            log.for_each(|i, _| self.count[i] += 1);
-            let mut at = sums.deferred_keys.len() as u32;
-            for (&d, n) in self.dist_m.iter().zip(&mut self.count) {
-                if d > 0.0 && *n > 0 {
-                    sums.deferred.push((d, *n));
-                    let start = at;
-                    at += *n;
-                    *n = start;
-                } else {
-                    *n = u32::MAX;
-                }
-            }
-            sums.deferred_keys.resize(at as usize, 0.0);
-            let (keys, count) = (&mut sums.deferred_keys, &mut self.count);
-            log.for_each(|i, k| {
-                if count[i] != u32::MAX {
-                    keys[count[i] as usize] = k;
-                    count[i] += 1;
-                }
-            });
+            // The keys wait in the log, up to this end, for tau.
+            self.keys.end_interval(id);
+            sums.deferred_dist.push(self.dist_m.clone());
         }
         self.count.fill(0);
         self.dist_m.fill(0.0);
@@ -1995,7 +2272,7 @@ impl OnlineMetrics {
                     mean_velocity_mps: mean,
                     velocity_std_mps: std,
                     fuel_l_per_100km,
-                    braking_events_per_veh_km: m.braking(tau),
+                    braking_events_per_veh_km: m.braking(),
                     throughput_veh_per_h: n_veh / self.ring_length_m * mean * 3600.0,
                 }
             })
@@ -2346,43 +2623,113 @@ mod tests {
 
     #[test]
     fn kept_braking_keys_count_once_tau_is_known() {
-        let sums = IntervalSums {
+        let mut sums = IntervalSums {
             braking_vehicles: 3,
-            deferred: vec![(500.0, 2), (2000.0, 1)],
-            deferred_keys: vec![0.2, 0.9, 0.6],
+            deferred_dist: vec![vec![500.0, 2000.0, 300.0, 0.0]],
             ..IntervalSums::default()
         };
-        // tau 0.5: 1 peak over 0.5 km, 1 over 2 km, a third vehicle without peaks.
-        assert_eq!(sums.braking(0.5), (2.0 + 0.5) / 3.0);
-        assert_eq!(sums.braking(1.0), 0.0);
-        assert!(sums.braking(f64::NAN) == 0.0);
+        // tau 0.5: 1 peak over 0.5 km, 1 over 2 km, a third vehicle without
+        // peaks, a fourth that did not move (left out).
+        sums.bank_deferred(&[1, 1, 0, 7]);
+        assert_eq!(sums.braking(), (2.0 + 0.5) / 3.0);
+        assert!(sums.deferred_dist.is_empty());
+        sums.bank_deferred(&[1, 1, 0, 7]);
+        assert_eq!(sums.braking(), (2.0 + 0.5) / 3.0);
+        assert!(IntervalSums::default().braking().is_nan());
+    }
+
+    /// A log's records, in order.
+    fn records(log: &KeyLog) -> Vec<Rec> {
+        let mut got = Vec::new();
+        log.for_each(|r| got.push(r)).unwrap();
+        got
     }
 
     #[test]
     fn key_log_keeps_vehicles_and_prunes_in_place() {
-        // Vehicles far apart and wrapping back (multi-byte distances).
+        // Vehicles far apart and wrapping back (multi-byte distances), and interval ends.
         let owners = [0u32, 3, 3, 200, 70_000, 5, 4_000_000_000, 1, 0, 129, 128];
-        let mut log = KeyLog::default();
-        let mut naive = Vec::new();
-        for (k, &o) in owners.iter().cycle().take(500).enumerate() {
-            let key = ((k * 7919) % 1000) as f64 / 100.0;
-            log.push(o, key);
-            naive.push((o as usize, key));
+        for budget in [usize::MAX, 64, 7, 2] {
+            let mut log = KeyLog {
+                budget,
+                ..KeyLog::default()
+            };
+            let mut naive = Vec::new();
+            for (k, &o) in owners.iter().cycle().take(500).enumerate() {
+                let key = ((k * 7919) % 1000) as f64 / 100.0;
+                log.push(o, key);
+                naive.push(Rec::Key(o as usize, key));
+                if k % 37 == 5 {
+                    log.end_interval(k * 1000);
+                    naive.push(Rec::End(k * 1000));
+                }
+            }
+            assert_eq!(records(&log), naive, "budget {budget}");
+            assert_eq!(log.files.is_empty(), budget == usize::MAX);
+            // A clone reads the chunks written so far and writes its own.
+            let mut copy = log.clone();
+            copy.push(9, 42.0);
+            log.push(10, 43.0);
+            let mut naive_copy = naive.clone();
+            naive_copy.push(Rec::Key(9, 42.0));
+            naive.push(Rec::Key(10, 43.0));
+            for _ in 0..300 {
+                copy.push(11, 44.0);
+                naive_copy.push(Rec::Key(11, 44.0));
+            }
+            assert_eq!(records(&copy), naive_copy, "budget {budget}");
+            assert_eq!(records(&log), naive, "budget {budget}");
+            let is_key = |r: &Rec| matches!(r, Rec::Key(..));
+            for floor in [0.5, 2.0, 7.5, 9.99] {
+                let on_file = log.file_keys as usize;
+                log.retain_above(floor);
+                // In memory only: the keys on file stay.
+                let keys = naive.iter().filter(|r| is_key(r)).count();
+                let mut seen = 0;
+                naive.retain(|r| match r {
+                    Rec::Key(_, k) => {
+                        seen += 1;
+                        seen <= on_file || *k > floor
+                    }
+                    Rec::End(_) => true,
+                });
+                assert!(seen == keys);
+                assert_eq!(records(&log), naive, "budget {budget}, floor {floor}");
+                // Pushing after pruning continues from the last kept vehicle.
+                log.push(17, 100.0);
+                naive.push(Rec::Key(17, 100.0));
+            }
+            assert_eq!(log.len(), naive.iter().filter(|r| is_key(r)).count());
         }
-        let mut got = Vec::new();
-        log.for_each(|i, k| got.push((i, k)));
-        assert_eq!(got, naive);
-        for floor in [0.5, 2.0, 7.5, 9.99] {
-            log.retain_above(floor);
-            naive.retain(|&(_, k)| k > floor);
-            let mut got = Vec::new();
-            log.for_each(|i, k| got.push((i, k)));
-            assert_eq!(got, naive, "floor {floor}");
-            // Pushing after pruning continues from the last kept vehicle.
-            log.push(17, 100.0);
-            naive.push((17, 100.0));
+    }
+
+    #[test]
+    fn a_full_key_log_prunes_to_the_floor_before_it_spills() {
+        let mut log = KeyLog {
+            budget: 100,
+            ..KeyLog::default()
+        };
+        // Kept while the floor was 0, most of them at or below the floor that comes next ...
+        for k in 0..90 {
+            log.push(k, if k % 9 == 0 { 1.0 } else { 0.1 });
         }
-        assert_eq!(log.len(), naive.len());
+        // ... which rises (the log prunes at a full budget, not here: it is
+        // set directly), and the keys above it fill the budget: pruning makes
+        // room, nothing spills.
+        log.floor = 0.5;
+        for k in 0..10 {
+            log.push(k, 1.0);
+        }
+        assert!(log.files.is_empty());
+        assert_eq!(log.len(), 20);
+        // Keys above the floor fill it: they spill, and memory stays within the budget.
+        for k in 0..1000 {
+            log.push(k, 1.0);
+            assert!(log.in_memory() < 100);
+        }
+        assert_eq!(log.len(), 1020);
+        assert!(log.file_keys >= 900);
+        assert_eq!(log.files.len(), 1);
     }
 
     #[test]

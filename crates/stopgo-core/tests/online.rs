@@ -716,3 +716,136 @@ fn more_frames_than_announced_end_the_floor() {
     );
     assert_same_analysis("understated", &waiting.0.analysis().unwrap(), &batch);
 }
+
+// ---- braking keys on file ----
+
+/// The same online metrics twice, one keeping its braking keys in memory and one
+/// sending them to its temporary file after `spill` records; compares their
+/// analyses (to the bit, by their Debug text) every `every` frames, and records
+/// the most keys the second had on file.
+struct Twins {
+    memory: Probe,
+    file: OnlineMetrics,
+    spill: usize,
+    every: u64,
+    most_spilled: usize,
+    compared: usize,
+}
+
+impl Twins {
+    fn new(sc: &Scenario, opts: &AnalyzeOptions, spill: usize, every: u64) -> Twins {
+        Twins {
+            memory: Probe::new("keys in memory", sc.clone(), opts.clone()),
+            file: OnlineMetrics::new(sc, opts)
+                .keep_instantaneous(true)
+                .spill_keys_after(spill),
+            spill,
+            every,
+            most_spilled: 0,
+            compared: 0,
+        }
+    }
+
+    fn compare(&mut self, ctx: &str) {
+        let (a, b) = (self.memory.online.analysis(), self.file.analysis());
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{ctx}");
+        assert_eq!(
+            format!("{:?}", self.memory.online.summary()),
+            format!("{:?}", self.file.summary()),
+            "{ctx}"
+        );
+        // With a floor they prune at other times (the keys on file not at all).
+        if self.file.braking_floor() == 0.0 {
+            assert_eq!(
+                self.memory.online.kept_keys(),
+                self.file.kept_keys(),
+                "{ctx}"
+            );
+        }
+        self.compared += 1;
+    }
+}
+
+impl Observer for Twins {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        self.memory.start(info)?;
+        self.file.start(info)
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.memory.observe(f)?;
+        self.file.observe(f)?;
+        self.most_spilled = self.most_spilled.max(self.file.spilled_keys());
+        if f.index > 0 && f.index.is_multiple_of(self.every) {
+            // A clone finishes these: it reads the file as far as it was written.
+            self.compare(&format!("frame {}", f.index));
+        }
+        Ok(())
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        self.memory.finish(o)?;
+        self.file.finish(o)
+    }
+}
+
+#[test]
+fn braking_keys_on_file_give_the_same_results_to_the_bit() {
+    let mut short = Scenario::built_in("ring-human-22").unwrap();
+    short.duration_s = 30.0;
+    let mut human = short.clone();
+    human.duration_s = 60.0;
+    let mut cut = Scenario::built_in("experiment-a").unwrap();
+    cut.duration_s = 250.0;
+    let own = with_intervals(&human, &[("A", 0.0), ("B", 20.0), ("C", 40.0)]);
+    let cases = [
+        // The paper's rule, no onset: every key waits to the end (the whole record).
+        ("no onset", short, AnalyzeOptions::default(), "whole record"),
+        // An onset opens a waves interval: the keys before it wait for it to end.
+        ("onset", human, AnalyzeOptions::default(), "Waves start"),
+        // The experiment's own waves interval.
+        (
+            "waves interval",
+            cut,
+            AnalyzeOptions::default(),
+            "Waves start",
+        ),
+        // Own intervals, tau from the whole record: a floor, ends in the log, pruning.
+        (
+            "own intervals, floor",
+            own.clone(),
+            no_onset(),
+            "whole record",
+        ),
+        // Own intervals, the paper's rule: tau from the onset on.
+        ("own intervals", own, AnalyzeOptions::default(), "onset"),
+    ];
+    for (what, sc, opts, source) in cases {
+        let mut twins = [
+            Twins::new(&sc, &opts, 16, 97),
+            Twins::new(&sc, &opts, 2, 331),
+        ];
+        let mut rec = TrajectoryRecorder::new();
+        {
+            let [a, b] = &mut twins;
+            Sim::new(&sc)
+                .unwrap()
+                .run(&mut [&mut rec, a, b], &mut |_| {})
+                .unwrap();
+        }
+        let tr = rec.into_trajectory();
+        let batch = analyze_run(&sc, &tr, &opts).unwrap();
+        for t in &mut twins {
+            let ctx = format!("{what}: spill after {} records", t.spill);
+            assert_eq!(batch.tau_interval.0, source, "{ctx}");
+            t.compare(&ctx);
+            assert_same_analysis(&ctx, &t.file.analysis().unwrap(), &batch);
+            assert!(t.compared > 1, "{ctx}");
+            assert!(t.most_spilled > 0, "{ctx}: some keys went to the file");
+            eprintln!(
+                "{ctx}: tau from {:?}, at most {} keys on file, {} kept at the end",
+                batch.tau_interval.0,
+                t.most_spilled,
+                t.file.kept_keys()
+            );
+        }
+    }
+}
