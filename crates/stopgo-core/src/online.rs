@@ -225,7 +225,8 @@ struct OpenPeak {
 /// damped oscillation); one swing that leaves the range pops them. A tracker
 /// is 240 bytes: what a sample mostly needs (the previous sample, the top two
 /// left entries and the top open peak) in 72, the next entries of both stacks
-/// in the rest; it allocates only for deeper stacks.
+/// in the rest; it allocates only for deeper stacks. ([`OnlineMetrics`] keeps
+/// the rest only for the trackers whose stacks use it at the time, in a pool.)
 #[derive(Debug, Clone, Default)]
 pub struct PeakTracker {
     hot: TrackerHot,
@@ -273,6 +274,106 @@ impl Default for TrackerHot {
 struct TrackerCold {
     left: InlineStack<(f64, f64), COLD_LEFT>,
     open: InlineStack<OpenPeak, COLD_OPEN>,
+}
+
+/// Where trackers' cold parts are kept.
+trait ColdParts {
+    /// Runs `f` on tracker `i`'s cold part.
+    fn with_cold<R>(&mut self, i: usize, f: impl FnOnce(&mut TrackerCold) -> R) -> R;
+}
+
+/// One per tracker (the tests).
+impl ColdParts for [TrackerCold] {
+    #[inline]
+    fn with_cold<R>(&mut self, i: usize, f: impl FnOnce(&mut TrackerCold) -> R) -> R {
+        f(&mut self[i])
+    }
+}
+
+/// No cold part (a tracker whose stacks fit its hot part).
+const NO_COLD: u32 = u32::MAX;
+
+/// The cold parts of the trackers whose stacks use them, in a pool: 4 bytes
+/// per tracker and 168 per tracker using its cold part now (the pool holds as
+/// many as ever did at once). A tracker takes a part when a push leaves
+/// entries in it and gives it back when a push leaves it empty; the stacks'
+/// contents, so the results, are those of one part per tracker.
+#[derive(Debug, Clone, Default)]
+struct ColdPool {
+    /// Per tracker, its part in `parts` (NO_COLD: none).
+    slot: Vec<u32>,
+    parts: Vec<TrackerCold>,
+    /// Parts given back (empty).
+    free: Vec<u32>,
+    /// An empty part lent to a tracker without one.
+    spare: TrackerCold,
+}
+
+/// Whether a cold part holds no entries (then it holds no heap block either).
+fn cold_is_empty(c: &TrackerCold) -> bool {
+    c.left.len() == 0 && c.open.len() == 0
+}
+
+impl ColdPool {
+    /// Adds a tracker, without a cold part.
+    fn push(&mut self) {
+        self.slot.push(NO_COLD);
+    }
+
+    /// Entries in the cold parts.
+    fn held(&self) -> usize {
+        self.parts.iter().map(|c| c.left.len() + c.open.len()).sum()
+    }
+}
+
+impl ColdParts for ColdPool {
+    #[inline]
+    fn with_cold<R>(&mut self, i: usize, f: impl FnOnce(&mut TrackerCold) -> R) -> R {
+        let s = self.slot[i];
+        if s == NO_COLD {
+            let r = f(&mut self.spare);
+            if !cold_is_empty(&self.spare) {
+                self.take_spare(i);
+            }
+            r
+        } else {
+            let r = f(&mut self.parts[s as usize]);
+            if cold_is_empty(&self.parts[s as usize]) {
+                self.give_back(i);
+            }
+            r
+        }
+    }
+}
+
+impl ColdPool {
+    /// Tracker `i` keeps the spare, which now holds entries.
+    #[cold]
+    #[inline(never)]
+    fn take_spare(&mut self, i: usize) {
+        let part = std::mem::take(&mut self.spare);
+        let s = match self.free.pop() {
+            Some(s) => {
+                self.parts[s as usize] = part;
+                s
+            }
+            None => {
+                self.parts.push(part);
+                (self.parts.len() - 1) as u32
+            }
+        };
+        self.slot[i] = s;
+    }
+
+    /// Tracker `i`'s part is empty: back to the pool.
+    #[cold]
+    #[inline(never)]
+    fn give_back(&mut self, i: usize) {
+        let s = self.slot[i];
+        self.parts[s as usize] = TrackerCold::default();
+        self.free.push(s);
+        self.slot[i] = NO_COLD;
+    }
 }
 
 /// Entries in a tracker's stacks.
@@ -627,7 +728,7 @@ impl HotColumns {
     /// the samples the pass took (`done` is its scratch).
     fn push_frame(
         &mut self,
-        cold: &mut [TrackerCold],
+        cold: &mut (impl ColdParts + ?Sized),
         a: &[f64],
         floor: f64,
         done: &mut Vec<u8>,
@@ -654,8 +755,8 @@ impl HotColumns {
                 taken += 1;
                 continue;
             }
-            self.with(i, &mut cold[i], |tr| {
-                tr.push(-a[i], floor, &mut |k| key(i, k))
+            cold.with_cold(i, |c| {
+                self.with(i, c, |tr| tr.push(-a[i], floor, &mut |k| key(i, k)))
             });
         }
         taken
@@ -1440,7 +1541,7 @@ pub struct OnlineMetrics {
     hot: HotColumns,
     /// Which trackers took the frame's sample in [`push_hot_columns`].
     done: Vec<u8>,
-    cold: Vec<TrackerCold>,
+    cold: ColdPool,
     /// Acceleration statistics for tau: whole record, onset range, waves interval
     /// (each as long as the vehicles seen while it takes samples).
     acc_whole: Welfords,
@@ -1538,7 +1639,7 @@ impl OnlineMetrics {
             count: Vec::new(),
             hot: HotColumns::default(),
             done: Vec::new(),
-            cold: Vec::new(),
+            cold: ColdPool::default(),
             acc_whole: Welfords::default(),
             acc_onset: Welfords::default(),
             acc_waves: Welfords::default(),
@@ -1592,11 +1693,13 @@ impl OnlineMetrics {
     /// the peak trackers' stacks and the braking keys kept until tau is known
     /// (the instantaneous series, if kept, not counted).
     pub fn held_values(&self) -> usize {
-        self.cold
-            .iter()
-            .enumerate()
-            .map(|(i, c)| held_by(&self.hot.get(i), c))
+        (0..self.hot.len())
+            .map(|i| {
+                let h = self.hot.get(i);
+                h.n_left as usize + h.n_open as usize
+            })
             .sum::<usize>()
+            + self.cold.held()
             + self.keys.in_memory()
             + self
                 .slots
@@ -1721,7 +1824,7 @@ impl OnlineMetrics {
                 self.dist_m.push(0.0);
                 self.count.push(0);
                 self.hot.push();
-                self.cold.push(TrackerCold::default());
+                self.cold.push();
             }
             self.index.sort_unstable();
         }
@@ -1969,8 +2072,14 @@ impl OnlineMetrics {
         if whole {
             push_column(&mut self.acc_whole, &c.a);
         }
-        if onset {
+        // A waves interval gathered before the last frame ends in the data, so
+        // tau cannot come from the onset: its statistics are not needed.
+        if onset && (self.waves_slot.is_none() || last) {
             push_column(&mut self.acc_onset, &c.a);
+        }
+        if !whole_possible && self.acc_whole.len() > 0 {
+            // Nor can it come from the whole record any more.
+            self.acc_whole = Welfords::default();
         }
         if waves {
             push_column(&mut self.acc_waves, &c.a);
@@ -2079,24 +2188,29 @@ impl OnlineMetrics {
         let floor = self.floor;
         match self.tau {
             Some((tau, _)) => {
-                for (i, (cold, n)) in self.cold.iter_mut().zip(&mut self.count).enumerate() {
-                    self.hot.with(i, cold, |tr| {
-                        tr.finish(&mut |key| {
-                            if key > tau {
-                                *n += 1;
-                            }
+                let (hot, count) = (&mut self.hot, &mut self.count);
+                for (i, n) in count.iter_mut().enumerate() {
+                    self.cold.with_cold(i, |cold| {
+                        hot.with(i, cold, |tr| {
+                            tr.finish(&mut |key| {
+                                if key > tau {
+                                    *n += 1;
+                                }
+                            })
                         })
                     });
                 }
             }
             None => {
-                let log = &mut self.keys;
-                for (i, cold) in self.cold.iter_mut().enumerate() {
-                    self.hot.with(i, cold, |tr| {
-                        tr.finish(&mut |key| {
-                            if key > floor {
-                                log.push(i as u32, key);
-                            }
+                let (hot, log) = (&mut self.hot, &mut self.keys);
+                for i in 0..hot.len() {
+                    self.cold.with_cold(i, |cold| {
+                        hot.with(i, cold, |tr| {
+                            tr.finish(&mut |key| {
+                                if key > floor {
+                                    log.push(i as u32, key);
+                                }
+                            })
                         })
                     });
                 }
@@ -2436,14 +2550,29 @@ mod tests {
         let mut keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
         let mut done = Vec::new();
         let mut fast = 0usize;
+        // The same columns with their cold parts in a pool.
+        let mut pooled = HotColumns::default();
+        let mut pool = ColdPool::default();
+        (0..nv).for_each(|_| {
+            pooled.push();
+            pool.push();
+        });
+        let mut pool_keys: Vec<Vec<u64>> = vec![Vec::new(); nv];
+        let mut most_parts = 0;
         for (k, (x, &floor)) in xs.iter().zip(floors).enumerate() {
             for (i, t) in reference.iter_mut().enumerate() {
                 t.push(x[i], floor, &mut |key| ref_keys[i].push(key.to_bits()));
             }
             let a: Vec<f64> = x.iter().map(|v| -v).collect();
-            fast += cols.push_frame(&mut cold, &a, floor, &mut done, &mut |i, key| {
+            fast += cols.push_frame(&mut cold[..], &a, floor, &mut done, &mut |i, key| {
                 keys[i].push(key.to_bits())
             });
+            pooled.push_frame(&mut pool, &a, floor, &mut done, &mut |i, key| {
+                pool_keys[i].push(key.to_bits())
+            });
+            let in_use = pool.slot.iter().filter(|&&s| s != NO_COLD).count();
+            assert_eq!(in_use + pool.free.len(), pool.parts.len(), "frame {k}");
+            most_parts = most_parts.max(in_use);
             for (i, t) in reference.iter().enumerate() {
                 assert_eq!(
                     hot_bits(&cols.get(i)),
@@ -2460,9 +2589,29 @@ mod tests {
                     t.cold.open.len(),
                     "tracker {i}, frame {k}"
                 );
+                assert_eq!(
+                    hot_bits(&pooled.get(i)),
+                    hot_bits(&t.hot),
+                    "pooled {i}, {k}"
+                );
+                let (l, o) = match pool.slot[i] {
+                    NO_COLD => (0, 0),
+                    s => {
+                        let c = &pool.parts[s as usize];
+                        assert!(!cold_is_empty(c), "pooled {i}, frame {k}: an empty part");
+                        (c.left.len(), c.open.len())
+                    }
+                };
+                assert_eq!(
+                    (l, o),
+                    (t.cold.left.len(), t.cold.open.len()),
+                    "pooled {i}, {k}"
+                );
             }
         }
         assert_eq!(keys, ref_keys);
+        assert_eq!(pool_keys, ref_keys);
+        assert!(most_parts <= nv);
         (fast, ref_keys.iter().map(Vec::len).sum())
     }
 
