@@ -118,7 +118,11 @@ impl Sim {
 
     pub(in crate::engine) fn index_of(&self, id: u32) -> Option<usize> {
         let i = id.checked_sub(1)? as usize;
-        (i < self.state.len()).then_some(i)
+        if self.state.ids.get(i) == Some(&id) {
+            return Some(i);
+        }
+        // An open road's ids decrease along the driving order (the newest is at index 0).
+        self.state.ids.iter().position(|&x| x == id)
     }
 
     pub(in crate::engine) fn slot(&self, id: u32) -> Option<&AvSlot> {

@@ -47,7 +47,9 @@ impl Sim {
                 sc.vehicles.speeds_mps.clone().unwrap_or_default(),
             ),
         };
-        x[0] += sc.vehicles.perturbation_m;
+        if let Some(x0) = x.first_mut() {
+            *x0 += sc.vehicles.perturbation_m;
+        }
 
         // AV slots for every vehicle some event automates.
         let mut slot_of = vec![usize::MAX; n];
@@ -58,39 +60,7 @@ impl Sim {
         for id in sc.av_ids() {
             let i = (id - 1) as usize;
             slot_of[i] = slots.len();
-            slots.push(AvSlot {
-                vehicle: i,
-                sensor: GapSensor::new(
-                    sc.av.sensing,
-                    crate::random::stream(seed, crate::random::AV_SENSOR + i as u64),
-                ),
-                set_point: SetPoint {
-                    u_mps: None,
-                    source: USource::Fixed,
-                    lap_start_t_s: 0.0,
-                    lap_start_distance_m: 0.0,
-                    lap_speed_integral: 0.0,
-                    last_lap_mean_mps: None,
-                },
-                law: Law {
-                    controller: None,
-                    name: "human",
-                    control_dt_s: control_dt,
-                    next_control_tick: 0,
-                    v_cmd_mps: 0.0,
-                    u_mps: None,
-                    emergency: false,
-                    beyond_safe_speed: false,
-                    last_v_lead_mps: None,
-                    history: VecDeque::with_capacity(cap + 1),
-                    history_cap: cap,
-                },
-                low: LowLevel {
-                    pid: TwoModePid::new(sc.av.lowlevel),
-                    plant: Plant::new(sc.av.plant),
-                    pedal: 0.0,
-                },
-            });
+            slots.push(AvSlot::new(&sc.av, i, id, seed, cap));
         }
         let roles = (0..n)
             .map(|i| {
@@ -118,6 +88,12 @@ impl Sim {
             })
             .collect();
         let total_steps = sc.total_steps();
+        let mut groups = groups;
+        let inflow = sc
+            .inflow
+            .as_ref()
+            .map(|f| Inflow::new(sc, f, &mut groups))
+            .transpose()?;
         let mut sim = Sim {
             name: sc.name.clone(),
             seed,
@@ -137,6 +113,7 @@ impl Sim {
                 a_mps2: vec![0.0; n],
                 gap_m: vec![0.0; n],
                 v_lead_mps: vec![0.0; n],
+                entered_s: vec![0.0; n],
             },
             humans: HumanDrivers {
                 groups,
@@ -157,6 +134,9 @@ impl Sim {
                 safe_gap_m: sc.av.safe_gap_m,
                 safe_horizon_s: sc.av.safe_reaction_s + sc.av.plant.brake_lag_s,
                 plant_limits: (sc.av.plant.full_brake_mps2, sc.av.plant.full_throttle_mps2),
+                spec: sc.av,
+                seed,
+                history_cap: cap,
             },
             timeline: Timeline { events, next: 0 },
             collisions: CollisionLog {
@@ -188,10 +168,66 @@ impl Sim {
             threads: 1,
             chunks: Self::chunks_of(n, 1),
             pool: None,
+            inflow,
+            counts: RoadCounts {
+                initial: n as u64,
+                on_road: n as u64,
+                ..RoadCounts::default()
+            },
         };
+        // The fused passes are the ring's (its seam, the noise keyed by position): an
+        // open road, whose vehicles come and go, runs the staged step.
         sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
-            && !sim.noise.stepper.is_velocity_kick();
+            && !sim.noise.stepper.is_velocity_kick()
+            && sim.road.is_ring();
         sim.state.sense(&sim.road);
         Ok(sim)
+    }
+}
+
+impl AvSlot {
+    /// The AV stack of vehicle `id` (index `i`), human-driven until an event or its
+    /// arrival gives it a law; its sensor draws from its own stream.
+    pub(in crate::engine) fn new(
+        av: &crate::scenario::AvSpec,
+        i: usize,
+        id: u32,
+        seed: u64,
+        cap: usize,
+    ) -> AvSlot {
+        let control_dt = 1.0 / av.lowlevel.rate_hz;
+        AvSlot {
+            vehicle: i,
+            sensor: GapSensor::new(
+                av.sensing,
+                crate::random::stream(seed, crate::random::AV_SENSOR + (id - 1) as u64),
+            ),
+            set_point: SetPoint {
+                u_mps: None,
+                source: USource::Fixed,
+                lap_start_t_s: 0.0,
+                lap_start_distance_m: 0.0,
+                lap_speed_integral: 0.0,
+                last_lap_mean_mps: None,
+            },
+            law: Law {
+                controller: None,
+                name: "human",
+                control_dt_s: control_dt,
+                next_control_tick: 0,
+                v_cmd_mps: 0.0,
+                u_mps: None,
+                emergency: false,
+                beyond_safe_speed: false,
+                last_v_lead_mps: None,
+                history: VecDeque::with_capacity(cap + 1),
+                history_cap: cap,
+            },
+            low: LowLevel {
+                pid: TwoModePid::new(av.lowlevel),
+                plant: Plant::new(av.plant),
+                pedal: 0.0,
+            },
+        }
     }
 }

@@ -28,6 +28,7 @@
 //! the staged step's, for any number of threads.
 
 mod access;
+mod boundary;
 mod build;
 mod fused;
 mod guard;
@@ -36,6 +37,7 @@ mod stages;
 mod step;
 mod threads;
 
+use boundary::Inflow;
 use stages::*;
 
 use crate::behaviour::car_following::{DriverGroup, DriverInputs};
@@ -47,7 +49,7 @@ use crate::control::low_level::{Plant, TwoModePid};
 use crate::control::sensing::GapSensor;
 use crate::error::{Result, StopgoError};
 use crate::network::Road;
-use crate::observe::outcome::{CollisionRecord, RunOutcome};
+use crate::observe::outcome::{CollisionRecord, RoadCounts, RunOutcome};
 use crate::observe::{Frame, Observer, RunInfo};
 use crate::random::counter_rng::{self, STREAM_DRIVER_NOISE};
 use crate::scenario::{CollisionPolicy, EventSpec, Fleet, Scenario, StartKind, USource};
@@ -162,6 +164,8 @@ pub struct VehicleState {
     pub gap_m: Vec<f64>,
     /// Leader speeds in m/s, as of the last sensing.
     pub v_lead_mps: Vec<f64>,
+    /// When each vehicle entered the road, s (0 for those on it at the start).
+    pub entered_s: Vec<f64>,
 }
 
 impl VehicleState {
@@ -257,6 +261,10 @@ struct AvStack {
     /// reaction time plus the plant's brake lag (the AV's delay before it brakes fully).
     safe_horizon_s: f64,
     plant_limits: (f64, f64),
+    /// The AV hardware, the seed and the own-speed history's length, for AVs that arrive.
+    spec: crate::scenario::AvSpec,
+    seed: u64,
+    history_cap: usize,
 }
 
 /// A leader decelerating harder than this (m/s^2) is projected ahead by the
@@ -364,6 +372,10 @@ pub struct Sim {
     threads: usize,
     chunks: Vec<(usize, usize)>,
     pool: Option<rayon::ThreadPool>,
+    /// An open road's inflow (None on a ring, or an open road without one).
+    inflow: Option<Inflow>,
+    /// An open road's vehicle accounting.
+    counts: RoadCounts,
 }
 
 #[cfg(test)]

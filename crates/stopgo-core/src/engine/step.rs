@@ -65,6 +65,9 @@ impl Sim {
             self.staged_or_fused(observers, t, fused, &mut sw)?;
         }
         self.clock.steps += 1;
+        if !self.road.is_ring() {
+            self.boundaries(self.time_s());
+        }
         if self.finished() {
             let t_end = self.time_s();
             self.check_finite(t_end)?;
@@ -220,6 +223,7 @@ impl Sim {
     /// Steps taken and collisions so far.
     pub fn outcome(&self) -> RunOutcome {
         RunOutcome {
+            road: self.counts,
             steps: self.clock.steps,
             collisions: self.collisions.records.clone(),
         }

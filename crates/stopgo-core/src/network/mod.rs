@@ -1,8 +1,9 @@
 //! Roads: the geometry the engine moves vehicles on.
 //!
-//! Only the single-lane ring exists today. The engine asks the road for each
-//! vehicle's leader and gap, so an open road (inflow/outflow) or several lanes
-//! are a new variant here, not a new engine.
+//! A road is one lane: a closed ring (its end wraps to its start) or an open road
+//! (its end is a free outflow, its start takes the scenario's inflow). The engine asks
+//! the road for each vehicle's leader and gap, so the ring and the open road are one
+//! engine. Vehicles are kept in driving order, index 0 the one furthest upstream.
 
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +19,14 @@ pub enum Road {
         /// Circumference at the lane centre in metres.
         length_m: f64,
     },
+    /// A single-lane straight road of `length_m`: vehicles enter at 0 (the scenario's
+    /// `[inflow]`) and leave when their front passes `length_m` (free outflow). The
+    /// first vehicle has no leader: it sees a free road (an infinite gap, a leader at
+    /// its own speed).
+    Open {
+        /// Length of the lane in metres.
+        length_m: f64,
+    },
 }
 
 /// The kinds of road (`road.kind`).
@@ -26,6 +35,8 @@ pub enum Road {
 pub enum RoadKind {
     /// A single-lane closed ring.
     Ring,
+    /// A single-lane straight road with a free outflow at its end.
+    Open,
 }
 
 /// The `[road]` table as written in a scenario.
@@ -34,7 +45,7 @@ pub enum RoadKind {
 pub struct RoadToml {
     /// The kind of road.
     pub kind: RoadKind,
-    /// Circumference at the lane centre in metres.
+    /// Circumference (ring) or length (open road) at the lane centre in metres.
     pub length_m: f64,
 }
 
@@ -42,6 +53,9 @@ impl From<RoadToml> for Road {
     fn from(r: RoadToml) -> Self {
         match r.kind {
             RoadKind::Ring => Road::Ring {
+                length_m: r.length_m,
+            },
+            RoadKind::Open => Road::Open {
                 length_m: r.length_m,
             },
         }
@@ -53,6 +67,10 @@ impl From<Road> for RoadToml {
         match r {
             Road::Ring { length_m } => RoadToml {
                 kind: RoadKind::Ring,
+                length_m,
+            },
+            Road::Open { length_m } => RoadToml {
+                kind: RoadKind::Open,
                 length_m,
             },
         }
@@ -69,7 +87,22 @@ impl Road {
     /// Length of the road in metres.
     pub fn length_m(&self) -> f64 {
         match *self {
+            Road::Ring { length_m } | Road::Open { length_m } => length_m,
+        }
+    }
+
+    /// True for a ring (the end wraps to the start).
+    pub fn is_ring(&self) -> bool {
+        matches!(self, Road::Ring { .. })
+    }
+
+    /// What the last vehicle's leader is offset by, m: the ring's length (its leader is
+    /// vehicle 0, a lap ahead), or infinity on an open road (no leader: a free road).
+    #[inline]
+    pub fn seam_m(&self) -> f64 {
+        match *self {
             Road::Ring { length_m } => length_m,
+            Road::Open { .. } => f64::INFINITY,
         }
     }
 
@@ -78,6 +111,7 @@ impl Road {
     pub fn leader_of(&self, i: usize, n: usize) -> Option<usize> {
         match self {
             Road::Ring { .. } => Some(if i + 1 == n { 0 } else { i + 1 }),
+            Road::Open { .. } => (i + 1 < n).then_some(i + 1),
         }
     }
 
@@ -86,6 +120,7 @@ impl Road {
     pub fn follower_of(&self, i: usize, n: usize) -> Option<usize> {
         match self {
             Road::Ring { .. } => Some(if i == 0 { n - 1 } else { i - 1 }),
+            Road::Open { .. } => i.checked_sub(1),
         }
     }
 
@@ -115,13 +150,22 @@ impl Road {
                 gap_m[n - 1] = x_m[0] + ring - x_m[n - 1] - length_m[0];
                 v_lead_mps[n - 1] = v_mps[0];
             }
+            Road::Open { .. } => {
+                for i in 0..n - 1 {
+                    gap_m[i] = x_m[i + 1] - x_m[i] - length_m[i + 1];
+                    v_lead_mps[i] = v_mps[i + 1];
+                }
+                gap_m[n - 1] = f64::INFINITY;
+                v_lead_mps[n - 1] = v_mps[n - 1];
+            }
         }
     }
 
-    /// Position `x_m` folded onto the road, in `[0, L)`.
+    /// Position `x_m` folded onto the road, in `[0, L)` on a ring (as it is on an open road).
     pub fn wrap(&self, x_m: f64) -> f64 {
         match *self {
             Road::Ring { length_m } => x_m.rem_euclid(length_m),
+            Road::Open { .. } => x_m,
         }
     }
 }
@@ -144,5 +188,23 @@ mod tests {
         assert_eq!(road.leader_of(2, 3), Some(0));
         assert_eq!(road.follower_of(0, 3), Some(2));
         assert_eq!(road.wrap(250.0), 50.0);
+    }
+
+    #[test]
+    fn the_open_roads_first_vehicle_sees_a_free_road() {
+        let road = Road::Open { length_m: 100.0 };
+        let x = [0.0, 30.0, 60.0];
+        let v = [1.0, 2.0, 3.0];
+        let len = [5.0, 4.0, 3.0];
+        let mut g = [0.0; 3];
+        let mut vl = [0.0; 3];
+        road.compute_gaps(&x, &v, &len, &mut g, &mut vl);
+        assert_eq!(g, [26.0, 27.0, f64::INFINITY]);
+        assert_eq!(vl, [2.0, 3.0, 3.0]);
+        assert_eq!(road.leader_of(2, 3), None);
+        assert_eq!(road.leader_of(1, 3), Some(2));
+        assert_eq!(road.follower_of(0, 3), None);
+        assert_eq!(road.wrap(250.0), 250.0);
+        assert!(!road.is_ring() && Road::default().is_ring());
     }
 }

@@ -34,4 +34,44 @@ pub struct RunOutcome {
     pub steps: u64,
     /// Collisions (only with `on_collision = "continue"`; otherwise the run errs).
     pub collisions: Vec<CollisionRecord>,
+    /// The vehicle accounting of an open road (zeros but `initial` and `on_road` on a ring).
+    pub road: RoadCounts,
+}
+
+/// An open road's vehicle accounting, as of the last step: every vehicle that arrived
+/// entered or is queued, and every one that entered left or is on the road
+/// (`initial + entered = left + on_road`, `arrived = entered + queued`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RoadCounts {
+    /// Vehicles on the road at the start.
+    pub initial: u64,
+    /// Vehicles that arrived at the road's start (the inflow's demand so far).
+    pub arrived: u64,
+    /// Vehicles that entered the road from the inflow.
+    pub entered: u64,
+    /// Vehicles that left at the road's end.
+    pub left: u64,
+    /// Vehicles on the road.
+    pub on_road: u64,
+    /// Arrived vehicles waiting outside the road for room to enter.
+    pub queued: u64,
+    /// The longest the queue has been.
+    pub max_queued: u64,
+    /// Vehicles that entered from the inflow and left (complete trips).
+    pub trips: u64,
+    /// Sum of the complete trips' travel times (entry to exit), s.
+    pub travel_time_sum_s: f64,
+    /// Sum over the vehicles that entered from the inflow of their waits in the queue, s.
+    pub queue_wait_sum_s: f64,
+}
+
+impl RoadCounts {
+    /// Mean travel time of the complete trips, s (NaN without one).
+    pub fn mean_travel_time_s(&self) -> f64 {
+        if self.trips == 0 {
+            f64::NAN
+        } else {
+            self.travel_time_sum_s / self.trips as f64
+        }
+    }
 }

@@ -22,6 +22,13 @@ pub const GROUP_PLACEMENT: u64 = 1 << 41;
 /// `MODEL_CHANCE + j` for human model group `j`.
 pub const MODEL_CHANCE: u64 = 1 << 42;
 
+/// What an arriving vehicle is (AV or human, its driver's heterogeneity): stream
+/// `ARRIVAL + id - 1` for the vehicle with `id`, so a vehicle's draws do not depend on
+/// when it could enter or on who else arrived.
+pub const ARRIVAL: u64 = 1 << 43;
+/// The inflow's Poisson arrival times (one stream, drawn in arrival order).
+pub const INFLOW: u64 = 1 << 44;
+
 /// The random stream `id` of a run with `seed`.
 pub fn stream(seed: u64, id: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);

@@ -3,6 +3,9 @@
 //! A run is a pure function of (scenario, seed). Built-in scenarios are TOML
 //! files compiled into the library (`crates/stopgo-core/scenarios/`).
 
+pub mod detectors;
+pub mod inflow;
+
 use crate::behaviour::car_following::HumanModelSpec;
 use crate::behaviour::noise::NoiseSpec;
 use crate::control::laws::{trained_human::MPS_PER_MPH, ControllerSpec};
@@ -562,6 +565,12 @@ pub struct Scenario {
     /// Timeline.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub events: Vec<EventSpec>,
+    /// Vehicles arriving at an open road's start (`[inflow]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inflow: Option<inflow::InflowSpec>,
+    /// Loop detectors along the road (`[detectors]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detectors: Option<detectors::DetectorsSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -774,6 +783,7 @@ impl Scenario {
         self.events
             .iter()
             .filter_map(|e| e.controller.as_ref())
+            .chain(self.inflow.iter().filter_map(|f| f.av_controller.as_ref()))
             .map(|c| c.history_s())
             .fold(0.0, f64::max)
     }
@@ -889,11 +899,48 @@ impl Scenario {
         let ring = self.road.length_m();
         pos("road.length_m", ring)?;
         let v = &self.vehicles;
-        if v.count < 2 {
-            return Err(err(
-                "vehicles.count",
-                format!("needs at least 2 vehicles, got {}", v.count),
-            ));
+        match (self.road, &self.inflow) {
+            (Road::Ring { .. }, Some(_)) => return Err(err(
+                "inflow",
+                "vehicles arrive only on an open road (road.kind = \"open\"); a ring has no start"
+                    .into(),
+            )),
+            (Road::Ring { .. }, None) if v.count < 2 => {
+                return Err(err(
+                    "vehicles.count",
+                    format!("needs at least 2 vehicles, got {}", v.count),
+                ))
+            }
+            (Road::Open { .. }, None) if v.count < 1 => {
+                return Err(err(
+                    "vehicles.count",
+                    "an open road without an [inflow] needs at least 1 vehicle".into(),
+                ))
+            }
+            _ => {}
+        }
+        if let Some(d) = &self.detectors {
+            d.validate(self.road.length_m(), self.road.is_ring(), self.step_s)
+                .map_err(|(field, m)| err(&field, m))?;
+        }
+        if let Some(f) = &self.inflow {
+            f.validate().map_err(|(field, m)| err(&field, m))?;
+            if let Some(c) = &f.av_controller {
+                c.validate()
+                    .map_err(|(f, m)| err(&format!("inflow.av_controller.{f}"), m))?;
+            }
+        }
+        if !self.road.is_ring() {
+            if let Some(k) = self
+                .events
+                .iter()
+                .position(|e| e.u_source == Some(USource::Observer))
+            {
+                return Err(err(
+                    &format!("events[{k}].u_source"),
+                    "the observer's U is the mean speed over the AV's lap: it needs a ring".into(),
+                ));
+            }
         }
         if v.fleet == Some(Fleet::Paper) && v.lengths_m.is_none() && v.count > PAPER_FLEET.len() {
             return Err(err(
@@ -939,7 +986,8 @@ impl Scenario {
             return Err(err(
                 "road.length_m",
                 format!(
-                    "ring of {} m is too short for {} vehicles of total length {total:.2} m",
+                    "{} of {} m is too short for {} vehicles of total length {total:.2} m",
+                    if self.road.is_ring() { "ring" } else { "road" },
                     crate::error::show_number(ring),
                     v.count
                 ),

@@ -268,6 +268,14 @@ pub trait DriverGroup: Send + Sync {
         v_lead_mps: &[f64],
         out: &mut [f64],
     );
+    /// A vehicle enters the driving order at index `at` (on an open road: at its start,
+    /// index 0): the members from `at` on move up by one. With `factor`, the new vehicle is
+    /// a member, its parameters the group's nominal ones perturbed by `factor` (as when the
+    /// group was built).
+    fn insert_vehicle(&mut self, at: usize, factor: Option<&mut dyn FnMut() -> f64>);
+    /// The vehicle at index `at` leaves the driving order: it is no longer a member, and
+    /// the members after it move down by one.
+    fn remove_vehicle(&mut self, at: usize);
 }
 
 /// Vehicles of one model with their parameters and states (struct of arrays) and
@@ -281,6 +289,11 @@ pub struct ModelGroup<M: CarFollowing> {
     coefs: Coefs<M::Coef>,
     /// `(first, last + 1)` when the members are consecutive vehicles.
     span: Option<(usize, usize)>,
+    /// The nominal parameters new members are drawn around (`None`: the group was built
+    /// from given parameters and admits no one).
+    nominal: Option<M::Params>,
+    /// The step, for a new member's initial state.
+    dt_s: f64,
 }
 
 impl<M: CarFollowing> ModelGroup<M> {
@@ -291,10 +304,7 @@ impl<M: CarFollowing> ModelGroup<M> {
         debug_assert!(members.windows(2).all(|w| w[0] < w[1]));
         let states = params.iter().map(|p| M::init_state(p, dt_s)).collect();
         let coefs = Coefs::new(params.iter().map(M::coef).collect());
-        let span = match (members.first(), members.last()) {
-            (Some(&a), Some(&b)) if b - a + 1 == members.len() => Some((a, b + 1)),
-            _ => None,
-        };
+        let span = Self::span_of(&members);
         Self {
             members,
             params,
@@ -302,7 +312,23 @@ impl<M: CarFollowing> ModelGroup<M> {
             rng,
             coefs,
             span,
+            nominal: None,
+            dt_s,
         }
+    }
+
+    /// `(first, last + 1)` when `members` are consecutive.
+    fn span_of(members: &[usize]) -> Option<(usize, usize)> {
+        match (members.first(), members.last()) {
+            (Some(&a), Some(&b)) if b - a + 1 == members.len() => Some((a, b + 1)),
+            _ => None,
+        }
+    }
+
+    /// The coefficients and span after the members changed.
+    fn refresh(&mut self) {
+        self.coefs = Coefs::new(self.params.iter().map(M::coef).collect());
+        self.span = Self::span_of(&self.members);
     }
 
     /// The nominal (present-acting, stateless) acceleration of the `k`-th member.
@@ -389,6 +415,31 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
             Err(_) => f64::NAN,
         }
     }
+    fn insert_vehicle(&mut self, at: usize, factor: Option<&mut dyn FnMut() -> f64>) {
+        let k = self.members.partition_point(|&i| i < at);
+        for i in &mut self.members[k..] {
+            *i += 1;
+        }
+        if let (Some(factor), Some(nominal)) = (factor, self.nominal.as_ref()) {
+            let p = M::perturbed(nominal, factor);
+            self.states.insert(k, M::init_state(&p, self.dt_s));
+            self.params.insert(k, p);
+            self.members.insert(k, at);
+        }
+        self.refresh();
+    }
+    fn remove_vehicle(&mut self, at: usize) {
+        let k = self.members.partition_point(|&i| i < at);
+        if self.members.get(k) == Some(&at) {
+            self.members.remove(k);
+            self.params.remove(k);
+            self.states.remove(k);
+        }
+        for i in &mut self.members[k..] {
+            *i -= 1;
+        }
+        self.refresh();
+    }
 }
 
 /// A driver group of model `M` over `members`, each driver's parameters `p`
@@ -401,7 +452,9 @@ fn build_model_group<M: CarFollowing>(
     rng: ChaCha8Rng,
 ) -> Box<dyn DriverGroup> {
     let params = members.iter().map(|_| M::perturbed(p, factor)).collect();
-    Box::new(ModelGroup::<M>::new(members, params, dt_s, rng))
+    let mut g = ModelGroup::<M>::new(members, params, dt_s, rng);
+    g.nominal = Some(*p);
+    Box::new(g)
 }
 
 /// Declares the human models, once each: `Variant => model type`, the variant's

@@ -2,8 +2,8 @@
 
 use super::*;
 
-/// Stage `integrate`: the ballistic update, then velocity-kick noise (vehicle `i`'s
-/// draw of step `step`).
+/// Stage `integrate`: the ballistic update, then velocity-kick noise (the draw of step
+/// `step` keyed by the vehicle's id).
 pub(in crate::engine) fn stage_integrate(
     st: &mut VehicleState,
     noise: &mut DriverNoise,
@@ -24,7 +24,7 @@ pub(in crate::engine) fn stage_integrate(
                     .controller
                     .as_ref()
                     .is_some_and(|c| c.actuation() == Actuation::Vehicle);
-            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, i as u32, step);
+            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, st.ids[i] - 1, step);
             let kick = noise.stepper.velocity_kick(z);
             if !automated {
                 st.v_mps[i] = (st.v_mps[i] + kick).max(0.0);

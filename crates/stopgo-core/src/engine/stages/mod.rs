@@ -17,4 +17,4 @@ pub(in crate::engine) use collisions::stage_collisions;
 pub(in crate::engine) use humans::stage_humans;
 pub(in crate::engine) use integrate::stage_integrate;
 pub(in crate::engine) use noise::stage_noise;
-pub(in crate::engine) use timeline::stage_timeline;
+pub(in crate::engine) use timeline::{apply_event, stage_timeline};

@@ -2,8 +2,8 @@
 
 use super::*;
 
-/// Stage `noise`: acceleration noise (vehicle `i`'s draw of step `step`), then the
-/// human acceleration bounds.
+/// Stage `noise`: acceleration noise (the draw of step `step` keyed by the vehicle's id,
+/// which on a ring is its index plus one), then the human acceleration bounds.
 pub(in crate::engine) fn stage_noise(
     noise: &mut DriverNoise,
     h: &HumanDrivers,
@@ -13,8 +13,8 @@ pub(in crate::engine) fn stage_noise(
     let (lo, hi) = (h.accel_min, h.accel_max);
     if noise.stepper.is_accel_noise() {
         let s = &noise.stepper;
-        for (i, (a, w)) in st.a_mps2.iter_mut().zip(&mut noise.state).enumerate() {
-            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, i as u32, step);
+        for ((a, w), id) in st.a_mps2.iter_mut().zip(&mut noise.state).zip(&st.ids) {
+            let z = counter_rng::normal(noise.key, STREAM_DRIVER_NOISE, id - 1, step);
             *a = (*a + s.accel_term(w, z)).clamp(lo, hi);
         }
     } else {

@@ -40,7 +40,12 @@ impl Sim {
                 &st.x_m, &st.v_mps, &st.a_mps2, tau, &mut out.x, &mut out.v, &mut out.a,
             );
             if !st.x_m.is_empty() {
-                pass::gaps_of(&out.x, &st.length_m, self.road.length_m(), &mut out.gap);
+                pass::gaps_of(&out.x, &st.length_m, self.road.seam_m(), &mut out.gap);
+                if !self.road.is_ring() {
+                    // The first vehicle of an open road has no leader.
+                    let m = out.gap.len() - 1;
+                    out.gap[m] = f64::NAN;
+                }
             }
             if let Some(groups) = &out.fuel {
                 for g in groups {

@@ -1,0 +1,330 @@
+//! An open road's ends: the free outflow (a vehicle whose front passes the end leaves)
+//! and the inflow (arrivals from the scenario's demand, a queue outside the road, and
+//! insertion at the largest safe speed), after each step's integrate stage.
+//!
+//! A vehicle's identity is its id, apart from its index in the arrays: a vehicle that
+//! enters takes index 0 and every index-keyed part of the state (the arrays, the driver
+//! groups' members, the AV slots, the events' targets, the fuel groups, the output's
+//! buffers) moves up by one; one that leaves is removed from each. Its random numbers
+//! (driver noise, heterogeneity, AV sensor, AV or not) are keyed by its id, so a vehicle
+//! that leaves or waits changes nobody else's.
+
+use super::*;
+use crate::scenario::inflow::{Arrivals, Demand, InflowSpec};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// A vehicle that arrived and waits to enter.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    id: u32,
+    t_arrive_s: f64,
+    av: bool,
+}
+
+/// The inflow: demand, arrivals so far, the queue, and what an arriving vehicle is.
+pub(in crate::engine) struct Inflow {
+    spec: InflowSpec,
+    demand: Demand,
+    /// The cumulative demand at which the next vehicle arrives.
+    next_level: f64,
+    /// The Poisson arrivals' stream.
+    rng: ChaCha8Rng,
+    /// The next arriving vehicle's id.
+    next_id: u32,
+    queue: VecDeque<Pending>,
+    /// Index in the driver groups of the group arriving humans join (the scenario's
+    /// `human.model`).
+    group: usize,
+    heterogeneity: f64,
+    /// The arriving drivers' desired speed on a free road (the nominal model's
+    /// equilibrium speed at an infinite gap), m/s.
+    free_speed_mps: f64,
+    /// The fuel model of an arriving vehicle (None without fuel).
+    fuel: Option<crate::vehicle::fuel::FuelSpec>,
+}
+
+impl Inflow {
+    /// The inflow of `sc`; adds an empty driver group of `human.model` for the arriving
+    /// humans where the road starts without one.
+    pub(in crate::engine) fn new(
+        sc: &Scenario,
+        spec: &InflowSpec,
+        groups: &mut Vec<Box<dyn DriverGroup>>,
+    ) -> Result<Inflow> {
+        let n = sc.vehicles.count;
+        let memberships = sc.human.memberships(n);
+        let group = if memberships.first().is_some_and(|m| m.number == 0) {
+            0
+        } else {
+            let rng = crate::random::stream(sc.seed, crate::random::MODEL_CHANCE);
+            groups.insert(
+                0,
+                sc.human
+                    .model
+                    .build_group(Vec::new(), &mut || 1.0, sc.step_s, rng),
+            );
+            0
+        };
+        let mut rng = crate::random::stream(sc.seed, crate::random::INFLOW);
+        let next_level = match spec.arrivals {
+            Arrivals::Regular => 0.0,
+            Arrivals::Poisson => rng.sample(rand_distr::Exp1),
+        };
+        Ok(Inflow {
+            demand: Demand::new(spec.steps()),
+            spec: spec.clone(),
+            next_level,
+            rng,
+            next_id: sc.vehicle_ids().last().copied().unwrap_or(0) + 1,
+            queue: VecDeque::new(),
+            group,
+            heterogeneity: sc.human.heterogeneity,
+            free_speed_mps: sc.human.model.equilibrium_speed(1e12),
+            fuel: (sc.fuel != crate::vehicle::fuel::FuelSpec::None).then_some(sc.fuel),
+        })
+    }
+
+    /// The vehicles that arrive by `t_s`, in order, with the seed's draws.
+    fn arrive(&mut self, t_s: f64, seed: u64, counts: &mut RoadCounts) {
+        let level = self.demand.cumulative(t_s);
+        while self.next_level <= level + 1e-12 {
+            let t_arrive_s = self.demand.time_of(self.next_level).unwrap_or(t_s);
+            let id = self.next_id;
+            self.next_id += 1;
+            let mut r = crate::random::stream(seed, crate::random::ARRIVAL + (id - 1) as u64);
+            let av = self.spec.av_share > 0.0 && r.random::<f64>() < self.spec.av_share;
+            self.queue.push_back(Pending { id, t_arrive_s, av });
+            counts.arrived += 1;
+            self.next_level += match self.spec.arrivals {
+                Arrivals::Regular => 1.0,
+                Arrivals::Poisson => self.rng.sample::<f64, _>(rand_distr::Exp1),
+            };
+        }
+    }
+}
+
+impl Sim {
+    /// After a step on an open road: vehicles past the end leave, arrivals join the
+    /// queue, and its first vehicle enters if there is room.
+    pub(in crate::engine) fn boundaries(&mut self, t: f64) {
+        let end = self.road.length_m();
+        while self.state.len() > 0 && self.state.x_m[self.state.len() - 1] >= end {
+            self.remove_front(t);
+        }
+        let Some(mut inflow) = self.inflow.take() else {
+            return;
+        };
+        inflow.arrive(t, self.seed, &mut self.counts);
+        if let Some(&p) = inflow.queue.front() {
+            let length = inflow.spec.length_m;
+            let x_new = length;
+            let room = match self.state.len() {
+                0 => Some((f64::INFINITY, 0.0)),
+                _ => {
+                    let gap = self.state.x_m[0] - self.state.length_m[0] - x_new;
+                    (gap >= inflow.spec.min_gap_m).then_some((gap, self.state.v_mps[0]))
+                }
+            };
+            if let Some((gap, v_lead)) = room {
+                let v_safe = safe_speed_mps(
+                    gap,
+                    v_lead,
+                    self.clock.dt_s,
+                    inflow.spec.insertion_decel_mps2,
+                    inflow.spec.min_gap_m,
+                );
+                let v = inflow.free_speed_mps.min(v_safe).max(0.0);
+                inflow.queue.pop_front();
+                self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
+            }
+        }
+        self.counts.queued = inflow.queue.len() as u64;
+        self.counts.max_queued = self.counts.max_queued.max(self.counts.queued);
+        self.inflow = Some(inflow);
+    }
+
+    /// The front vehicle (index n - 1) leaves the road at `t`.
+    fn remove_front(&mut self, t: f64) {
+        let i = self.state.len() - 1;
+        let st = &mut self.state;
+        let id = st.ids[i];
+        if id as u64 > self.counts.initial {
+            self.counts.trips += 1;
+            self.counts.travel_time_sum_s += t - st.entered_s[i];
+        }
+        for col in [
+            &mut st.length_m,
+            &mut st.x0_m,
+            &mut st.x_m,
+            &mut st.v_mps,
+            &mut st.a_mps2,
+            &mut st.gap_m,
+            &mut st.v_lead_mps,
+            &mut st.entered_s,
+            &mut self.noise.state,
+        ] {
+            col.pop();
+        }
+        st.ids.pop();
+        st.roles.pop();
+        for g in &mut self.humans.groups {
+            g.remove_vehicle(i);
+        }
+        let k = self.avs.slot_of.pop().unwrap_or(usize::MAX);
+        if k != usize::MAX {
+            self.avs.slots.remove(k);
+            for s in &mut self.avs.slot_of {
+                if *s != usize::MAX && *s > k {
+                    *s -= 1;
+                }
+            }
+        }
+        for e in &mut self.timeline.events {
+            e.targets.retain(|&v| v != i);
+        }
+        let out = &mut self.output;
+        out.controller.pop();
+        for col in [
+            &mut out.x,
+            &mut out.v,
+            &mut out.a,
+            &mut out.gap,
+            &mut out.fuel_rate,
+            &mut out.v_cmd,
+            &mut out.u,
+        ] {
+            col.pop();
+        }
+        if let Some(groups) = &mut out.fuel {
+            for g in groups.iter_mut() {
+                g.members.retain(|&v| v != i);
+            }
+            groups.retain(|g| !g.members.is_empty());
+        }
+        self.counts.left += 1;
+        self.counts.on_road -= 1;
+        self.after_change();
+    }
+
+    /// Vehicle `p` enters at index 0 with its front at `x_m` and speed `v_mps`, its
+    /// leader `gap_m` ahead at `v_lead_mps`.
+    #[allow(clippy::too_many_arguments)]
+    fn admit_rear(
+        &mut self,
+        inflow: &mut Inflow,
+        p: Pending,
+        x_m: f64,
+        v_mps: f64,
+        gap_m: f64,
+        v_lead_mps: f64,
+        t: f64,
+    ) {
+        let st = &mut self.state;
+        st.ids.insert(0, p.id);
+        st.length_m.insert(0, inflow.spec.length_m);
+        st.roles
+            .insert(0, if p.av { Role::Av } else { Role::Human });
+        st.x0_m.insert(0, x_m);
+        st.x_m.insert(0, x_m);
+        st.v_mps.insert(0, v_mps);
+        st.a_mps2.insert(0, 0.0);
+        st.gap_m.insert(0, gap_m);
+        st.v_lead_mps
+            .insert(0, if gap_m.is_finite() { v_lead_mps } else { v_mps });
+        st.entered_s.insert(0, t);
+        self.noise.state.insert(0, 0.0);
+        // The driver: the inflow's group, its parameters drawn from the vehicle's stream.
+        let spread = inflow.heterogeneity;
+        let mut r = crate::random::stream(self.seed, crate::random::ARRIVAL + (p.id - 1) as u64);
+        let _av_draw: f64 = r.random();
+        let mut factor = move || {
+            if spread == 0.0 {
+                1.0
+            } else {
+                let z: f64 = r.sample(rand_distr::StandardNormal);
+                1.0 + spread * z.clamp(-2.0, 2.0)
+            }
+        };
+        for (k, g) in self.humans.groups.iter_mut().enumerate() {
+            let f: Option<&mut dyn FnMut() -> f64> = if k == inflow.group {
+                Some(&mut factor)
+            } else {
+                None
+            };
+            g.insert_vehicle(0, f);
+        }
+        for s in &mut self.avs.slots {
+            s.vehicle += 1;
+        }
+        for e in &mut self.timeline.events {
+            for v in &mut e.targets {
+                *v += 1;
+            }
+        }
+        let out = &mut self.output;
+        out.controller.insert(0, 0);
+        for col in [&mut out.x, &mut out.v, &mut out.a, &mut out.gap] {
+            col.insert(0, 0.0);
+        }
+        for col in [&mut out.fuel_rate, &mut out.v_cmd, &mut out.u] {
+            col.insert(0, f64::NAN);
+        }
+        if let (Some(groups), Some(spec)) = (&mut out.fuel, inflow.fuel) {
+            for g in groups.iter_mut() {
+                for v in &mut g.members {
+                    *v += 1;
+                }
+            }
+            if let Some(model) = spec.build_groups(&[p.id], false).and_then(|mut g| g.pop()) {
+                let key = model.model.key();
+                match groups.iter_mut().find(|g| g.model.key() == key) {
+                    Some(g) => g.members.insert(0, 0),
+                    None => groups.push(model),
+                }
+            }
+        }
+        let k = if p.av {
+            let slot = AvSlot::new(&self.avs.spec, 0, p.id, self.avs.seed, self.avs.history_cap);
+            self.avs.slots.push(slot);
+            self.avs.slots.len() - 1
+        } else {
+            usize::MAX
+        };
+        self.avs.slot_of.insert(0, k);
+        if p.av {
+            let ev = EventSpec {
+                t_s: t,
+                vehicle: Some(p.id),
+                group: None,
+                controller: inflow.spec.av_controller,
+                human: false,
+                u_mps: inflow.spec.av_u_mps,
+                u_mph: None,
+                u_source: None,
+                label: None,
+            };
+            let slot = &mut self.avs.slots[k];
+            apply_event(slot, &ev, &self.state, t);
+            let name = slot.law.name;
+            self.output.controller[0] = self.output.intern(name);
+        }
+        self.counts.entered += 1;
+        self.counts.on_road += 1;
+        self.counts.queue_wait_sum_s += t - p.t_arrive_s;
+        self.after_change();
+    }
+
+    /// What depends on the vehicle count after one entered or left.
+    fn after_change(&mut self) {
+        let n = self.state.len();
+        let l = &self.state.length_m;
+        self.uniform_length_m = l
+            .first()
+            .copied()
+            .filter(|&x| l.iter().all(|&y| y.to_bits() == x.to_bits()));
+        self.chunks = Self::chunks_of(n, self.threads);
+        self.state_finite = false;
+        self.gaps_positive = false;
+    }
+}
