@@ -267,6 +267,11 @@ struct AvStack {
     history_cap: usize,
 }
 
+/// What an AV's gap sensor reads where there is no leader (an open road's first vehicle),
+/// m: the range of an automotive long-range radar (about 250 m), with the leader's speed
+/// taken as the AV's own.
+pub const NO_LEADER_SENSED_GAP_M: f64 = 250.0;
+
 /// A leader decelerating harder than this (m/s^2) is projected ahead by the
 /// safe-speed layer (see `AvStack::safe_horizon_s`).
 pub const HARD_BRAKING_MPS2: f64 = 2.0;

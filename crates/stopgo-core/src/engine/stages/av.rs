@@ -15,7 +15,12 @@ pub(in crate::engine) fn stage_av(
     let ring = road.length_m();
     for slot in &mut avs.slots {
         let i = slot.vehicle;
-        let (v, gap, vl) = (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i]);
+        let (v, mut gap, mut vl) = (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i]);
+        if !gap.is_finite() {
+            // No leader (an open road's first vehicle): the sensor sees nothing within
+            // its range, as if a leader drove at the AV's speed at the range's end.
+            (gap, vl) = (NO_LEADER_SENSED_GAP_M, v);
+        }
         slot.sensor.observe(t, gap);
         // Lap observer (Experiment B's external observer).
         let sp = &mut slot.set_point;

@@ -1,0 +1,273 @@
+//! Open roads: vehicle accounting, insertion, the queue, identity by id, determinism.
+
+use proptest::prelude::*;
+use stopgo_core::observe::{Frame, Observer, TrajectoryRecorder};
+use stopgo_core::{Scenario, Sim};
+
+fn open_road(demand_veh_per_h: f64, length_m: f64, extra: &str) -> Scenario {
+    open_road_with(&format!("demand_veh_per_h = {demand_veh_per_h}"), length_m, extra)
+}
+
+fn open_road_with(demand: &str, length_m: f64, extra: &str) -> Scenario {
+    let text = format!(
+        r#"
+name = "open-test"
+duration_s = 300.0
+step_s = 0.1
+output_hz = 10.0
+[road]
+kind = "open"
+length_m = {length_m}
+[vehicles]
+count = 0
+length_m = 5.0
+[human.model]
+kind = "idm"
+[noise]
+kind = "ou-accel"
+sigma_mps2 = 0.3
+tau_s = 5.0
+[fuel]
+kind = "none"
+[inflow]
+{demand}
+length_m = 5.0
+{extra}
+"#
+    );
+    Scenario::from_toml_str(&text, "open-test").unwrap()
+}
+
+/// Checks the accounting after every step; returns the final counts.
+fn run_checked(sc: &Scenario) -> stopgo_core::observe::outcome::RoadCounts {
+    let mut sim = Sim::new(sc).unwrap();
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        let c = sim.outcome().road;
+        assert_eq!(c.initial + c.entered, c.left + c.on_road, "{c:?}");
+        assert_eq!(c.arrived, c.entered + c.queued, "{c:?}");
+        assert_eq!(c.on_road as usize, sim.len(), "{c:?}");
+        // Driving order, positive gaps, every vehicle on the road.
+        let x = sim.positions_m();
+        for i in 1..x.len() {
+            assert!(x[i] - x[i - 1] - sim.lengths_m()[i] > 0.0, "gap at {i}");
+        }
+        assert!(x.iter().all(|&p| p < 1e9));
+        // Arrivals' ids decrease along the driving order (the newest is upstream).
+        let arrived: Vec<u32> = sim
+            .vehicle_ids()
+            .iter()
+            .copied()
+            .filter(|&id| id as u64 > c.initial)
+            .collect();
+        assert!(arrived.windows(2).all(|w| w[0] > w[1]));
+    }
+    sim.outcome().road
+}
+
+#[test]
+fn every_vehicle_that_arrives_is_counted_and_none_is_lost() {
+    let c = run_checked(&open_road(1800.0, 3000.0, ""));
+    // Regular arrivals, the first at 0 s: 1800 veh/h over 300 s.
+    assert_eq!(c.arrived, 151);
+    assert_eq!(c.queued, 0);
+    assert!(c.left > 50 && c.trips == c.left, "{c:?}");
+    // 3 km at about the IDM's 30 m/s desired speed: a little over 100 s.
+    let tt = c.mean_travel_time_s();
+    assert!((100.0..130.0).contains(&tt), "mean travel time {tt}");
+}
+
+#[test]
+fn demand_above_what_can_enter_waits_in_the_queue() {
+    // One vehicle a step at most, and min_gap 2.5 m at 0.5 s steps: the demand of
+    // 10,000 veh/h cannot all enter; the rest waits, counted.
+    let mut sc = open_road(10_000.0, 2000.0, "");
+    sc.step_s = 0.5;
+    let c = run_checked(&sc);
+    assert!(c.queued > 100, "{c:?}");
+    assert_eq!(c.max_queued, c.queued);
+    assert!(c.queue_wait_sum_s > 0.0);
+}
+
+#[test]
+fn a_vehicle_enters_at_the_largest_safe_speed() {
+    let sc = open_road(1200.0, 3000.0, "");
+    let mut sim = Sim::new(&sc).unwrap();
+    let mut seen = std::collections::BTreeSet::new();
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        let (ids, v) = (sim.vehicle_ids(), sim.speeds_mps());
+        if let (Some(&id), Some(&v0)) = (ids.first(), v.first()) {
+            if seen.insert(id) {
+                // Free road ahead at 1200 veh/h (a 3 s headway): the desired speed.
+                assert!((v0 - 30.0).abs() < 1e-9 || id == 1, "id {id}: {v0}");
+            }
+        }
+    }
+    assert!(seen.len() > 90);
+}
+
+#[test]
+fn poisson_arrivals_come_at_the_demands_rate() {
+    let mut total = 0;
+    let seeds = 20;
+    for seed in 1..=seeds {
+        let mut sc = open_road(1800.0, 1000.0, "arrivals = \"poisson\"");
+        sc.seed = seed;
+        let c = run_checked(&sc);
+        total += c.arrived;
+    }
+    // 150 expected per run: over 20 runs 3000 +- 55 (one sd); 4 sd allowed.
+    let mean = total as f64 / seeds as f64;
+    assert!((mean - 150.0).abs() < 4.0 * (150.0f64 / seeds as f64).sqrt(), "{mean}");
+}
+
+#[test]
+fn a_piecewise_demand_is_followed() {
+    let sc = open_road_with(
+        "",
+        1000.0,
+        "[[inflow.profile]]\nt_s = 0\nveh_per_h = 3600\n[[inflow.profile]]\nt_s = 100\nveh_per_h = 0\n[[inflow.profile]]\nt_s = 200\nveh_per_h = 720",
+    );
+    let c = run_checked(&sc);
+    // 100 in the first 100 s (at 0, 1, ..., 99 s), none in the next 100, then one each
+    // 5 s of demand from 200 s: at 200, 205, ..., 300 s.
+    assert_eq!(c.arrived, 100 + 21);
+}
+
+#[test]
+fn an_arriving_vehicles_draws_are_its_own() {
+    // The AV share is drawn per vehicle id: a different queue (a larger gap needed to
+    // enter) changes when vehicles enter, never which are AVs.
+    let av = "av_share = 0.3\nav_controller = { kind = \"follower-stopper\" }\nav_u_mps = 25.0";
+    let avs_of = |min_gap: f64| {
+        let sc = open_road(
+            2400.0,
+            1500.0,
+            &format!("{av}\nmin_gap_m = {min_gap}"),
+        );
+        let mut rec = TrajectoryRecorder::new();
+        Sim::new(&sc)
+            .unwrap()
+            .run(&mut [&mut rec], &mut |_| {})
+            .unwrap();
+        let t = rec.into_trajectory();
+        let mut ids: Vec<u32> = t
+            .veh_id
+            .iter()
+            .zip(&t.role)
+            .filter(|(_, r)| **r == stopgo_core::vehicle::Role::Av)
+            .map(|(id, _)| *id)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids
+    };
+    let (a, b) = (avs_of(2.5), avs_of(40.0));
+    assert!(a.len() > 10, "{a:?}");
+    // The later-entering run sees fewer vehicles; those it sees are AVs alike.
+    let last_b = *b.last().unwrap();
+    let a_in_b: Vec<u32> = a.iter().copied().filter(|&id| id <= last_b).collect();
+    assert_eq!(a_in_b, b);
+}
+
+#[test]
+fn arriving_avs_drive_under_their_controller() {
+    let sc = open_road(
+        1800.0,
+        2000.0,
+        "av_share = 1.0\nav_controller = { kind = \"follower-stopper\" }\nav_u_mps = 12.0",
+    );
+    let mut sim = Sim::new(&sc).unwrap();
+    sim.run(&mut [], &mut |_| {}).unwrap();
+    let ids = sim.vehicle_ids().to_vec();
+    assert!(ids.len() > 10);
+    for id in ids {
+        assert_eq!(sim.controller_of(id), "follower-stopper");
+        assert_eq!(sim.set_point(id), Some(12.0));
+    }
+    // Under U = 12 m/s, the platoon drives near 12 m/s, not the IDM's 30.
+    let v = sim.speeds_mps();
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    assert!((mean - 12.0).abs() < 1.5, "{mean}");
+}
+
+/// Every frame's vehicles are those on the road, with the front's leader absent.
+struct FrameChecks {
+    frames: usize,
+}
+
+impl Observer for FrameChecks {
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.frames += 1;
+        let n = f.len();
+        for i in 0..n {
+            let r = f.row(i);
+            assert!(r.distance_m >= 0.0 && r.distance_m <= 2000.0 + 40.0);
+            if i + 1 == n {
+                assert!(r.leader_id.is_none() && r.leader_gap_m.is_nan());
+            } else {
+                assert_eq!(r.leader_id, Some(f.ids[i + 1]));
+                assert!(r.leader_gap_m > 0.0);
+            }
+            assert_eq!(r.follower_id.is_none(), i == 0);
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn frames_hold_the_vehicles_on_the_road() {
+    let sc = open_road(1800.0, 2000.0, "");
+    let mut fc = FrameChecks { frames: 0 };
+    Sim::new(&sc)
+        .unwrap()
+        .run(&mut [&mut fc], &mut |_| {})
+        .unwrap();
+    assert_eq!(fc.frames, 3001);
+}
+
+#[test]
+fn an_open_road_can_start_filled() {
+    let mut sc = open_road(1000.0, 5000.0, "");
+    sc.vehicles.count = 100;
+    sc.vehicles.start = stopgo_core::scenario::StartKind::UniformEquilibrium;
+    let c = run_checked(&sc);
+    assert_eq!(c.initial, 100);
+    // Those on the road at the start leave but make no trip.
+    assert!(c.left > 0 && c.trips < c.left, "{c:?}");
+}
+
+fn fingerprint(sc: &Scenario) -> Vec<u64> {
+    let mut rec = TrajectoryRecorder::new();
+    Sim::new(sc)
+        .unwrap()
+        .run(&mut [&mut rec], &mut |_| {})
+        .unwrap();
+    let t = rec.into_trajectory();
+    t.distance_m
+        .iter()
+        .chain(&t.velocity_mps)
+        .map(|x| x.to_bits())
+        .chain(t.veh_id.iter().map(|&i| i as u64))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+    /// Any demand, any seed: the accounting holds, no gap closes, and the same seed gives
+    /// the same bits.
+    #[test]
+    fn accounting_holds_and_runs_repeat(
+        q in 0.0f64..6000.0,
+        seed in 1u64..1000,
+        poisson in any::<bool>(),
+    ) {
+        let arrivals = if poisson { "arrivals = \"poisson\"" } else { "" };
+        let mut sc = open_road(q, 800.0, arrivals);
+        sc.seed = seed;
+        sc.duration_s = 120.0;
+        run_checked(&sc);
+        prop_assert_eq!(fingerprint(&sc), fingerprint(&sc));
+    }
+}
