@@ -141,6 +141,34 @@ SCENARIOS = {
     "group-share-two": BASE + '\n[[groups]]\nname = "avs"\nshare = 2.0\n',
 }
 
+# An open road with an inflow, each with one thing wrong.
+OPEN = sub(sub(BASE, 'kind = "ring"', 'kind = "open"'), "length_m = 260.0", "length_m = 2000.0") + """
+[inflow]
+demand_veh_per_h = 1800.0
+"""
+PROFILE = sub(OPEN, "demand_veh_per_h = 1800.0\n", "") + """
+[[inflow.profile]]
+t_s = 0.0
+veh_per_h = 1800.0
+
+[[inflow.profile]]
+t_s = 30.0
+veh_per_h = 900.0
+"""
+SCENARIOS.update({
+    "inflow-demand-negative": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = -1800.0"),
+    "inflow-demand-nan": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = nan"),
+    "inflow-demand-inf": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = inf"),
+    "inflow-demand-missing": sub(OPEN, "demand_veh_per_h = 1800.0", "length_m = 4.5"),
+    "inflow-profile-out-of-order": sub(PROFILE, "t_s = 30.0", "t_s = 0.0"),
+    "inflow-profile-negative": sub(PROFILE, "veh_per_h = 900.0", "veh_per_h = -900.0"),
+    "inflow-av-share-above-one": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = 1800.0\nav_share = 1.5"),
+    "inflow-av-share-negative": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = 1800.0\nav_share = -0.1"),
+    "inflow-av-without-controller": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = 1800.0\nav_share = 0.1"),
+    "inflow-on-a-ring": BASE + "\n[inflow]\ndemand_veh_per_h = 1800.0\n",
+    "open-road-observer-set-point": sub(sub(sub(AV, 'kind = "ring"', 'kind = "open"'), "length_m = 260.0", "length_m = 2000.0"), "u_mps = 6.5", 'u_source = "observer"'),
+})
+
 for name, text in SCENARIOS.items():
     write(f"scenarios/{name}.toml", text)
 write("scenarios/binary.toml", bytes(range(256)) * 4)

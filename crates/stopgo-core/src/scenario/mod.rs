@@ -621,6 +621,14 @@ pub const BUILT_INS: &[BuiltIn] = &[
         name: "ring-large",
         toml: include_str!("../../scenarios/ring-large.toml"),
     },
+    BuiltIn {
+        name: "open-road",
+        toml: include_str!("../../scenarios/open-road.toml"),
+    },
+    BuiltIn {
+        name: "open-road-large",
+        toml: include_str!("../../scenarios/open-road-large.toml"),
+    },
 ];
 
 impl Scenario {
