@@ -169,6 +169,34 @@ SCENARIOS.update({
     "open-road-observer-set-point": sub(sub(sub(AV, 'kind = "ring"', 'kind = "open"'), "length_m = 260.0", "length_m = 2000.0"), "u_mps = 6.5", 'u_source = "observer"'),
 })
 
+# A platoon behind a recorded leader (series in series/, named relative to the scenario).
+PLATOON = sub(sub(sub(BASE, 'kind = "ring"', 'kind = "open"'), "length_m = 260.0", "length_m = 20000.0"),
+              "count = 22", 'count = 6\nstart = "platoon"') + """
+[leader]
+series_path = "../series/ok.csv"
+"""
+SERIES = {
+    "ok": "t_s,v_mps\n" + "".join(f"{k},{5 + (k % 7) * 0.5}\n" for k in range(0, 121)),
+    "times-repeated": "t_s,v_mps\n0,5\n1,6\n1,7\n" + "".join(f"{k},5\n" for k in range(2, 121)),
+    "times-out-of-order": "t_s,v_mps\n0,5\n2,6\n1,7\n" + "".join(f"{k},5\n" for k in range(3, 121)),
+    "speed-negative": "t_s,v_mps\n0,5\n1,-6\n" + "".join(f"{k},5\n" for k in range(2, 121)),
+    "speed-text": "t_s,v_mps\n0,5\n1,fast\n" + "".join(f"{k},5\n" for k in range(2, 121)),
+    "too-short": "t_s,v_mps\n0,5\n30,6\n",
+}
+for name, text in SERIES.items():
+    write(f"series/{name}.csv", text)
+SCENARIOS.update({
+    f"leader-{name}": sub(PLATOON, "../series/ok.csv", f"../series/{name}.csv")
+    for name in SERIES if name != "ok"
+})
+SCENARIOS.update({
+    "leader-missing-file": sub(PLATOON, "../series/ok.csv", "../series/missing.csv"),
+    "leader-on-a-ring": BASE + '\n[leader]\nseries = "ring-wave"\n',
+    "leader-unknown-series": sub(PLATOON, 'series_path = "../series/ok.csv"', 'series = "motorway"'),
+    "leader-automated": PLATOON + '\n[[events]]\nt_s = 0.0\nvehicle = 6\nu_mps = 7.0\n\n[events.controller]\nkind = "follower-stopper"\n',
+    "platoon-without-leader": sub(sub(BASE, 'kind = "ring"', 'kind = "open"'), "count = 22", 'count = 6\nstart = "platoon"'),
+})
+
 for name, text in SCENARIOS.items():
     write(f"scenarios/{name}.toml", text)
 write("scenarios/binary.toml", bytes(range(256)) * 4)

@@ -185,6 +185,18 @@ fn every_corpus_file_is_a_case() {
         if corpus_dir().join(&rel).is_dir() || helpers.contains(&rel_s.as_str()) {
             continue;
         }
+        // A leader series is named by a scenario file, not by the arguments: its case is
+        // the scenario leader-NAME.toml (series/ok.csv is the good one they start from).
+        if let Some(name) = rel_s
+            .strip_prefix("series/")
+            .and_then(|n| n.strip_suffix(".csv"))
+        {
+            assert!(
+                name == "ok" || used.contains(&format!("scenarios/leader-{name}.toml")),
+                "{rel_s} is in the corpus but no case uses it"
+            );
+            continue;
+        }
         assert!(
             used.contains(&rel_s),
             "{rel_s} is in the corpus but no case uses it"

@@ -5,7 +5,11 @@ use stopgo_core::observe::{Frame, Observer, TrajectoryRecorder};
 use stopgo_core::{Scenario, Sim};
 
 fn open_road(demand_veh_per_h: f64, length_m: f64, extra: &str) -> Scenario {
-    open_road_with(&format!("demand_veh_per_h = {demand_veh_per_h}"), length_m, extra)
+    open_road_with(
+        &format!("demand_veh_per_h = {demand_veh_per_h}"),
+        length_m,
+        extra,
+    )
 }
 
 fn open_road_with(demand: &str, length_m: f64, extra: &str) -> Scenario {
@@ -119,7 +123,10 @@ fn poisson_arrivals_come_at_the_demands_rate() {
     }
     // 150 expected per run: over 20 runs 3000 +- 55 (one sd); 4 sd allowed.
     let mean = total as f64 / seeds as f64;
-    assert!((mean - 150.0).abs() < 4.0 * (150.0f64 / seeds as f64).sqrt(), "{mean}");
+    assert!(
+        (mean - 150.0).abs() < 4.0 * (150.0f64 / seeds as f64).sqrt(),
+        "{mean}"
+    );
 }
 
 #[test]
@@ -141,11 +148,7 @@ fn an_arriving_vehicles_draws_are_its_own() {
     // enter) changes when vehicles enter, never which are AVs.
     let av = "av_share = 0.3\nav_controller = { kind = \"follower-stopper\" }\nav_u_mps = 25.0";
     let avs_of = |min_gap: f64| {
-        let sc = open_road(
-            2400.0,
-            1500.0,
-            &format!("{av}\nmin_gap_m = {min_gap}"),
-        );
+        let sc = open_road(2400.0, 1500.0, &format!("{av}\nmin_gap_m = {min_gap}"));
         let mut rec = TrajectoryRecorder::new();
         Sim::new(&sc)
             .unwrap()
@@ -270,4 +273,100 @@ proptest! {
         run_checked(&sc);
         prop_assert_eq!(fingerprint(&sc), fingerprint(&sc));
     }
+}
+
+// ------------------------------------------------------------------ recorded leader
+
+/// `platoon-replay` with its AV or without (every vehicle human but the leader).
+fn platoon(with_av: bool) -> Scenario {
+    let mut sc = Scenario::built_in("platoon-replay").unwrap();
+    if !with_av {
+        sc.events.clear();
+    }
+    sc
+}
+
+#[test]
+fn the_recorded_leader_replays_its_series_exactly() {
+    let sc = platoon(true);
+    let spec = sc.leader.clone().unwrap();
+    let series = spec.load().unwrap();
+    let mut sim = Sim::new(&sc).unwrap();
+    let leader = *sim.vehicle_ids().last().unwrap();
+    assert_eq!(leader, 7);
+    let mut steps = 0;
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        steps += 1;
+        let t = sim.time_s();
+        let i = sim
+            .vehicle_ids()
+            .iter()
+            .position(|&id| id == leader)
+            .unwrap();
+        let (v, want) = (sim.speeds_mps()[i], series.speed_at(t + spec.start_s));
+        assert!(
+            (v - want).abs() <= 1e-12 * want.max(1.0),
+            "t {t}: {v} against {want}"
+        );
+    }
+    assert_eq!(steps, 12_000);
+    assert_eq!(sim.controller_of(leader), "human");
+}
+
+#[test]
+fn a_follower_stopper_av_damps_the_platoon_behind_a_recorded_leader() {
+    // The speed std of the last human over time, past the first minute (waves start at
+    // about 60 s in the record): lower behind the AV than behind a human in its place.
+    let std_of_last = |with_av: bool| {
+        let mut rec = TrajectoryRecorder::new();
+        Sim::new(&platoon(with_av))
+            .unwrap()
+            .run(&mut [&mut rec], &mut |_| {})
+            .unwrap();
+        let t = rec.into_trajectory();
+        let v: Vec<f64> = t
+            .veh_id
+            .iter()
+            .zip(&t.timestamp_s)
+            .zip(&t.velocity_mps)
+            .filter(|((id, ts), _)| **id == 1 && **ts >= 60.0)
+            .map(|(_, v)| *v)
+            .collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    let (with_av, without) = (std_of_last(true), std_of_last(false));
+    assert!(with_av < 0.8 * without, "{with_av} against {without}");
+}
+
+#[test]
+fn a_leader_series_is_read_from_a_file_beside_the_scenario() {
+    let d = tempfile::tempdir().unwrap();
+    std::fs::write(
+        d.path().join("lead.csv"),
+        "veh_id,timestamp,cam_velocity\n3,0,8\n9,0,1\n3,50,10\n9,50,1\n3,100,6\n",
+    )
+    .unwrap();
+    let mut text = Scenario::built_in("platoon-replay").unwrap().to_toml();
+    text = text.replace(
+        "series = \"ring-wave\"\nstart_s = 0.0",
+        "series_path = \"lead.csv\"\nvehicle_id = 3\nstart_s = 10.0",
+    );
+    text = text.replace("duration_s = 600.0", "duration_s = 90.0");
+    let path = d.path().join("sc.toml");
+    std::fs::write(&path, &text).unwrap();
+    let sc = Scenario::load(path.to_str().unwrap()).unwrap();
+    let mut sim = Sim::new(&sc).unwrap();
+    sim.run(&mut [], &mut |_| {}).unwrap();
+    // At 90 s the record is at 100 s: 6 m/s.
+    let v = *sim.speeds_mps().last().unwrap();
+    assert!((v - 6.0).abs() < 1e-9, "{v}");
+    // A run longer than the record is refused, naming the field.
+    let long = text.replace("duration_s = 90.0", "duration_s = 95.0");
+    std::fs::write(&path, long).unwrap();
+    let e = Scenario::load(path.to_str().unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("leader.start_s"), "{e}");
 }

@@ -18,6 +18,23 @@ impl Sim {
         let seed = sc.seed;
 
         let groups = sc.human.build_groups(n, seed, dt)?;
+        let leader = match &sc.leader {
+            Some(l) => {
+                let series = l.validate(sc.duration_s).map_err(|(field, message)| {
+                    StopgoError::ScenarioInvalid {
+                        source_name: sc.name.clone(),
+                        field,
+                        message,
+                    }
+                })?;
+                Some(Leader {
+                    id: ids.last().copied().unwrap_or(0),
+                    series,
+                    start_s: l.start_s,
+                })
+            }
+            None => None,
+        };
         let equilibrium = |i: usize, g: f64| {
             groups
                 .iter()
@@ -46,6 +63,25 @@ impl Sim {
                 sc.vehicles.positions_m.clone().unwrap_or_default(),
                 sc.vehicles.speeds_mps.clone().unwrap_or_default(),
             ),
+            StartKind::Platoon => {
+                let v0 = leader
+                    .as_ref()
+                    .map_or(0.0, |l| l.series.speed_at(l.start_s));
+                let mut x = vec![0.0; n];
+                for i in 0..n {
+                    let gap = if i == 0 {
+                        0.0
+                    } else {
+                        equilibrium_gap_m(|g| equilibrium(i - 1, g), v0).max(PLATOON_MIN_GAP_M)
+                    };
+                    x[i] = if i == 0 {
+                        lengths[0]
+                    } else {
+                        x[i - 1] + gap + lengths[i]
+                    };
+                }
+                (x, vec![v0; n])
+            }
         };
         if let Some(x0) = x.first_mut() {
             *x0 += sc.vehicles.perturbation_m;
@@ -169,6 +205,7 @@ impl Sim {
             chunks: Self::chunks_of(n, 1),
             pool: None,
             inflow,
+            leader,
             counts: RoadCounts {
                 initial: n as u64,
                 on_road: n as u64,
@@ -180,6 +217,12 @@ impl Sim {
         sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
             && !sim.noise.stepper.is_velocity_kick()
             && sim.road.is_ring();
+        if let Some(l) = &sim.leader {
+            if let Some(i) = sim.index_of(l.id) {
+                let k = sim.output.intern(RECORDED_LEADER);
+                sim.output.controller[i] = k;
+            }
+        }
         sim.state.sense(&sim.road);
         Ok(sim)
     }
@@ -230,4 +273,28 @@ impl AvSlot {
             },
         }
     }
+}
+
+/// The smallest gap of a platoon start, m (at a standstill many models' equilibrium gap is 0).
+const PLATOON_MIN_GAP_M: f64 = 2.0;
+
+/// The gap at which `speed_of(gap)`, an equilibrium speed rising with the gap, is `v_mps`
+/// (bisection to 1e-9 m; 0 when even a touching gap is faster, 10 km when no gap is).
+fn equilibrium_gap_m(speed_of: impl Fn(f64) -> f64, v_mps: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0f64, 1e4f64);
+    if speed_of(lo) >= v_mps {
+        return lo;
+    }
+    if speed_of(hi) < v_mps {
+        return hi;
+    }
+    while hi - lo > 1e-9 {
+        let mid = 0.5 * (lo + hi);
+        if speed_of(mid) < v_mps {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    hi
 }

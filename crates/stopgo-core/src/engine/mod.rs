@@ -381,6 +381,18 @@ pub struct Sim {
     inflow: Option<Inflow>,
     /// An open road's vehicle accounting.
     counts: RoadCounts,
+    /// The recorded leader an open road's first vehicle replays.
+    leader: Option<Leader>,
+}
+
+/// The controller name frames give the recorded leader.
+pub const RECORDED_LEADER: &str = "recorded-leader";
+
+/// A vehicle that replays a recorded speed series ([`crate::scenario::leader`]).
+struct Leader {
+    id: u32,
+    series: crate::scenario::leader::SpeedSeries,
+    start_s: f64,
 }
 
 #[cfg(test)]

@@ -109,6 +109,14 @@ impl Sim {
             );
             sw.lap(&mut self.timings, 4);
         }
+        if let Some(l) = &self.leader {
+            // The recorded leader (part of stage `av`): its speed at the step's end is the
+            // series' there.
+            if let Some(i) = self.index_of(l.id) {
+                let v_end = l.series.speed_at(t + self.clock.dt_s + l.start_s);
+                self.state.a_mps2[i] = (v_end - self.state.v_mps[i]) / self.clock.dt_s;
+            }
+        }
         if !self.avs.slots.is_empty() {
             stage_av(
                 &mut self.avs,

@@ -5,6 +5,7 @@
 
 pub mod detectors;
 pub mod inflow;
+pub mod leader;
 
 use crate::behaviour::car_following::HumanModelSpec;
 use crate::behaviour::noise::NoiseSpec;
@@ -69,6 +70,9 @@ pub enum StartKind {
     UniformEquilibrium,
     /// `positions_m` and `speeds_mps` as given.
     Explicit,
+    /// Behind a recorded leader (`[leader]`): every vehicle at the series' first speed,
+    /// at its driver's equilibrium gap for that speed (at least 2 m), from the road's start.
+    Platoon,
 }
 
 /// Which fleet provides the vehicles.
@@ -571,6 +575,9 @@ pub struct Scenario {
     /// Loop detectors along the road (`[detectors]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detectors: Option<detectors::DetectorsSpec>,
+    /// An open road's first vehicle replays a recorded speed series (`[leader]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leader: Option<leader::LeaderSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -629,6 +636,10 @@ pub const BUILT_INS: &[BuiltIn] = &[
         name: "open-road-large",
         toml: include_str!("../../scenarios/open-road-large.toml"),
     },
+    BuiltIn {
+        name: "platoon-replay",
+        toml: include_str!("../../scenarios/platoon-replay.toml"),
+    },
 ];
 
 impl Scenario {
@@ -651,12 +662,25 @@ impl Scenario {
 
     /// Parses and validates a scenario; `source_name` names it in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<Scenario> {
+        Scenario::from_toml_str_in(text, source_name, None)
+    }
+
+    /// [`Scenario::from_toml_str`] of a file in folder `dir`: paths the file names
+    /// (`leader.series_path`) are relative to it.
+    pub fn from_toml_str_in(
+        text: &str,
+        source_name: &str,
+        dir: Option<&std::path::Path>,
+    ) -> Result<Scenario> {
         let de = toml::Deserializer::parse(text)
             .map_err(|e| parse_error(text, source_name, &e, None))?;
-        let sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut sc: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
             parse_error(text, source_name, e.inner(), Some(path))
         })?;
+        if let (Some(l), Some(dir)) = (sc.leader.as_mut(), dir) {
+            l.resolve_path(dir);
+        }
         sc.validate(source_name)?;
         sc.validate_timeline_ends(source_name)?;
         Ok(sc)
@@ -927,6 +951,35 @@ impl Scenario {
             }
             _ => {}
         }
+        if v.start == StartKind::Platoon && self.leader.is_none() {
+            return Err(err(
+                "vehicles.start",
+                "start = \"platoon\" places the vehicles behind a recorded leader: give [leader]"
+                    .into(),
+            ));
+        }
+        if let Some(l) = &self.leader {
+            if self.road.is_ring() {
+                return Err(err(
+                    "leader",
+                    "a recorded leader leads an open road (road.kind = \"open\"); a ring has no first vehicle".into(),
+                ));
+            }
+            if v.count < 1 {
+                return Err(err(
+                    "vehicles.count",
+                    "a recorded leader needs a vehicle on the road at the start to drive it".into(),
+                ));
+            }
+            l.validate(self.duration_s).map_err(|(f, m)| err(&f, m))?;
+            let leader_id = v.count as u32;
+            if self.av_ids().contains(&leader_id) {
+                return Err(err(
+                    "leader",
+                    format!("vehicle {leader_id}, the first on the road, replays the record: no event may automate it"),
+                ));
+            }
+        }
         if let Some(d) = &self.detectors {
             d.validate(self.road.length_m(), self.road.is_ring(), self.step_s)
                 .map_err(|(field, m)| err(&field, m))?;
@@ -1075,6 +1128,12 @@ impl Scenario {
                 }
             }
         }
+        if v.perturbation_m != 0.0 && v.count < 2 {
+            return Err(err(
+                "vehicles.perturbation_m",
+                "moves vehicle 1 against its neighbours: needs at least 2 vehicles".into(),
+            ));
+        }
         if v.perturbation_m != 0.0 {
             // Vehicle 1 moves by the perturbation: it must keep room ahead and behind.
             let n = v.count;
@@ -1093,6 +1152,14 @@ impl Scenario {
                         p[1] - p[0] - lengths[1],
                         p[0] + ring - p[n - 1] - lengths[0],
                     )
+                }
+                // Behind a leader at its equilibrium gap: the gap is known only when the
+                // run is built; the perturbation must leave it.
+                StartKind::Platoon => {
+                    return Err(err(
+                        "vehicles.perturbation_m",
+                        "is not used with start = \"platoon\" (give 0)".into(),
+                    ))
                 }
             };
             let d = v.perturbation_m;
@@ -1418,7 +1485,7 @@ impl Scenario {
         if p.extension().is_some_and(|e| e == "toml") || p.exists() {
             let text = std::fs::read_to_string(p)
                 .map_err(|e| StopgoError::Invalid(format!("{name_or_path}: cannot read: {e}")))?;
-            return Scenario::from_toml_str(&text, name_or_path);
+            return Scenario::from_toml_str_in(&text, name_or_path, p.parent());
         }
         Scenario::built_in(name_or_path)
     }
