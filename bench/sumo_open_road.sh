@@ -9,8 +9,8 @@
 # step) and the same road as a stopgo scenario, then
 #   - compares them over the periods after the road has filled (from WARM s, default 600: the
 #     first vehicle, at 30 m/s on an empty road, leaves a 10 km road at 333 s, so a vehicle that
-#     enters from 600 s drives behind vehicles all the way, and every loop has seen the settled
-#     flow since 200-400 s): the flow at each loop (vehicles whose front crossed it, per 60 s
+#     enters from 600 s drives behind vehicles all the way, and the last loop has seen vehicles
+#     since 200 s): the flow at each loop (vehicles whose front crossed it, per 60 s
 #     period; SUMO's nVehEntered) and the mean travel time, entry to exit, of the vehicles that
 #     entered from WARM s and left by END; a table of both sides' numbers, and exit status 1
 #     unless both agree within 2 %;
