@@ -223,6 +223,10 @@ impl Sim {
                 sim.output.controller[i] = k;
             }
         }
+        if sim.inflow.is_some() {
+            // Arrivals due at the start enter before the first step (the first frame).
+            sim.boundaries(0.0);
+        }
         sim.state.sense(&sim.road);
         Ok(sim)
     }
