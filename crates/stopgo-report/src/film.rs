@@ -250,6 +250,7 @@ mod tests {
             fuel_l_per_h: vec![vec![f64::NAN; 5], vec![f64::NAN; 5]],
             position_m: vec![vec![10.0; 5], vec![100.0, 104.0, 108.0, 112.0, 116.0]],
             ring_length_m: Some(260.0),
+            open_road_m: None,
             derived_velocity: 0,
             derived_accel: 0,
         }

@@ -263,6 +263,7 @@ mod tests {
             fuel_l_per_h: vec![vec![f64::NAN; 3]; 2],
             position_m: vec![vec![0.0, 2.5, 5.0], vec![100.0, 102.0, 104.0]],
             ring_length_m: Some(260.0),
+            open_road_m: None,
             derived_velocity: 0,
             derived_accel: 0,
         }

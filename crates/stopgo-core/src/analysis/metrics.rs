@@ -201,9 +201,11 @@ pub struct IntervalMetrics {
     pub velocity_std_mps: f64,
     /// Mean fuel consumption, l/100 km (NaN without fuel data).
     pub fuel_l_per_100km: f64,
-    /// Braking events per vehicle per km.
+    /// Braking events per vehicle per km (on an open road: all vehicles' events over
+    /// all vehicles' kilometres, docs/metrics.md).
     pub braking_events_per_veh_km: f64,
-    /// Throughput n / L * mean velocity, veh/h (NaN without a ring length).
+    /// Throughput n / L * mean velocity, veh/h (NaN without a ring length); on an open
+    /// road the vehicles leaving its end per hour.
     pub throughput_veh_per_h: f64,
 }
 
@@ -366,6 +368,9 @@ pub fn interval_metrics(
     let (mut fuel_l, mut fuel_dist_m, mut fuel_samples, mut fuel_sum_c) = (0.0, 0.0, 0usize, 0.0);
     let mut braking = 0.0;
     let mut braking_vehicles = 0usize;
+    // Open roads: every vehicle's peaks over every vehicle's distance, and the exits.
+    let open = p.open_road_m.is_some();
+    let (mut peaks, mut road_dist_m, mut exits) = (0usize, 0.0, 0usize);
     for vi in 0..p.n_vehicles() {
         let v = &p.velocity_mps[vi];
         let f = &p.fuel_l_per_h[vi];
@@ -383,21 +388,45 @@ pub fn interval_metrics(
                 }
             }
         }
-        if dist > 0.0 {
+        if open {
+            if v[r.clone()].iter().any(|x| x.is_finite()) {
+                let decel: Vec<f64> = p.accel_mps2[vi][r.clone()].iter().map(|a| -a).collect();
+                peaks += count_peaks(&decel, tau, tau);
+                road_dist_m += dist;
+            }
+            exits += usize::from(p.exit_index(vi).is_some_and(|j| r.contains(&j)));
+        } else if dist > 0.0 {
             let decel: Vec<f64> = p.accel_mps2[vi][r.clone()].iter().map(|a| -a).collect();
             braking += count_peaks(&decel, tau, tau) as f64 / (dist / 1000.0);
             braking_vehicles += 1;
         }
+    }
+    if open {
+        (braking, braking_vehicles) = if road_dist_m > 0.0 {
+            (peaks as f64 / (road_dist_m / 1000.0), 1)
+        } else {
+            (0.0, 0)
+        };
     }
     let fuel_l_per_100km = match fuel {
         FuelAveraging::TotalOverDistance if fuel_dist_m > 0.0 => fuel_l / (fuel_dist_m / 1e5),
         FuelAveraging::PerSample if fuel_samples > 0 => fuel_sum_c / fuel_samples as f64,
         _ => f64::NAN,
     };
-    let throughput = p
-        .ring_length_m
-        .map(|l| p.n_vehicles() as f64 / l * mean * 3600.0)
-        .unwrap_or(f64::NAN);
+    let throughput = if open {
+        // The flow out of the road's end: vehicles whose last sample is in the
+        // interval, over the time its samples cover.
+        let covered_s: f64 = r.clone().map(|j| dt[j]).sum();
+        if covered_s > 0.0 {
+            exits as f64 / covered_s * 3600.0
+        } else {
+            f64::NAN
+        }
+    } else {
+        p.ring_length_m
+            .map(|l| p.n_vehicles() as f64 / l * mean * 3600.0)
+            .unwrap_or(f64::NAN)
+    };
     Ok(IntervalMetrics {
         label: label.to_string(),
         start_s,
@@ -611,6 +640,7 @@ mod tests {
             fuel_l_per_h: fuel,
             position_m: vec![vec![f64::NAN; nt]; n],
             ring_length_m: ring,
+            open_road_m: None,
             derived_velocity: 0,
             derived_accel: 0,
         }

@@ -3,6 +3,7 @@
 //! become panels the metrics can use.
 
 use crate::error::{Result, StopgoError};
+use crate::network::Road;
 use crate::observe::trajectory::{Role, Trajectory};
 use std::collections::HashMap;
 
@@ -26,8 +27,12 @@ pub struct Panel {
     pub fuel_l_per_h: Vec<Vec<f64>>,
     /// Position on the ring (m, NaN unknown).
     pub position_m: Vec<Vec<f64>>,
-    /// Ring length where known.
+    /// Ring length where known (None on an open road).
     pub ring_length_m: Option<f64>,
+    /// The length of the open road the data was recorded on, m (None on a ring or where
+    /// not known). Vehicles enter and leave such a road: a vehicle's last sample before
+    /// the data's last time is taken as its exit (docs/metrics.md, "Open roads").
+    pub open_road_m: Option<f64>,
     /// How many velocity values were derived from cam_distance.
     pub derived_velocity: usize,
     /// How many acceleration values were derived from velocity.
@@ -80,6 +85,26 @@ impl Panel {
         source: &str,
         ring_length_m: Option<f64>,
     ) -> Result<Panel> {
+        Self::build(tr, source, ring_length_m.or(tr.ring_length_m))
+    }
+
+    /// Aligns a trajectory recorded on `road`: on a ring as [`Panel::from_trajectory`]
+    /// with the ring's length; on an open road without a ring length (distances are not
+    /// unwrapped, positions are the distances) and with [`Panel::open_road_m`] set, so
+    /// that the metrics treat vehicles as entering and leaving.
+    pub fn from_trajectory_on(tr: &Trajectory, source: &str, road: Road) -> Result<Panel> {
+        match road {
+            Road::Ring { length_m } => Self::build(tr, source, Some(length_m)),
+            Road::Open { length_m } => {
+                let mut p = Self::build(tr, source, None)?;
+                p.open_road_m = Some(length_m);
+                Ok(p)
+            }
+        }
+    }
+
+    /// The panel of `tr` with the ring length `ring` (None: not a ring, or unknown).
+    fn build(tr: &Trajectory, source: &str, ring: Option<f64>) -> Result<Panel> {
         let bad = |m: String| StopgoError::Invalid(format!("{source}: {m}"));
         if tr.is_empty() {
             return Err(bad("no rows".into()));
@@ -137,7 +162,6 @@ impl Panel {
             }
         }
         let times: Vec<f64> = uniq.iter().map(|&k| k as f64 / 1e6).collect();
-        let ring = ring_length_m.or(tr.ring_length_m);
         let (mut dv, mut da) = (0, 0);
         for vi in 0..nv {
             // Unwrap cam_distance that wraps at the ring length.
@@ -197,6 +221,7 @@ impl Panel {
             fuel_l_per_h: fuel,
             position_m: pos,
             ring_length_m: ring,
+            open_road_m: None,
             derived_velocity: dv,
             derived_accel: da,
         })
@@ -237,6 +262,16 @@ impl Panel {
                 }
             })
             .collect()
+    }
+
+    /// The time index after which vehicle `vi` left the road: its last sample with a
+    /// finite speed, where that is before the data's last time. None where the vehicle
+    /// is there at the end (or has no speed), and on a ring ([`Panel::open_road_m`] None),
+    /// where no vehicle leaves.
+    pub fn exit_index(&self, vi: usize) -> Option<usize> {
+        self.open_road_m?;
+        let last = self.velocity_mps[vi].iter().rposition(|v| v.is_finite())?;
+        (last + 1 < self.times_s.len()).then_some(last)
     }
 
     /// Index range of samples with start <= t < end.

@@ -262,6 +262,7 @@ mod tests {
             fuel_l_per_h: nan,
             position_m: pos,
             ring_length_m: Some(ring),
+            open_road_m: None,
             derived_velocity: 0,
             derived_accel: 0,
         }

@@ -180,7 +180,7 @@ fn all_run_interval_starts(
 
 /// Analyses a run of `sc` over the scenario's intervals.
 pub fn analyze_run(sc: &Scenario, tr: &Trajectory, opts: &AnalyzeOptions) -> Result<Analysis> {
-    let panel = Panel::from_trajectory(tr, &sc.name, Some(sc.road.length_m()))?;
+    let panel = Panel::from_trajectory_on(tr, &sc.name, sc.road)?;
     let starts = run_interval_starts(sc, &panel, opts);
     analyze(&panel, &starts, &opts.with_scenario(sc))
 }
@@ -220,7 +220,23 @@ pub fn prepare(
     intervals: Intervals,
     opts: &AnalyzeOptions,
 ) -> Result<Prepared> {
-    let mut panel = Panel::from_trajectory(tr, source, ring_length_m)?;
+    prepare_panel(
+        Panel::from_trajectory(tr, source, ring_length_m)?,
+        source,
+        fill,
+        intervals,
+        opts,
+    )
+}
+
+/// [`prepare`] of an aligned panel.
+fn prepare_panel(
+    mut panel: Panel,
+    source: &str,
+    fill: Option<&dyn crate::vehicle::fuel::FuelModel>,
+    intervals: Intervals,
+    opts: &AnalyzeOptions,
+) -> Result<Prepared> {
     let filled = fill.map(|m| panel.fill_missing_fuel(m)).unwrap_or(0);
     let summary = Summary::of(&panel, opts.wave_threshold_mps);
     let starts = match intervals {
@@ -389,12 +405,11 @@ pub fn mean_intervals(analyses: &[&Analysis]) -> Vec<StudyInterval> {
 }
 
 /// Prepares a simulated run of `sc` for tables and figures: the scenario's
-/// ring and intervals, no fuel filling (the engine records fuel itself).
+/// road and intervals, no fuel filling (the engine records fuel itself).
 pub fn prepare_run(sc: &Scenario, run: &SimRun, opts: &AnalyzeOptions) -> Result<Prepared> {
-    prepare(
-        &run.trajectory,
+    prepare_panel(
+        Panel::from_trajectory_on(&run.trajectory, &sc.name, sc.road)?,
         &sc.name,
-        Some(sc.road.length_m()),
         None,
         Intervals::Scenario(sc),
         opts,
@@ -408,7 +423,8 @@ pub const DEFAULT_RING_LENGTH_M: f64 = 260.0;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct TrajectoryContext<'a> {
     /// Ring circumference in m; else the data's, else the scenario's, else
-    /// [`DEFAULT_RING_LENGTH_M`].
+    /// [`DEFAULT_RING_LENGTH_M`]. None with a scenario on an open road: the data are
+    /// taken as that open road's ([`Panel::from_trajectory_on`]).
     pub ring_length_m: Option<f64>,
     /// Interval starts; else the scenario's intervals, else "Exp. start" and the
     /// detected onset.
@@ -428,17 +444,24 @@ pub fn prepare_trajectory(
     ctx: &TrajectoryContext,
     opts: &AnalyzeOptions,
 ) -> Result<Prepared> {
-    let ring = ctx
-        .ring_length_m
-        .or(tr.ring_length_m)
-        .or(ctx.scenario.map(|s| s.road.length_m()))
-        .unwrap_or(DEFAULT_RING_LENGTH_M);
     let how = match (ctx.intervals, ctx.scenario) {
         (Some(g), _) => Intervals::Given(g),
         (None, Some(sc)) => Intervals::Scenario(sc),
         (None, None) => Intervals::Detected,
     };
     let model = ctx.fill.build();
+    // Data from an open road's scenario, with no ring length given: the open road.
+    if let (None, Some(sc)) = (ctx.ring_length_m, ctx.scenario) {
+        if !sc.road.is_ring() {
+            let panel = Panel::from_trajectory_on(tr, source, sc.road)?;
+            return prepare_panel(panel, source, model.as_deref(), how, opts);
+        }
+    }
+    let ring = ctx
+        .ring_length_m
+        .or(tr.ring_length_m)
+        .or(ctx.scenario.map(|s| s.road.length_m()))
+        .unwrap_or(DEFAULT_RING_LENGTH_M);
     prepare(tr, source, Some(ring), model.as_deref(), how, opts)
 }
 

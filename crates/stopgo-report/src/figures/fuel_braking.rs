@@ -166,6 +166,7 @@ mod tests {
             fuel_l_per_h: vec![vec![1.0, 2.0, f64::NAN, 1.0, 1.0, 1.0, 1.0], vec![3.0; 7]],
             position_m: vec![vec![0.0; 7], vec![10.0; 7]],
             ring_length_m: Some(260.0),
+            open_road_m: None,
             derived_velocity: 0,
             derived_accel: 0,
         }
