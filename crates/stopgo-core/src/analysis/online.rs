@@ -40,6 +40,26 @@
 //!   when the run ends): per vehicle, then over the vehicles in order, as at a
 //!   close with tau known, so the counts and sums are the same bits.
 //!
+//! On an open road (docs/metrics.md, "Open roads") vehicles enter and leave:
+//!
+//! - Each vehicle holds a slot while it is on the road: it takes a free one (or
+//!   a new one) in the first frame it appears in. When a frame lacks a vehicle
+//!   that the previous frame had, the vehicle left; once the previous frame is
+//!   processed, its peak tracker is ended as at a close, its peaks and distance
+//!   are pooled into the open interval with its exit (the throughput is the
+//!   exits over the time the interval's frames cover), its acceleration
+//!   statistics are banked (the std's sum and count per tau range), and its
+//!   slot is freed. So the state grows with the vehicles on the road at once,
+//!   not with those that passed. Braking is pooled: every vehicle's peaks over
+//!   every vehicle's distance, as [`crate::analysis::metrics::interval_metrics`]
+//!   pools them on an open road.
+//! - A frame without vehicles is skipped (a recorded trajectory has no row then).
+//! - There is no floor (the vehicles to come are not announced, so tau has no
+//!   bound): the kept keys wait for tau, in memory and on file as below.
+//! - The sums over vehicles are taken in another order than the batch path's
+//!   (the slots', and each vehicle's banked when it leaves): the results agree
+//!   to rounding, braking included.
+//!
 //! The floor is a lower bound on tau, so a key at or below it can never count.
 //! It is 0 while tau's range is not settled or has not begun: while a waves
 //! interval may still begin, or, without one, while an onset may still be
@@ -939,11 +959,38 @@ struct Welfords {
     n: Vec<f64>,
     mean: Vec<f64>,
     m2: Vec<f64>,
+    /// Vehicles that left an open road: the sum of their stds (those with two samples
+    /// or more) and their number, banked when they left, their slots reused.
+    gone_sum: f64,
+    gone_k: usize,
 }
 
 impl Welfords {
     fn len(&self) -> usize {
         self.n.len()
+    }
+
+    /// Banks slot `i`'s vehicle, which left the road, and empties the slot.
+    fn release(&mut self, i: usize) {
+        if i >= self.len() {
+            return;
+        }
+        let w = Welford {
+            n: self.n[i] as usize,
+            mean: self.mean[i],
+            m2: self.m2[i],
+        };
+        if let Some(s) = w.std() {
+            self.gone_sum += s;
+            self.gone_k += 1;
+        }
+        (self.n[i], self.mean[i], self.m2[i]) = (0.0, 0.0, 0.0);
+    }
+
+    /// Mean over vehicles of the std, those that left included ([`mean_std`] on a ring,
+    /// where none leaves: the same bits).
+    fn mean_std(&self) -> f64 {
+        mean_std_from(self.gone_sum, self.gone_k, self.iter())
     }
 
     /// Vehicle by vehicle.
@@ -1402,8 +1449,16 @@ struct IntervalSums {
     /// Vehicles with a positive distance.
     braking_vehicles: usize,
     /// While tau was unknown at the close: each vehicle's distance (m) at each
-    /// close whose keys wait in the key log for tau (up to an end record each).
+    /// close whose keys wait in the key log for tau (up to an end record each; on an
+    /// open road empty, the distances banked in `road_dist_m`).
     deferred_dist: Vec<Vec<f64>>,
+    /// Open roads: the peaks above tau of every vehicle banked (at its exit or the
+    /// close), the distance of every vehicle, m, the vehicles that left the road after
+    /// a frame of the interval, and the time its frames cover (their dt), s.
+    peaks: u64,
+    road_dist_m: f64,
+    exits: usize,
+    covered_s: f64,
 }
 
 impl IntervalSums {
@@ -1426,8 +1481,16 @@ impl IntervalSums {
         self.n += k;
     }
 
-    /// Braking events per vehicle-km (tau known when it closed, or since).
-    fn braking(&self) -> f64 {
+    /// Braking events per vehicle-km (tau known when it closed, or since); on an
+    /// open road (`pooled`) all the peaks over all the distance.
+    fn braking(&self, pooled: bool) -> f64 {
+        if pooled {
+            return if self.road_dist_m > 0.0 {
+                self.peaks as f64 / (self.road_dist_m / 1000.0)
+            } else {
+                f64::NAN
+            };
+        }
         if self.braking_vehicles > 0 {
             self.braking / self.braking_vehicles as f64
         } else {
@@ -1437,12 +1500,17 @@ impl IntervalSums {
 
     /// Banks the braking of a close whose keys waited for tau: `count`, each
     /// vehicle's keys above tau, over its distance (in vehicle order, as at a
-    /// close with tau known: a vehicle without keys adds +0).
-    fn bank_deferred(&mut self, count: &[u32]) {
+    /// close with tau known: a vehicle without keys adds +0). On an open road
+    /// (`pooled`) the counts add to the interval's peaks, its distances banked already.
+    fn bank_deferred(&mut self, count: &[u32], pooled: bool) {
         if self.deferred_dist.is_empty() {
             return;
         }
         let dist = self.deferred_dist.remove(0);
+        if pooled {
+            self.peaks += count.iter().map(|&n| u64::from(n)).sum::<u64>();
+            return;
+        }
         for (&d, &n) in dist.iter().zip(count) {
             if d > 0.0 {
                 self.braking += n as f64 / (d / 1000.0);
@@ -1520,6 +1588,8 @@ struct RunBounds {
 pub struct OnlineMetrics {
     name: String,
     ring_length_m: f64,
+    /// The scenario's road is open: vehicles enter and leave (see the module docs).
+    open_road: bool,
     threshold_mps: f64,
     /// Whether tau may come from the onset's range (else the whole record).
     tau_from_onset: bool,
@@ -1551,8 +1621,14 @@ pub struct OnlineMetrics {
     acc_waves: Welfords,
     /// Keys above the floor in the open interval (tau unknown).
     keys: KeyLog,
-    /// (id, panel index), sorted by id.
+    /// (id, panel index), sorted by id (on an open road: the vehicles on it, each
+    /// with its slot).
     index: Vec<(u32, u32)>,
+    /// Open roads: slots of vehicles that left, for the next to enter.
+    free: Vec<u32>,
+    /// Vehicles seen, and AVs among those that left an open road.
+    seen: usize,
+    avs_gone: usize,
     /// Panel index of each position of the last frame's ids ...
     order: Vec<u32>,
     order_ids: Vec<u32>,
@@ -1627,6 +1703,7 @@ impl OnlineMetrics {
         Self {
             name: sc.name.clone(),
             ring_length_m: sc.road.length_m(),
+            open_road: !sc.road.is_ring(),
             threshold_mps: opts.wave_threshold_mps,
             tau_from_onset: opts.tau_from == crate::analysis::metrics::TauFrom::WavesOrOnset,
             end_s: opts.end_s,
@@ -1647,6 +1724,9 @@ impl OnlineMetrics {
             acc_waves: Welfords::default(),
             keys: KeyLog::default(),
             index: Vec::new(),
+            free: Vec::new(),
+            seen: 0,
+            avs_gone: 0,
             order: Vec::new(),
             order_ids: Vec::new(),
             in_order: false,
@@ -1709,6 +1789,13 @@ impl OnlineMetrics {
                 .flat_map(|s| &s.sums.deferred_dist)
                 .map(Vec::len)
                 .sum::<usize>()
+    }
+
+    /// Vehicles whose state is held now: on a ring every vehicle seen; on an open
+    /// road at most as many as were ever on it at once (a vehicle that left frees its
+    /// slot for the next to enter, see the module docs).
+    pub fn tracked_vehicles(&self) -> usize {
+        self.hot.len()
     }
 
     /// Number of braking keys kept until tau is known (part of
@@ -1822,6 +1909,7 @@ impl OnlineMetrics {
             for &(id, _) in &new {
                 let i = self.hot.len() as u32;
                 self.index.push((id, i));
+                self.seen += 1;
                 self.av.push(false);
                 self.dist_m.push(0.0);
                 self.count.push(0);
@@ -1838,6 +1926,96 @@ impl OnlineMetrics {
             && self.order.iter().enumerate().all(|(k, &i)| i as usize == k);
         self.order_ids.clear();
         self.order_ids.extend_from_slice(f.ids);
+    }
+
+    /// Adds a vehicle's state at a new slot (its index).
+    fn add_slot(&mut self) -> u32 {
+        let i = self.hot.len() as u32;
+        self.av.push(false);
+        self.dist_m.push(0.0);
+        self.count.push(0);
+        self.hot.push();
+        self.cold.push();
+        i
+    }
+
+    /// [`OnlineMetrics::map_ids`] on an open road, once the pending frame is processed:
+    /// the vehicles of the last frame that `f` lacks left the road and are released,
+    /// and `f`'s new vehicles take free slots (or new ones).
+    fn map_open(&mut self, f: &Frame) {
+        if self.order_ids.as_slice() == f.ids {
+            return;
+        }
+        let mut here: Vec<u32> = f.ids.to_vec();
+        here.sort_unstable();
+        here.dedup();
+        let mut gone: Vec<u32> = Vec::new();
+        self.index.retain(|&(id, i)| {
+            let stays = here.binary_search(&id).is_ok();
+            if !stays {
+                gone.push(i);
+            }
+            stays
+        });
+        for i in gone {
+            self.release(i as usize);
+        }
+        let known = |index: &[(u32, u32)], id: u32| index.binary_search_by_key(&id, |e| e.0);
+        for &id in f.ids {
+            if let Err(k) = known(&self.index, id) {
+                let i = match self.free.pop() {
+                    Some(i) => i,
+                    None => self.add_slot(),
+                };
+                self.index.insert(k, (id, i));
+                self.seen += 1;
+            }
+        }
+        self.order.clear();
+        for &id in f.ids {
+            let k = known(&self.index, id).unwrap_or(0);
+            self.order.push(self.index[k].1);
+        }
+        self.in_order = self.order.len() == self.hot.len()
+            && self.order.iter().enumerate().all(|(k, &i)| i as usize == k);
+        self.order_ids.clear();
+        self.order_ids.extend_from_slice(f.ids);
+    }
+
+    /// The vehicle at slot `i` left the open road after the frame just processed: its
+    /// peak signal ends, its peaks, distance and exit go to the interval that frame was
+    /// in (if any), its acceleration statistics are banked, and the slot is freed.
+    fn release(&mut self, i: usize) {
+        let (floor, tau) = (self.floor, self.tau);
+        let (hot, count, log) = (&mut self.hot, &mut self.count, &mut self.keys);
+        self.cold.with_cold(i, |cold| {
+            hot.with(i, cold, |tr| {
+                tr.finish(&mut |key| match tau {
+                    Some((tau, _)) if key > tau => count[i] += 1,
+                    None if key > floor => log.push(i as u32, key),
+                    _ => {}
+                })
+            })
+        });
+        if let Some(p) = self.open.and_then(|id| self.slot_pos(id)) {
+            let sums = &mut self.slots[p].sums;
+            sums.road_dist_m += self.dist_m[i];
+            sums.peaks += u64::from(self.count[i]);
+            sums.exits += 1;
+        }
+        self.dist_m[i] = 0.0;
+        self.count[i] = 0;
+        for acc in [
+            &mut self.acc_whole,
+            &mut self.acc_onset,
+            &mut self.acc_waves,
+        ] {
+            acc.release(i);
+        }
+        if std::mem::take(&mut self.av[i]) {
+            self.avs_gone += 1;
+        }
+        self.free.push(i as u32);
     }
 
     /// Copies frame `f` (its ids mapped) into the pending columns.
@@ -1900,12 +2078,10 @@ impl OnlineMetrics {
         if self.tau.is_none() && self.frames > 0 {
             let (source, _) = self.tau_range();
             let value = match source {
-                TauSource::Waves(id) if self.waves_slot == Some(id) => {
-                    mean_std(self.acc_waves.iter())
-                }
+                TauSource::Waves(id) if self.waves_slot == Some(id) => self.acc_waves.mean_std(),
                 TauSource::Waves(_) => f64::NAN,
-                TauSource::Onset => mean_std(self.acc_onset.iter()),
-                TauSource::Whole => mean_std(self.acc_whole.iter()),
+                TauSource::Onset => self.acc_onset.mean_std(),
+                TauSource::Whole => self.acc_whole.mean_std(),
             };
             self.set_tau(value, source);
         }
@@ -2069,6 +2245,7 @@ impl OnlineMetrics {
             }
             let sums = &mut self.slots[p].sums;
             sums.frames += 1;
+            sums.covered_s += dt;
             sums.merge_frame(k, sum, mean, ss);
         }
         if whole {
@@ -2135,7 +2312,7 @@ impl OnlineMetrics {
     /// Fixes tau as soon as its range has ended and no later start can change it.
     fn try_resolve_tau(&mut self, t: f64) {
         let (value, source) = if let (Some(id), true) = (self.waves_slot, self.waves_closed) {
-            (mean_std(self.acc_waves.iter()), TauSource::Waves(id))
+            (self.acc_waves.mean_std(), TauSource::Waves(id))
         } else if self.waves_slot.is_none()
             && self.tau_from_onset
             && self.onset_closed
@@ -2144,7 +2321,7 @@ impl OnlineMetrics {
                 .iter()
                 .any(|s| s.waves && t < s.start_s - BOUND_EPS_S)
         {
-            (mean_std(self.acc_onset.iter()), TauSource::Onset)
+            (self.acc_onset.mean_std(), TauSource::Onset)
         } else {
             return;
         };
@@ -2162,7 +2339,7 @@ impl OnlineMetrics {
             ..KeyLog::default()
         };
         let log = std::mem::replace(&mut self.keys, empty);
-        let (count, slots) = (&mut self.count, &mut self.slots);
+        let (count, slots, pooled) = (&mut self.count, &mut self.slots, self.open_road);
         let read = log.for_each(|r| match r {
             Rec::Key(i, k) => {
                 if k > value {
@@ -2171,7 +2348,7 @@ impl OnlineMetrics {
             }
             Rec::End(id) => {
                 if let Some(s) = slots.iter_mut().find(|s| s.id == id) {
-                    s.sums.bank_deferred(count);
+                    s.sums.bank_deferred(count, pooled);
                 }
                 count.fill(0);
             }
@@ -2220,18 +2397,30 @@ impl OnlineMetrics {
         }
         let sums = &mut self.slots[p].sums;
         let known = self.tau.is_some();
-        for (&d, &n) in self.dist_m.iter().zip(&self.count) {
-            if d > 0.0 {
-                sums.braking_vehicles += 1;
-                if known {
-                    sums.braking += n as f64 / (d / 1000.0);
+        if self.open_road {
+            // Every vehicle's peaks (0 while tau is unknown) and distance, pooled.
+            for (&d, &n) in self.dist_m.iter().zip(&self.count) {
+                sums.road_dist_m += d;
+                sums.peaks += u64::from(n);
+            }
+        } else {
+            for (&d, &n) in self.dist_m.iter().zip(&self.count) {
+                if d > 0.0 {
+                    sums.braking_vehicles += 1;
+                    if known {
+                        sums.braking += n as f64 / (d / 1000.0);
+                    }
                 }
             }
         }
         if !known {
             // The keys wait in the log, up to this end, for tau.
             self.keys.end_interval(id);
-            sums.deferred_dist.push(self.dist_m.clone());
+            sums.deferred_dist.push(if self.open_road {
+                Vec::new()
+            } else {
+                self.dist_m.clone()
+            });
         }
         self.count.fill(0);
         self.dist_m.fill(0.0);
@@ -2245,8 +2434,8 @@ impl OnlineMetrics {
 
     fn build_summary(&self) -> Summary {
         Summary {
-            vehicles: self.hot.len(),
-            avs: self.av.iter().filter(|a| **a).count(),
+            vehicles: self.seen,
+            avs: self.avs_gone + self.av.iter().filter(|a| **a).count(),
             duration_s: if self.frames > 0 {
                 self.last_t_s - self.first_t_s
             } else {
@@ -2310,11 +2499,10 @@ impl OnlineMetrics {
         if self.frames == 0 {
             return Err(StopgoError::Invalid(format!("{}: no rows", self.name)));
         }
-        if self.hot.len() < 2 {
+        if self.seen < 2 {
             return Err(StopgoError::Invalid(format!(
                 "{}: needs at least 2 vehicles, found {}",
-                self.name,
-                self.hot.len()
+                self.name, self.seen
             )));
         }
         let bounds = self.bounds_at_end();
@@ -2349,12 +2537,10 @@ impl OnlineMetrics {
             )))
             }
             None => match source {
-                TauSource::Waves(id) if self.waves_slot == Some(id) => {
-                    mean_std(self.acc_waves.iter())
-                }
+                TauSource::Waves(id) if self.waves_slot == Some(id) => self.acc_waves.mean_std(),
                 TauSource::Waves(_) => f64::NAN,
-                TauSource::Onset => mean_std(self.acc_onset.iter()),
-                TauSource::Whole => mean_std(self.acc_whole.iter()),
+                TauSource::Onset => self.acc_onset.mean_std(),
+                TauSource::Whole => self.acc_whole.mean_std(),
             },
         };
         let n_veh = self.hot.len() as f64;
@@ -2388,8 +2574,15 @@ impl OnlineMetrics {
                     mean_velocity_mps: mean,
                     velocity_std_mps: std,
                     fuel_l_per_100km,
-                    braking_events_per_veh_km: m.braking(),
-                    throughput_veh_per_h: n_veh / self.ring_length_m * mean * 3600.0,
+                    braking_events_per_veh_km: m.braking(self.open_road),
+                    throughput_veh_per_h: if !self.open_road {
+                        n_veh / self.ring_length_m * mean * 3600.0
+                    } else if m.covered_s > 0.0 {
+                        // The flow out of the road's end.
+                        m.exits as f64 / m.covered_s * 3600.0
+                    } else {
+                        f64::NAN
+                    },
                 }
             })
             .collect();
@@ -2406,8 +2599,13 @@ impl OnlineMetrics {
 }
 
 /// Mean over vehicles of the acceleration std (vehicles with two samples or more).
+#[cfg(test)]
 fn mean_std(ws: impl Iterator<Item = Welford>) -> f64 {
-    let (mut sum, mut k) = (0.0, 0usize);
+    mean_std_from(0.0, 0, ws)
+}
+
+/// [`mean_std`] with `k` vehicles of std sum `sum` already counted.
+fn mean_std_from(mut sum: f64, mut k: usize, ws: impl Iterator<Item = Welford>) -> f64 {
     for w in ws {
         if let Some(s) = w.std() {
             sum += s;
@@ -2429,7 +2627,8 @@ impl Observer for OnlineMetrics {
                 self.name
             )));
         }
-        self.bounds = Some(RunBounds {
+        // On an open road the vehicles to come are not announced: no floor.
+        self.bounds = (!self.open_road).then_some(RunBounds {
             frames: info.frames,
             vehicles: info.ids.len(),
         });
@@ -2448,6 +2647,11 @@ impl Observer for OnlineMetrics {
             self.fail(format!("frame {} has time {}", f.index, f.t_s));
             return Ok(());
         }
+        if self.open_road && f.is_empty() {
+            // An open road with no vehicle on it: no sample, as a recorded trajectory
+            // has no row (the time is not in its panel).
+            return Ok(());
+        }
         let key = (f.t_s * 1e6).round() as i64;
         if self.last_key.is_some_and(|k| key <= k) {
             self.fail(format!(
@@ -2458,7 +2662,9 @@ impl Observer for OnlineMetrics {
         }
         self.last_key = Some(key);
         let t = key as f64 / 1e6;
-        self.map_ids(f);
+        if !self.open_road {
+            self.map_ids(f);
+        }
         if !(all_finite(f.speed_mps) && all_finite(f.accel_mps2)) {
             let pos = (0..f.len())
                 .find(|&p| !(f.speed_mps[p].is_finite() && f.accel_mps2[p].is_finite()))
@@ -2492,6 +2698,10 @@ impl Observer for OnlineMetrics {
             self.last_dt_s = dt;
         } else {
             self.first_t_s = t;
+        }
+        if self.open_road {
+            // After the pending frame: the vehicles it had that this one lacks left.
+            self.map_open(f);
         }
         self.take_frame(f, t);
         self.has_pending = true;
@@ -2781,12 +2991,12 @@ mod tests {
         };
         // tau 0.5: 1 peak over 0.5 km, 1 over 2 km, a third vehicle without
         // peaks, a fourth that did not move (left out).
-        sums.bank_deferred(&[1, 1, 0, 7]);
-        assert_eq!(sums.braking(), (2.0 + 0.5) / 3.0);
+        sums.bank_deferred(&[1, 1, 0, 7], false);
+        assert_eq!(sums.braking(false), (2.0 + 0.5) / 3.0);
         assert!(sums.deferred_dist.is_empty());
-        sums.bank_deferred(&[1, 1, 0, 7]);
-        assert_eq!(sums.braking(), (2.0 + 0.5) / 3.0);
-        assert!(IntervalSums::default().braking().is_nan());
+        sums.bank_deferred(&[1, 1, 0, 7], false);
+        assert_eq!(sums.braking(false), (2.0 + 0.5) / 3.0);
+        assert!(IntervalSums::default().braking(false).is_nan());
     }
 
     /// A log's records, in order.
