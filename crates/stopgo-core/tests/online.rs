@@ -5,6 +5,7 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use stopgo_core::analysis::metrics::{count_peaks, Analysis, AnalyzeOptions, FuelAveraging};
 use stopgo_core::analysis::online::{OnlineMetrics, PeakTracker};
+use stopgo_core::analysis::panel::Panel;
 use stopgo_core::observe::{Frame, Observer, RunInfo, TrajectoryRecorder};
 use stopgo_core::scenario::IntervalSpec;
 use stopgo_core::study::{analyze_run, prepare, simulate_online, Intervals, Summary};
@@ -848,4 +849,403 @@ fn braking_keys_on_file_give_the_same_results_to_the_bit() {
             );
         }
     }
+}
+
+// ---- open roads: vehicles enter and leave ----
+
+/// An open road of `length_m` fed at `demand` veh/h, with `count` vehicles on it at
+/// the start (docs/metrics.md, "Open roads").
+fn open_road(name: &str, length_m: f64, count: usize, demand: f64, extra: &str) -> Scenario {
+    let text = format!(
+        r#"name = "{name}"
+duration_s = 300.0
+step_s = 0.1
+output_hz = 10.0
+[road]
+kind = "open"
+length_m = {length_m}
+[vehicles]
+count = {count}
+length_m = 5.0
+[noise]
+kind = "ou-accel"
+sigma_mps2 = 0.3
+tau_s = 5.0
+[inflow]
+demand_veh_per_h = {demand}
+length_m = 5.0
+{extra}
+"#
+    );
+    Scenario::from_toml_str(&text, name).unwrap()
+}
+
+/// Human drivers on the IDM (faster than the default OV-FTL's ring calibration).
+const IDM: &str = "[human.model]\nkind = \"idm\"";
+
+/// Relative tolerance of the open road's floats: the batch path sums vehicles in the
+/// panel's order, the online metrics bank each vehicle's distance and std when it
+/// leaves (and sum each frame over the vehicles' slots), so the sums round apart.
+const OPEN_REL: f64 = 1e-9;
+
+fn open_close(a: f64, b: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || a == b || (a - b).abs() <= OPEN_REL * a.abs().max(b.abs())
+}
+
+/// [`assert_same_analysis`] for an open road: braking within [`OPEN_REL`] too (the
+/// same peak counts over a distance summed in another order).
+fn assert_same_open_analysis(ctx: &str, on: &Analysis, batch: &Analysis) {
+    assert_eq!(on.onset_s, batch.onset_s, "{ctx}: onset");
+    assert!(
+        open_close(on.tau_mps2, batch.tau_mps2),
+        "{ctx}: tau {} vs {}",
+        on.tau_mps2,
+        batch.tau_mps2
+    );
+    assert_eq!(on.tau_interval, batch.tau_interval, "{ctx}: tau interval");
+    assert_eq!(
+        on.intervals.len(),
+        batch.intervals.len(),
+        "{ctx}: intervals"
+    );
+    for (o, b) in on.intervals.iter().zip(&batch.intervals) {
+        let c = format!("{ctx}: `{}`", b.label);
+        assert_eq!(
+            (&o.label, o.start_s, o.end_s),
+            (&b.label, b.start_s, b.end_s),
+            "{c}"
+        );
+        for (what, x, y) in [
+            ("mean v", o.mean_velocity_mps, b.mean_velocity_mps),
+            ("std v", o.velocity_std_mps, b.velocity_std_mps),
+            ("fuel", o.fuel_l_per_100km, b.fuel_l_per_100km),
+            (
+                "braking",
+                o.braking_events_per_veh_km,
+                b.braking_events_per_veh_km,
+            ),
+            ("throughput", o.throughput_veh_per_h, b.throughput_veh_per_h),
+        ] {
+            assert!(open_close(x, y), "{c}: {what}: online {x} vs batch {y}");
+        }
+    }
+    assert_eq!(on.inst_std_mps.len(), batch.inst_std_mps.len(), "{ctx}");
+    for (k, (o, b)) in on.inst_std_mps.iter().zip(&batch.inst_std_mps).enumerate() {
+        assert!(open_close(*o, *b), "{ctx}: inst std {k}: {o} vs {b}");
+    }
+    for (k, (o, b)) in on
+        .inst_mean_mps
+        .iter()
+        .zip(&batch.inst_mean_mps)
+        .enumerate()
+    {
+        assert!(open_close(*o, *b), "{ctx}: inst mean {k}: {o} vs {b}");
+    }
+}
+
+/// Records the largest frame and the most vehicles an online probe tracks.
+struct OpenProbe {
+    probe: Probe,
+    most_on_road: usize,
+    most_tracked: usize,
+    most_spilled: usize,
+}
+
+impl Observer for OpenProbe {
+    fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
+        self.probe.start(info)
+    }
+    fn observe(&mut self, f: &Frame) -> stopgo_core::Result<()> {
+        self.probe.observe(f)?;
+        self.most_on_road = self.most_on_road.max(f.len());
+        self.most_tracked = self.most_tracked.max(self.probe.online.tracked_vehicles());
+        self.most_spilled = self.most_spilled.max(self.probe.online.spilled_keys());
+        Ok(())
+    }
+    fn finish(&mut self, o: &RunOutcome) -> stopgo_core::Result<()> {
+        self.probe.finish(o)
+    }
+}
+
+/// Runs `sc` with a recorder and the probes; checks each against the batch path.
+fn check_open(sc: &Scenario, probes: Vec<Probe>) -> (Vec<OpenProbe>, stopgo_core::Trajectory) {
+    let mut probes: Vec<OpenProbe> = probes
+        .into_iter()
+        .map(|probe| OpenProbe {
+            probe,
+            most_on_road: 0,
+            most_tracked: 0,
+            most_spilled: 0,
+        })
+        .collect();
+    let mut rec = TrajectoryRecorder::new();
+    {
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut rec];
+        for p in probes.iter_mut() {
+            obs.push(p);
+        }
+        Sim::new(sc).unwrap().run(&mut obs, &mut |_| {}).unwrap();
+    }
+    let tr = rec.into_trajectory();
+    for p in &probes {
+        let (psc, opts) = (&p.probe.sc, &p.probe.opts);
+        let ctx = format!("{} / {}", sc.name, p.probe.name);
+        let batch = analyze_run(psc, &tr, opts).unwrap();
+        assert!(
+            batch.wave_speed_mps.iter().all(Option::is_none),
+            "{ctx}: no wave speed on an open road"
+        );
+        let online = p.probe.online.analysis().unwrap();
+        assert_same_open_analysis(&ctx, &online, &batch);
+        let panel = Panel::from_trajectory_on(&tr, &psc.name, psc.road).unwrap();
+        let summary = Summary::of(&panel, opts.wave_threshold_mps);
+        let on = p.probe.online.summary();
+        assert_eq!(on.vehicles, summary.vehicles, "{ctx}: vehicles");
+        assert_eq!(on.avs, summary.avs, "{ctx}: avs");
+        assert_eq!(on.onset_s, summary.onset_s, "{ctx}: onset");
+        for (what, x, y) in [
+            ("duration", on.duration_s, summary.duration_s),
+            ("mean speed", on.mean_speed_mps, summary.mean_speed_mps),
+            (
+                "max inst std",
+                on.max_inst_std_mps,
+                summary.max_inst_std_mps,
+            ),
+        ] {
+            assert!(open_close(x, y), "{ctx}: {what}: online {x} vs batch {y}");
+        }
+        // prepare_trajectory with the scenario takes the data as the open road's.
+        let prep = stopgo_core::study::prepare_trajectory(
+            &tr,
+            &psc.name,
+            &stopgo_core::study::TrajectoryContext {
+                scenario: Some(psc),
+                ..Default::default()
+            },
+            opts,
+        )
+        .unwrap();
+        assert_eq!(prep.panel.open_road_m, Some(psc.road.length_m()), "{ctx}");
+        assert_eq!(prep.analysis.intervals, batch.intervals, "{ctx}: prepare");
+        eprintln!(
+            "{ctx}: {} vehicles, at most {} on the road and {} tracked; tau from {}; {:?}",
+            on.vehicles,
+            p.most_on_road,
+            p.most_tracked,
+            batch.tau_interval.0,
+            batch
+                .intervals
+                .iter()
+                .map(|m| (
+                    m.label.as_str(),
+                    m.throughput_veh_per_h,
+                    m.braking_events_per_veh_km
+                ))
+                .collect::<Vec<_>>()
+        );
+    }
+    (probes, tr)
+}
+
+#[test]
+fn open_roads_match_the_batch_path() {
+    let low = |t: f64| AnalyzeOptions {
+        wave_threshold_mps: t,
+        ..AnalyzeOptions::default()
+    };
+    let end = AnalyzeOptions {
+        end_s: Some(250.0),
+        ..AnalyzeOptions::default()
+    };
+    // Empty at the start, regular arrivals; and 40 vehicles at the start (they leave
+    // first, downstream end first, before those that entered), Poisson arrivals.
+    let empty = open_road("open-empty", 3000.0, 0, 1800.0, IDM);
+    let full = open_road("open-full", 1500.0, 40, 2400.0, r#"arrivals = "poisson""#);
+    for sc in [empty, full] {
+        let own = with_intervals(&sc, &[("A", 0.0), ("B", 100.0), ("C", 200.0)]);
+        let waves = with_intervals(&sc, &[("A", 0.0), ("Waves", 100.0), ("C", 200.0)]);
+        let probes = vec![
+            Probe::new("default", sc.clone(), AnalyzeOptions::default()),
+            Probe::new("per-sample fuel", sc.clone(), per_sample()),
+            // A low threshold: an onset, a "Waves start" interval, tau from it.
+            Probe::new("onset", sc.clone(), low(0.5)),
+            Probe::new("own intervals", own.clone(), AnalyzeOptions::default()),
+            Probe::new("own intervals, onset", own.clone(), low(0.5)),
+            Probe::new("waves interval", waves, AnalyzeOptions::default()),
+            Probe::new("end 250", own.clone(), end.clone()),
+            {
+                let mut p = Probe::new("keys on file", own.clone(), AnalyzeOptions::default());
+                p.online = OnlineMetrics::new(&own, &AnalyzeOptions::default())
+                    .keep_instantaneous(true)
+                    .spill_keys_after(2);
+                p
+            },
+        ];
+        let (probes, _) = check_open(&sc, probes);
+        for p in &probes {
+            let ctx = format!("{} / {}", sc.name, p.probe.name);
+            assert!(
+                p.most_tracked <= p.most_on_road,
+                "{ctx}: {} tracked, at most {} on the road",
+                p.most_tracked,
+                p.most_on_road
+            );
+        }
+        let a = probes[3].probe.online.analysis().unwrap();
+        // In the last 100 s the road carries the demand (within the arrivals' spread).
+        let demand = if sc.name == "open-empty" {
+            1800.0
+        } else {
+            2400.0
+        };
+        let q = a.intervals[2].throughput_veh_per_h;
+        assert!((q - demand).abs() < 0.2 * demand, "{}: {q} veh/h", sc.name);
+        assert!(a
+            .intervals
+            .iter()
+            .all(|m| m.braking_events_per_veh_km.is_finite()));
+        let onset = probes[2].probe.online.analysis().unwrap();
+        assert!(onset.onset_s.is_some(), "{}: an onset at 0.5 m/s", sc.name);
+    }
+}
+
+#[test]
+fn an_open_roads_memory_is_bounded_by_the_vehicles_on_it() {
+    // 20 minutes at 1,800 veh/h on 2 km: some 600 vehicles pass, under 80 at once.
+    let mut sc = open_road("open-long", 2000.0, 0, 1800.0, IDM);
+    sc.duration_s = 1200.0;
+    let opts = AnalyzeOptions::default();
+    let mut p = Probe::new("default", sc.clone(), opts.clone());
+    p.online = OnlineMetrics::new(&sc, &opts)
+        .keep_instantaneous(true)
+        .spill_keys_after(1024);
+    let (probes, _) = check_open(&sc, vec![p]);
+    let p = &probes[0];
+    let seen = p.probe.online.summary().vehicles;
+    assert!(seen > 500, "{seen} vehicles");
+    assert!(
+        p.most_tracked <= p.most_on_road && p.most_on_road < 100,
+        "{} tracked",
+        p.most_tracked
+    );
+    // The paper's rule without an onset keeps every key to the end: on file.
+    assert!(p.most_spilled > 0);
+    assert!(
+        p.probe.most_held < 1024 + 20 * p.most_on_road,
+        "{} held",
+        p.probe.most_held
+    );
+}
+
+#[test]
+fn a_vehicle_on_an_open_road_for_part_of_an_interval_counts_that_part() {
+    // 11 frames at 1 s on a 1 km open road; intervals A [0, 5) and B [5, end].
+    // Vehicle 1 (10 m/s) is there throughout and brakes once (-2 m/s^2 at 2 s);
+    // vehicle 2, an AV (20 m/s), leaves after the frame at 4 s; vehicle 3 (5 m/s)
+    // enters at 6 s. Every vehicle burns 3.6 l/h. An empty frame at 11 s (the road
+    // has emptied of the data's vehicles) is no sample.
+    let mut sc = open_road("by-hand", 1000.0, 0, 1800.0, "");
+    sc = with_intervals(&sc, &[("A", 0.0), ("B", 5.0)]);
+    let opts = no_onset();
+    let mut online = OnlineMetrics::new(&sc, &opts).keep_instantaneous(true);
+    let mut tr = stopgo_core::Trajectory::new("by-hand", Some(1000.0));
+    let road = sc.road;
+    for k in 0..=11u64 {
+        let t = k as f64;
+        let mut ids: Vec<u32> = Vec::new();
+        if (6..=10).contains(&k) {
+            ids.push(3);
+        }
+        if k <= 10 {
+            ids.push(1);
+        }
+        if k <= 4 {
+            ids.push(2);
+        }
+        let v: Vec<f64> = ids
+            .iter()
+            .map(|&i| [10.0, 20.0, 5.0][i as usize - 1])
+            .collect();
+        let a: Vec<f64> = ids
+            .iter()
+            .map(|&i| if i == 1 && k == 2 { -2.0 } else { 0.0 })
+            .collect();
+        let x: Vec<f64> = ids.iter().map(|&i| 100.0 * i as f64 + 10.0 * t).collect();
+        let roles: Vec<stopgo_core::vehicle::Role> = ids
+            .iter()
+            .map(|&i| {
+                if i == 2 {
+                    stopgo_core::vehicle::Role::Av
+                } else {
+                    stopgo_core::vehicle::Role::Human
+                }
+            })
+            .collect();
+        let n = ids.len();
+        let (lengths, fuel, nan) = (vec![5.0; n], vec![3.6; n], vec![f64::NAN; n]);
+        let controller = vec![0u16; n];
+        let f = Frame {
+            t_s: t,
+            index: k,
+            last: k == 11,
+            road,
+            ids: &ids,
+            lengths_m: &lengths,
+            roles: &roles,
+            distance_m: &x,
+            speed_mps: &v,
+            accel_mps2: &a,
+            gap_m: &nan,
+            fuel_l_per_h: &fuel,
+            controller: &controller,
+            controller_names: &["human"],
+            v_cmd_mps: &nan,
+            u_mps: &nan,
+        };
+        online.observe(&f).unwrap();
+        for i in 0..n {
+            tr.push(&f.row(i));
+        }
+    }
+    online.finish(&RunOutcome::default()).unwrap();
+    let batch = analyze_run(&sc, &tr, &opts).unwrap();
+    let on = online.analysis().unwrap();
+    assert_same_open_analysis("by hand", &on, &batch);
+    // tau: vehicle 1's acceleration std over its 11 samples (one -2), vehicles 2 and 3 0.
+    let s1 = ((4.0 - 4.0 / 11.0) / 10.0f64).sqrt();
+    assert!(
+        (on.tau_mps2 - s1 / 3.0).abs() < 1e-12,
+        "tau {}",
+        on.tau_mps2
+    );
+    let (a, b) = (&on.intervals[0], &on.intervals[1]);
+    // A: 5 samples of vehicle 1 and 5 of vehicle 2.
+    assert!((a.mean_velocity_mps - 15.0).abs() < 1e-12);
+    assert!((a.velocity_std_mps - (10.0 * 25.0 / 9.0f64).sqrt()).abs() < 1e-12);
+    // Fuel: 10 samples of 0.001 l over 50 + 100 m.
+    assert!((a.fuel_l_per_100km - 0.01 / (150.0 / 1e5)).abs() < 1e-9);
+    // Braking: all peaks (1) over all the distance (0.15 km), not the mean of each
+    // vehicle's rate ((1 / 0.05 + 0 / 0.1) / 2 = 10).
+    assert!(
+        (a.braking_events_per_veh_km - 1.0 / 0.15).abs() < 1e-9,
+        "{}",
+        a.braking_events_per_veh_km
+    );
+    // Throughput: vehicle 2 left in A, whose frames cover 5 s.
+    assert!((a.throughput_veh_per_h - 3600.0 / 5.0).abs() < 1e-9);
+    // B: 6 samples of vehicle 1 and 5 of vehicle 3; nobody leaves (the data end there).
+    assert!((b.mean_velocity_mps - 85.0 / 11.0).abs() < 1e-12);
+    assert_eq!(b.braking_events_per_veh_km, 0.0);
+    assert_eq!(b.throughput_veh_per_h, 0.0);
+    // The instantaneous std over the vehicles there: one at 5 s (none), two at 6 s.
+    assert!(on.inst_std_mps[5].is_nan());
+    assert!((on.inst_std_mps[6] - 12.5f64.sqrt()).abs() < 1e-12);
+    assert_eq!(on.inst_std_mps.len(), 11);
+    let s = online.summary();
+    assert_eq!((s.vehicles, s.avs, s.duration_s), (3, 1, 10.0));
+    assert_eq!(
+        online.tracked_vehicles(),
+        2,
+        "vehicle 3 took vehicle 2's slot"
+    );
 }
