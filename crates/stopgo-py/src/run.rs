@@ -14,16 +14,20 @@ use stopgo_core::observe::{Frame, Observer, RunInfo};
 use stopgo_core::vehicle::Role;
 use stopgo_core::{Scenario, Sim};
 
-/// Keeps every `every`-th frame as wide columns, frames × vehicles.
+/// Keeps every `every`-th frame as wide columns, frames × vehicles: column `id - 1` is
+/// vehicle `id` (on a ring, its index), NaN (controller: `u16::MAX`) in the frames where the
+/// vehicle is not on the road (an open road's vehicles enter and leave).
 #[derive(Default)]
 pub struct WideRecorder {
     every: u64,
-    n: usize,
     ring_length_m: Option<f64>,
-    pub ids: Vec<u32>,
+    /// Per vehicle id - 1: length and role, once seen.
     pub lengths_m: Vec<f64>,
     pub roles: Vec<&'static str>,
     pub t_s: Vec<f64>,
+    /// Each kept frame's ids, in frame order (its rows of the columns below).
+    frame_ids: Vec<u32>,
+    frame_len: Vec<usize>,
     pub distance_m: Vec<f64>,
     pub position_m: Vec<f64>,
     pub speed_mps: Vec<f64>,
@@ -42,15 +46,26 @@ impl WideRecorder {
             ..Default::default()
         }
     }
+
+    /// Notes vehicles `ids` with their lengths and roles (the first time each is seen).
+    fn see(&mut self, ids: &[u32], lengths_m: &[f64], roles: &[stopgo_core::vehicle::Role]) {
+        for ((&id, &l), r) in ids.iter().zip(lengths_m).zip(roles) {
+            let k = id as usize - 1;
+            if k >= self.lengths_m.len() {
+                self.lengths_m.resize(k + 1, f64::NAN);
+                self.roles.resize(k + 1, "human");
+            }
+            self.lengths_m[k] = l;
+            self.roles[k] = r.as_str();
+        }
+    }
 }
 
 impl Observer for WideRecorder {
     fn start(&mut self, info: &RunInfo) -> stopgo_core::Result<()> {
-        self.n = info.ids.len();
-        self.ids = info.ids.to_vec();
-        self.lengths_m = info.lengths_m.to_vec();
-        self.roles = info.roles.iter().map(|r| r.as_str()).collect();
-        self.ring_length_m = Some(info.road.length_m());
+        self.see(info.ids, info.lengths_m, info.roles);
+        self.ring_length_m = info.road.is_ring().then(|| info.road.length_m());
+        let n = info.ids.len();
         let f = info.frames as usize / self.every as usize + 2;
         for v in [
             &mut self.distance_m,
@@ -60,7 +75,7 @@ impl Observer for WideRecorder {
             &mut self.gap_m,
             &mut self.fuel_l_per_h,
         ] {
-            v.reserve(f.saturating_mul(self.n).min(1 << 28));
+            v.reserve(f.saturating_mul(n).min(1 << 28));
         }
         Ok(())
     }
@@ -69,7 +84,12 @@ impl Observer for WideRecorder {
         if !(fr.index.is_multiple_of(self.every) || fr.last) {
             return Ok(());
         }
+        if !fr.road.is_ring() {
+            self.see(fr.ids, fr.lengths_m, fr.roles);
+        }
         self.t_s.push(fr.t_s);
+        self.frame_ids.extend_from_slice(fr.ids);
+        self.frame_len.push(fr.len());
         self.distance_m.extend_from_slice(fr.distance_m);
         self.position_m
             .extend((0..fr.len()).map(|i| fr.position_m(i)));
@@ -81,6 +101,28 @@ impl Observer for WideRecorder {
         self.controller_names = fr.controller_names.to_vec();
         Ok(())
     }
+}
+
+/// Rows of (ids, values) per frame as a dense frames × `n` matrix (column `id - 1`), `absent`
+/// where a vehicle is not in a frame. Where every frame holds vehicles 1..=n in order (a
+/// ring), the rows are the matrix already and are moved, not copied.
+fn dense<T: Copy>(v: Vec<T>, ids: &[u32], lens: &[usize], n: usize, absent: T) -> Vec<T> {
+    let in_order = lens.iter().all(|&l| l == n)
+        && ids
+            .chunks(n.max(1))
+            .all(|c| c.iter().enumerate().all(|(k, &id)| id as usize == k + 1));
+    if in_order {
+        return v;
+    }
+    let mut out = vec![absent; lens.len() * n];
+    let mut at = 0;
+    for (f, &l) in lens.iter().enumerate() {
+        for k in at..at + l {
+            out[f * n + ids[k] as usize - 1] = v[k];
+        }
+        at += l;
+    }
+    out
 }
 
 /// Moves a frames × vehicles column into a 2-D numpy array (no copy).
@@ -95,21 +137,25 @@ fn wide<'py, T: numpy::Element>(
 }
 
 impl WideRecorder {
-    /// The columns as a dict of numpy arrays (moved, not copied).
+    /// The columns as a dict of numpy arrays (moved, not copied, on a ring).
     pub fn into_dict<'py>(self, py: Python<'py>, d: &Bound<'py, PyDict>) -> PyResult<()> {
-        let (f, n) = (self.t_s.len(), self.n);
+        let (f, n) = (self.t_s.len(), self.lengths_m.len());
+        let (ids, lens) = (self.frame_ids, self.frame_len);
+        let nan = |v: Vec<f64>| dense(v, &ids, &lens, n, f64::NAN);
+        let vehicle_ids: Vec<u32> = (1..=n as u32).collect();
         d.set_item("t_s", PyArray1::from_vec(py, self.t_s))?;
-        d.set_item("vehicle_id", PyArray1::from_vec(py, self.ids))?;
+        d.set_item("vehicle_id", PyArray1::from_vec(py, vehicle_ids))?;
         d.set_item("length_m", PyArray1::from_vec(py, self.lengths_m))?;
         d.set_item("role", PyList::new(py, self.roles)?)?;
         d.set_item("ring_length_m", self.ring_length_m)?;
-        d.set_item("distance_m", wide(py, self.distance_m, f, n)?)?;
-        d.set_item("position_m", wide(py, self.position_m, f, n)?)?;
-        d.set_item("speed_mps", wide(py, self.speed_mps, f, n)?)?;
-        d.set_item("accel_mps2", wide(py, self.accel_mps2, f, n)?)?;
-        d.set_item("gap_m", wide(py, self.gap_m, f, n)?)?;
-        d.set_item("fuel_l_per_h", wide(py, self.fuel_l_per_h, f, n)?)?;
-        d.set_item("controller", wide(py, self.controller, f, n)?)?;
+        d.set_item("distance_m", wide(py, nan(self.distance_m), f, n)?)?;
+        d.set_item("position_m", wide(py, nan(self.position_m), f, n)?)?;
+        d.set_item("speed_mps", wide(py, nan(self.speed_mps), f, n)?)?;
+        d.set_item("accel_mps2", wide(py, nan(self.accel_mps2), f, n)?)?;
+        d.set_item("gap_m", wide(py, nan(self.gap_m), f, n)?)?;
+        d.set_item("fuel_l_per_h", wide(py, nan(self.fuel_l_per_h), f, n)?)?;
+        let controller = dense(self.controller, &ids, &lens, n, u16::MAX);
+        d.set_item("controller", wide(py, controller, f, n)?)?;
         d.set_item("controller_names", PyList::new(py, self.controller_names)?)?;
         Ok(())
     }
