@@ -34,6 +34,7 @@
 //! assert_eq!(slowest.frames, 301); // 10 s at 30 Hz, both ends included
 //! ```
 
+pub mod detectors;
 pub mod outcome;
 pub mod trajectory;
 
