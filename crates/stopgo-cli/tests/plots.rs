@@ -1001,9 +1001,9 @@ fn recorded_style(dir: &Path) -> PathBuf {
         "--out",
         sim.to_str().unwrap(),
     ]);
-    // The data set's own columns come first in stopgo's files; the last six are stopgo's.
+    // The data set's own columns come first in stopgo's files; the last seven are stopgo's.
     let cols = &stopgo_core::observe::trajectory::COLUMNS;
-    let keep = &cols[..cols.len() - 6];
+    let keep = &cols[..cols.len() - 7];
     assert_eq!(keep.last(), Some(&"obd_fuel_rate"));
     let mut rd = csv::Reader::from_path(&sim).unwrap();
     let h = rd.headers().unwrap().clone();

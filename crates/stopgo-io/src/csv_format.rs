@@ -1,6 +1,6 @@
 //! CSV trajectories.
 
-use crate::{parse_id, parse_num, role_or_human, IoError, Result, REQUIRED_COLUMNS};
+use crate::{lane_of, parse_id, parse_num, role_or_human, IoError, Result, REQUIRED_COLUMNS};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::io::Write;
@@ -42,7 +42,7 @@ impl<W: Write> CsvRows<W> {
         Ok(Self {
             w,
             exp_id: String::new(),
-            ring: "nan".into(),
+            ring: String::new(),
             cell: String::new(),
         })
     }
@@ -51,7 +51,10 @@ impl<W: Write> CsvRows<W> {
     pub(crate) fn begin(&mut self, exp_id: &str, ring_length_m: Option<f64>) {
         self.exp_id = exp_id.to_string();
         self.ring.clear();
-        num(&mut self.ring, ring_length_m.unwrap_or(f64::NAN));
+        // Empty without a ring (an open road), as the other missing stopgo columns.
+        if let Some(l) = ring_length_m {
+            num(&mut self.ring, l);
+        }
     }
 
     fn field(&mut self, fill: impl FnOnce(&mut String)) -> std::io::Result<()> {
@@ -61,8 +64,8 @@ impl<W: Write> CsvRows<W> {
         Ok(())
     }
 
-    /// Writes one row; `controller` is the name of its controller.
-    pub(crate) fn push(&mut self, r: &Row, controller: &str) -> std::io::Result<()> {
+    /// Writes one row in `lane`; `controller` is the name of its controller.
+    pub(crate) fn push(&mut self, r: &Row, controller: &str, lane: u16) -> std::io::Result<()> {
         self.w.write_field(self.exp_id.as_bytes())?;
         self.field(|s| id(s, Some(r.veh_id)))?;
         for x in [
@@ -91,6 +94,9 @@ impl<W: Write> CsvRows<W> {
                 }
             })?;
         }
+        self.field(|s| {
+            let _ = write!(s, "{lane}");
+        })?;
         self.w.write_record(None::<&[u8]>)?;
         Ok(())
     }
@@ -166,28 +172,40 @@ pub fn read(path: &Path) -> Result<Trajectory> {
         }
         let veh = ident("veh_id")?
             .ok_or_else(|| IoError::at(path, format!("line {line}, column `veh_id`: missing")))?;
+        let lane = match get("lane").trim() {
+            "" => 0,
+            c => lane_of(c).ok_or_else(|| {
+                IoError::at(
+                    path,
+                    format!("line {line}, column `lane`: `{c}` is not a lane (a whole number 0 to 65535)"),
+                )
+            })?,
+        };
         let controller = match get("controller") {
             "" => 0,
             c => tr.intern_controller(c),
         };
-        tr.push(&Row {
-            veh_id: veh,
-            length_m: number("length")?,
-            timestamp_s: number("timestamp")?,
-            distance_m: number("cam_distance")?,
-            velocity_mps: number("cam_velocity")?,
-            acceleration_mps2: number("cam_acceleration")?,
-            leader_id: ident("leader_id")?,
-            leader_gap_m: number("cam_leader_gap")?,
-            follower_id: ident("follower_id")?,
-            follower_gap_m: number("cam_follower_gap")?,
-            fuel_rate_l_per_h: number("obd_fuel_rate")?,
-            role: role_or_human(get("role")),
-            controller,
-            position_m: number("ring_position")?,
-            v_cmd_mps: number("v_cmd")?,
-            u_mps: number("u")?,
-        });
+        tr.push_in_lane(
+            &Row {
+                veh_id: veh,
+                length_m: number("length")?,
+                timestamp_s: number("timestamp")?,
+                distance_m: number("cam_distance")?,
+                velocity_mps: number("cam_velocity")?,
+                acceleration_mps2: number("cam_acceleration")?,
+                leader_id: ident("leader_id")?,
+                leader_gap_m: number("cam_leader_gap")?,
+                follower_id: ident("follower_id")?,
+                follower_gap_m: number("cam_follower_gap")?,
+                fuel_rate_l_per_h: number("obd_fuel_rate")?,
+                role: role_or_human(get("role")),
+                controller,
+                position_m: number("ring_position")?,
+                v_cmd_mps: number("v_cmd")?,
+                u_mps: number("u")?,
+            },
+            lane,
+        );
     }
     Ok(tr)
 }

@@ -177,7 +177,7 @@ pub fn write_trajectory(tr: &Trajectory, path: &Path) -> Result<()> {
     w.begin(&tr.exp_id, tr.ring_length_m)?;
     for k in 0..tr.len() {
         let r = tr.row(k);
-        w.push(&r, &tr.controller_names[r.controller as usize])?;
+        w.push_in_lane(&r, &tr.controller_names[r.controller as usize], tr.lane(k))?;
     }
     w.close()
 }
@@ -368,6 +368,15 @@ pub(crate) fn parse_num(s: &str) -> Option<f64> {
     t.parse::<f64>().ok()
 }
 
+/// Parses a lane cell (a whole number 0 to 65535); "nan" and empty are lane 0.
+pub(crate) fn lane_of(s: &str) -> Option<u16> {
+    let x = parse_num(s)?;
+    if x.is_nan() {
+        return Some(0);
+    }
+    (x >= 0.0 && x.fract() == 0.0 && x <= u16::MAX as f64).then_some(x as u16)
+}
+
 /// Parses an id cell; missing gives None.
 pub(crate) fn parse_id(s: &str) -> Option<Option<u32>> {
     let x = parse_num(s)?;
@@ -400,24 +409,27 @@ mod tests {
         let av = t.intern_controller("follower-stopper");
         for k in 0..5 {
             for id in 1..=3u32 {
-                t.push(&Row {
-                    veh_id: id,
-                    length_m: 4.5 + id as f64 * 0.1,
-                    timestamp_s: k as f64 / 30.0,
-                    distance_m: 0.1 * k as f64 + 1.0 / 3.0,
-                    velocity_mps: 6.0 + 0.1 * id as f64,
-                    acceleration_mps2: -0.25,
-                    leader_id: Some(id % 3 + 1),
-                    leader_gap_m: 7.123456789,
-                    follower_id: if id == 1 { None } else { Some(id - 1) },
-                    follower_gap_m: f64::NAN,
-                    fuel_rate_l_per_h: if k == 2 { f64::NAN } else { 1.5 },
-                    role: if id == 3 { Role::Av } else { Role::Human },
-                    controller: if id == 3 { av } else { 0 },
-                    position_m: 12.5,
-                    v_cmd_mps: if id == 3 { 6.25 } else { f64::NAN },
-                    u_mps: if id == 3 { 7.0 } else { f64::NAN },
-                });
+                t.push_in_lane(
+                    &Row {
+                        veh_id: id,
+                        length_m: 4.5 + id as f64 * 0.1,
+                        timestamp_s: k as f64 / 30.0,
+                        distance_m: 0.1 * k as f64 + 1.0 / 3.0,
+                        velocity_mps: 6.0 + 0.1 * id as f64,
+                        acceleration_mps2: -0.25,
+                        leader_id: Some(id % 3 + 1),
+                        leader_gap_m: 7.123456789,
+                        follower_id: if id == 1 { None } else { Some(id - 1) },
+                        follower_gap_m: f64::NAN,
+                        fuel_rate_l_per_h: if k == 2 { f64::NAN } else { 1.5 },
+                        role: if id == 3 { Role::Av } else { Role::Human },
+                        controller: if id == 3 { av } else { 0 },
+                        position_m: 12.5,
+                        v_cmd_mps: if id == 3 { 6.25 } else { f64::NAN },
+                        u_mps: if id == 3 { 7.0 } else { f64::NAN },
+                    },
+                    (id % 2) as u16,
+                );
             }
         }
         t
@@ -427,6 +439,7 @@ mod tests {
         assert_eq!(a.len(), b.len());
         assert_eq!(a.exp_id, b.exp_id);
         assert_eq!(a.ring_length_m, b.ring_length_m);
+        assert_eq!(a.lane, b.lane);
         for k in 0..a.len() {
             let (x, y) = (a.row(k), b.row(k));
             assert_eq!(x.veh_id, y.veh_id);
@@ -462,6 +475,36 @@ mod tests {
             write_trajectory(&t, &p).unwrap();
             same(&t, &read_trajectory(&p).unwrap());
         }
+    }
+
+    #[test]
+    fn open_road_files_have_no_ring_length_and_old_files_lane_0() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut t = sample();
+        t.ring_length_m = None;
+        for name in ["t.csv", "t.parquet"] {
+            let p = dir.path().join(name);
+            write_trajectory(&t, &p).unwrap();
+            let back = read_trajectory(&p).unwrap();
+            assert_eq!(back.ring_length_m, None);
+            same(&t, &back);
+        }
+        let csv = std::fs::read_to_string(dir.path().join("t.csv")).unwrap();
+        let mut lines = csv.lines();
+        assert!(lines.next().unwrap().ends_with(",ring_length,v_cmd,u,lane"));
+        // ring_position 12.5, then an empty ring_length.
+        assert!(lines.next().unwrap().contains(",12.5,,"), "{csv}");
+        // A file without the lane column (before it existed): lane 0 everywhere.
+        let old: String = csv
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+            .collect();
+        let p = dir.path().join("old.csv");
+        std::fs::write(&p, old).unwrap();
+        assert!(read_trajectory(&p).unwrap().lane.iter().all(|&l| l == 0));
+        std::fs::write(&p, csv.replacen(",1\n", ",1.5\n", 1)).unwrap();
+        let e = read_trajectory(&p).unwrap_err().to_string();
+        assert!(e.contains("column `lane`"), "{e}");
     }
 
     #[test]

@@ -1,7 +1,9 @@
 //! Parquet trajectories (Arrow record batches, snappy-compressed).
 
 use crate::{role_or_human, IoError, Result, REQUIRED_COLUMNS};
-use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt32Array};
+use arrow_array::{
+    Array, ArrayRef, Float64Array, RecordBatch, StringArray, UInt16Array, UInt32Array,
+};
 use arrow_schema::{DataType, Field, Schema};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::arrow::ArrowWriter;
@@ -20,12 +22,13 @@ pub(crate) fn schema() -> Arc<Schema> {
             let ty = match name {
                 "exp_id" | "role" | "controller" => DataType::Utf8,
                 "veh_id" | "leader_id" | "follower_id" => DataType::UInt32,
+                "lane" => DataType::UInt16,
                 _ => DataType::Float64,
             };
             Field::new(
                 name,
                 ty,
-                !matches!(name, "veh_id" | "exp_id" | "role" | "controller"),
+                !matches!(name, "veh_id" | "exp_id" | "role" | "controller" | "lane"),
             )
         })
         .collect();
@@ -72,6 +75,7 @@ pub(crate) fn to_batch(tr: &Trajectory) -> std::result::Result<RecordBatch, Stri
         ))),
         f64s(&tr.v_cmd_mps),
         f64s(&tr.u_mps),
+        Arc::new(UInt16Array::from_iter_values((0..n).map(|k| tr.lane(k)))),
     ];
     RecordBatch::try_new(schema(), cols).map_err(|e| e.to_string())
 }
@@ -107,13 +111,16 @@ impl<W: Write + Send> ParquetRows<W> {
         self.group.ring_length_m = ring_length_m;
     }
 
-    /// Adds one row; `controller` is the name of its controller.
-    pub(crate) fn push(&mut self, r: &Row, controller: &str) -> std::io::Result<()> {
+    /// Adds one row in `lane`; `controller` is the name of its controller.
+    pub(crate) fn push(&mut self, r: &Row, controller: &str, lane: u16) -> std::io::Result<()> {
         let c = self.group.intern_controller(controller);
-        self.group.push(&Row {
-            controller: c,
-            ..*r
-        });
+        self.group.push_in_lane(
+            &Row {
+                controller: c,
+                ..*r
+            },
+            lane,
+        );
         if self.group.len() >= self.group_rows {
             self.flush_group()?;
         }
@@ -287,7 +294,7 @@ fn read_unguarded(path: &Path) -> Result<Trajectory> {
             num("ring_position")?,
             num("ring_length")?,
         );
-        let (vcmd, u) = (num("v_cmd")?, num("u")?);
+        let (vcmd, u, lane) = (num("v_cmd")?, num("u")?, num("lane")?);
         let (exp, role, ctrl) = (text("exp_id"), text("role"), text("controller"));
         let row0 = tr.len();
         let to_id = |k: usize, name: &str, x: f64| -> Result<Option<u32>> {
@@ -324,24 +331,42 @@ fn read_unguarded(path: &Path) -> Result<Trajectory> {
             } else {
                 tr.intern_controller(&ctrl[k])
             };
-            tr.push(&Row {
-                veh_id: v,
-                length_m: len[k],
-                timestamp_s: ts[k],
-                distance_m: dist[k],
-                velocity_mps: vel[k],
-                acceleration_mps2: acc[k],
-                leader_id: to_id(k, "leader_id", lid[k])?,
-                leader_gap_m: lgap[k],
-                follower_id: to_id(k, "follower_id", fid[k])?,
-                follower_gap_m: fgap[k],
-                fuel_rate_l_per_h: fuel[k],
-                role: role_or_human(&role[k]),
-                controller,
-                position_m: pos[k],
-                v_cmd_mps: vcmd[k],
-                u_mps: u[k],
-            });
+            // Absent (an older file) or null: lane 0.
+            let ln = lane[k];
+            let ln = if ln.is_nan() {
+                0
+            } else if ln >= 0.0 && ln.fract() == 0.0 && ln <= u16::MAX as f64 {
+                ln as u16
+            } else {
+                return Err(IoError::at(
+                    path,
+                    format!(
+                        "row {}, column `lane`: `{ln}` is not a lane (a whole number 0 to 65535)",
+                        row0 + k + 1
+                    ),
+                ));
+            };
+            tr.push_in_lane(
+                &Row {
+                    veh_id: v,
+                    length_m: len[k],
+                    timestamp_s: ts[k],
+                    distance_m: dist[k],
+                    velocity_mps: vel[k],
+                    acceleration_mps2: acc[k],
+                    leader_id: to_id(k, "leader_id", lid[k])?,
+                    leader_gap_m: lgap[k],
+                    follower_id: to_id(k, "follower_id", fid[k])?,
+                    follower_gap_m: fgap[k],
+                    fuel_rate_l_per_h: fuel[k],
+                    role: role_or_human(&role[k]),
+                    controller,
+                    position_m: pos[k],
+                    v_cmd_mps: vcmd[k],
+                    u_mps: u[k],
+                },
+                ln,
+            );
         }
     }
     Ok(tr)

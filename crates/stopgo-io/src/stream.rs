@@ -28,10 +28,10 @@ impl Sink {
         }
     }
 
-    fn push(&mut self, r: &Row, controller: &str) -> std::io::Result<()> {
+    fn push(&mut self, r: &Row, controller: &str, lane: u16) -> std::io::Result<()> {
         match self {
-            Sink::Csv(w) => w.push(r, controller),
-            Sink::Parquet(w) => w.push(r, controller),
+            Sink::Csv(w) => w.push(r, controller, lane),
+            Sink::Parquet(w) => w.push(r, controller, lane),
         }
     }
 
@@ -132,8 +132,8 @@ impl TrajectoryWriter {
         IoError::at(&self.path, message)
     }
 
-    /// Starts the table: the run's `exp_id` and ring length, the same on every
-    /// row. Called once, before the first row (an observer's `start` does it).
+    /// Starts the table: the run's `exp_id` and ring length (None on an open road:
+    /// the column is empty), the same on every row. Called once, before the first row (an observer's `start` does it).
     pub fn begin(&mut self, exp_id: &str, ring_length_m: Option<f64>) -> Result<()> {
         if self.started {
             return Err(self.error("cannot write: a writer takes one run"));
@@ -151,12 +151,17 @@ impl TrajectoryWriter {
         }
     }
 
-    /// Writes one row; `controller` is the name of its active controller.
+    /// Writes one row in lane 0; `controller` is the name of its active controller.
     pub fn push(&mut self, row: &Row, controller: &str) -> Result<()> {
+        self.push_in_lane(row, controller, 0)
+    }
+
+    /// Writes one row in `lane`; `controller` is the name of its active controller.
+    pub fn push_in_lane(&mut self, row: &Row, controller: &str, lane: u16) -> Result<()> {
         if !self.started {
             return Err(self.error("cannot write: rows before the run started"));
         }
-        let written = self.sink_mut()?.push(row, controller);
+        let written = self.sink_mut()?.push(row, controller, lane);
         if let Err(e) = written {
             self.abandon();
             return Err(self.error(format!("cannot write: {e}")));
@@ -165,7 +170,8 @@ impl TrajectoryWriter {
         Ok(())
     }
 
-    /// Writes the rows of one frame (whatever [`TrajectoryWriter::every`] says).
+    /// Writes the rows of one frame (whatever [`TrajectoryWriter::every`] says), in lane 0
+    /// (stopgo's roads have one lane).
     pub fn push_frame(&mut self, frame: &Frame) -> Result<()> {
         for i in 0..frame.len() {
             let r = frame.row(i);

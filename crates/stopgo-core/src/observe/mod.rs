@@ -203,9 +203,10 @@ impl TrajectoryRecorder {
 
 impl Observer for TrajectoryRecorder {
     fn start(&mut self, info: &RunInfo) -> Result<()> {
+        // The ring's length; an open road has none (its positions are not wrapped).
         self.trajectory = Trajectory::new(
             &format!("{}-seed{}", info.name, info.seed),
-            Some(info.road.length_m()),
+            info.road.is_ring().then(|| info.road.length_m()),
         );
         Ok(())
     }

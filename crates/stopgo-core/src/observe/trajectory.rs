@@ -3,8 +3,9 @@
 
 pub use crate::vehicle::Role;
 
-/// Column names, in file order (data set names, then stopgo's own).
-pub const COLUMNS: [&str; 18] = [
+/// Column names, in file order (data set names, then stopgo's own; `lane` last, so the
+/// columns before it keep their places).
+pub const COLUMNS: [&str; 19] = [
     "exp_id",
     "veh_id",
     "length",
@@ -23,6 +24,7 @@ pub const COLUMNS: [&str; 18] = [
     "ring_length",
     "v_cmd",
     "u",
+    "lane",
 ];
 
 /// A trajectory table, column by column. Missing values are NaN / None.
@@ -31,7 +33,7 @@ pub const COLUMNS: [&str; 18] = [
 pub struct Trajectory {
     /// Experiment (run) identifier, one per table.
     pub exp_id: String,
-    /// Ring circumference in m, where known.
+    /// Ring circumference in m, where known (None on an open road).
     pub ring_length_m: Option<f64>,
     /// Vehicle id.
     pub veh_id: Vec<u32>,
@@ -68,6 +70,8 @@ pub struct Trajectory {
     pub v_cmd_mps: Vec<f64>,
     /// The AV controller's set point U in m/s (`u`; NaN for humans, manual driving, or a law without one).
     pub u_mps: Vec<f64>,
+    /// Lane of each row, 0 the one lane of stopgo's roads (`lane`; 0 where a file has none).
+    pub lane: Vec<u16>,
 }
 
 impl PartialEq for Trajectory {
@@ -94,6 +98,7 @@ impl PartialEq for Trajectory {
             && same(&self.position_m, &o.position_m)
             && same(&self.v_cmd_mps, &o.v_cmd_mps)
             && same(&self.u_mps, &o.u_mps)
+            && self.lane == o.lane
     }
 }
 
@@ -136,6 +141,7 @@ impl Trajectory {
         self.position_m.reserve(rows);
         self.v_cmd_mps.reserve(rows);
         self.u_mps.reserve(rows);
+        self.lane.reserve(rows);
     }
 
     /// The index of a controller name, added if new.
@@ -147,8 +153,14 @@ impl Trajectory {
         (self.controller_names.len() - 1) as u16
     }
 
-    /// Appends one row.
+    /// Appends one row, in lane 0.
     pub fn push(&mut self, r: &Row) {
+        self.push_in_lane(r, 0);
+    }
+
+    /// Appends one row in `lane`.
+    pub fn push_in_lane(&mut self, r: &Row, lane: u16) {
+        self.lane.push(lane);
         self.veh_id.push(r.veh_id);
         self.length_m.push(r.length_m);
         self.timestamp_s.push(r.timestamp_s);
@@ -187,6 +199,11 @@ impl Trajectory {
             v_cmd_mps: self.v_cmd_mps[k],
             u_mps: self.u_mps[k],
         }
+    }
+
+    /// The lane of row `k` (0 where none was recorded).
+    pub fn lane(&self, k: usize) -> u16 {
+        self.lane.get(k).copied().unwrap_or(0)
     }
 
     /// The distinct vehicle ids, in order of first appearance.
