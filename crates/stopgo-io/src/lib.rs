@@ -22,11 +22,13 @@ use thiserror::Error;
 
 pub mod cleanup;
 mod csv_format;
+mod detectors;
 mod parquet_format;
 pub mod replay_csv;
 mod stream;
 pub mod sweep;
 
+pub use detectors::{read_detectors, DetectorWriter};
 pub use stream::{TrajectoryWriter, ROW_GROUP_ROWS};
 
 /// An I/O error, naming the file.

@@ -4,6 +4,8 @@ use stopgo_core::analysis::metrics::{is_waves_label, percent_change, Analysis, I
 use stopgo_core::analysis::paper::{self, PaperRow};
 use stopgo_core::control::low_level::{step_response, LowLevelSpec, Mode, PlantSpec};
 use stopgo_core::engine::StageTimings;
+use stopgo_core::observe::detectors::DetectorTotals;
+use stopgo_core::observe::outcome::RoadCounts;
 use stopgo_core::study::{MeanSd, Prepared, StudyInterval, StudyResult, Summary};
 use stopgo_core::RunOutcome;
 use stopgo_core::Scenario;
@@ -664,6 +666,43 @@ pub fn run_summary(sc: &Scenario, outcome: &RunOutcome, summary: &Summary) -> St
         s += &format!(
             "  t = {:.2} s: vehicle {} ran into vehicle {}\n",
             c.t_s, c.follower_id, c.leader_id
+        );
+    }
+    s
+}
+
+/// An open road's vehicle accounting as `stopgo run` prints it after the summary:
+/// entered, left, on the road, queued (and the longest queue), mean travel time.
+pub fn open_road_summary(c: &RoadCounts) -> String {
+    let mut s = format!("entered:           {}\n", c.entered);
+    s += &format!("left:              {}\n", c.left);
+    s += &format!("on the road:       {}\n", c.on_road);
+    s += &format!(
+        "queued:            {} (longest {})\n",
+        c.queued, c.max_queued
+    );
+    let mean = c.mean_travel_time_s();
+    if mean.is_finite() {
+        s += &format!(
+            "mean travel time:  {mean:.2} s ({} complete trips)\n",
+            c.trips
+        );
+    } else {
+        s += "mean travel time:  none (no vehicle from the inflow has left yet)\n";
+    }
+    s
+}
+
+/// Each loop detector's mean flow over the run, one line each (`stopgo run`).
+pub fn detectors_summary(totals: &[DetectorTotals]) -> String {
+    let mut s = String::new();
+    for (k, t) in totals.iter().enumerate() {
+        let label = format!("detector {k}:");
+        s += &format!(
+            "{label:<19}{} m, mean flow {:.1} veh/h ({} vehicles)\n",
+            stopgo_core::error::show_number(t.position_m),
+            t.mean_flow_veh_per_h(),
+            t.count
         );
     }
     s

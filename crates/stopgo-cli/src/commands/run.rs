@@ -6,10 +6,11 @@ use crate::progress;
 use anyhow::Result;
 use std::path::PathBuf;
 use stopgo_core::analysis::metrics::AnalyzeOptions;
+use stopgo_core::observe::detectors::LoopDetectors;
 use stopgo_core::observe::{Observer, TrajectoryRecorder};
 use stopgo_core::study::{prepare_run, SimRun};
 use stopgo_core::Scenario;
-use stopgo_io::TrajectoryWriter;
+use stopgo_io::{DetectorWriter, TrajectoryWriter};
 use stopgo_report::{tables, ReportInput};
 
 /// The arguments of this command.
@@ -24,6 +25,10 @@ pub struct Args {
     /// number (the run's last frame is always written).
     #[arg(long, allow_hyphen_values = true, requires = "out")]
     output_hz: Option<f64>,
+    /// Write the scenario's loop detectors' rows here (.csv or .parquet), one per detector
+    /// and period as each period closes (the scenario needs a `[detectors]` section).
+    #[arg(long)]
+    detectors: Option<PathBuf>,
     /// Seed of every random stream (overrides the scenario's).
     #[arg(long)]
     seed: Option<u64>,
@@ -65,6 +70,17 @@ pub fn run(a: Args) -> Result<()> {
         .as_ref()
         .map(|o| TrajectoryWriter::create(o).map(|w| w.every(every.unwrap_or(1))))
         .transpose()?;
+    let mut detectors = match (&sc.detectors, &a.detectors) {
+        (None, Some(_)) => anyhow::bail!(
+            "--detectors: {} has no [detectors] section (positions_m, period_s: docs/metrics.md#detectors)",
+            a.scenario
+        ),
+        (None, None) => None,
+        (Some(spec), path) => {
+            let file = path.as_ref().map(DetectorWriter::create).transpose()?;
+            Some(LoopDetectors::new(spec, file)?)
+        }
+    };
     if let Some(dir) = &a.plots {
         stopgo_core::study::check_in_memory(&sc, "--plots")?;
         stopgo_report::folder::check_report_folder(dir)?;
@@ -76,6 +92,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(r) = recorder.as_mut() {
         extra.push(r);
+    }
+    if let Some(d) = detectors.as_mut() {
+        extra.push(d);
     }
     let opts = AnalyzeOptions::default();
     let threads = stopgo_core::threads::for_vehicles(a.threads as usize, sc.vehicles.count);
@@ -91,6 +110,19 @@ pub fn run(a: Args) -> Result<()> {
     let run = progress::simulate_online(&sc, &opts, &mut extra, engine)?;
     drop(extra);
     print!("{}", tables::run_summary(&sc, &run.outcome, &run.summary));
+    if !sc.road.is_ring() {
+        print!("{}", tables::open_road_summary(&run.outcome.road));
+    }
+    if let Some(d) = &detectors {
+        print!("{}", tables::detectors_summary(d.totals()));
+        if let (Some(o), Some(w)) = (&a.detectors, d.sink().as_ref()) {
+            println!(
+                "detectors:         {} ({} rows)",
+                o.display(),
+                w.rows_written()
+            );
+        }
+    }
     if let (Some(o), Some(w)) = (&a.out, &writer) {
         println!(
             "trajectory:        {} ({} rows)",
