@@ -141,6 +141,32 @@ SCENARIOS = {
     "group-share-two": BASE + '\n[[groups]]\nname = "avs"\nshare = 2.0\n',
 }
 
+# An open road with an inflow (valid as it is; the cases below break one thing).
+OPEN = """name = "bad-open"
+duration_s = 60.0
+step_s = 0.1
+output_hz = 10.0
+seed = 1
+
+[road]
+kind = "open"
+length_m = 1000.0
+
+[vehicles]
+count = 0
+
+[inflow]
+demand_veh_per_h = 1200.0
+"""
+
+SCENARIOS.update({
+    "detectors-beyond-ring": BASE + "\n[detectors]\npositions_m = [100.0, 260.0]\n",
+    "detectors-negative": BASE + "\n[detectors]\npositions_m = [-1.0]\n",
+    "detectors-beyond-open": OPEN + "\n[detectors]\npositions_m = [500.0, 1000.5]\n",
+    "detectors-nan": OPEN + "\n[detectors]\npositions_m = [nan]\n",
+    "detectors-period-zero": OPEN + "\n[detectors]\npositions_m = [500.0]\nperiod_s = 0.0\n",
+})
+
 for name, text in SCENARIOS.items():
     write(f"scenarios/{name}.toml", text)
 write("scenarios/binary.toml", bytes(range(256)) * 4)

@@ -709,3 +709,107 @@ fn soak_runs_its_cases_and_counts_failures() {
     fails_with(&["soak", "--runs", "0"], &["--runs"]);
     fails_with(&["soak", "--threads", "0"], &["--threads"]);
 }
+
+/// An open road with an inflow and loop detectors (docs/metrics.md, Detectors).
+const OPEN_ROAD: &str = r#"name = "open-test"
+duration_s = 150.0
+step_s = 0.1
+output_hz = 10.0
+[road]
+kind = "open"
+length_m = 2000.0
+[vehicles]
+count = 0
+length_m = 5.0
+[human.model]
+kind = "idm"
+[noise]
+kind = "none"
+[fuel]
+kind = "none"
+[inflow]
+demand_veh_per_h = 1800
+length_m = 5.0
+[detectors]
+positions_m = [500.0, 1500.0]
+period_s = 60.0
+"#;
+
+#[test]
+fn run_detectors_writes_the_rows_and_the_open_roads_summary() {
+    let d = tempfile::tempdir().unwrap();
+    let f = write(d.path(), "open.toml", OPEN_ROAD);
+    for ext in ["csv", "parquet"] {
+        let det = d.path().join(format!("det.{ext}"));
+        let traj = d.path().join(format!("t.{ext}"));
+        let out = ok(&[
+            "run",
+            &f,
+            "--detectors",
+            det.to_str().unwrap(),
+            "--out",
+            traj.to_str().unwrap(),
+        ]);
+        for k in [
+            "entered:           ",
+            "left:              ",
+            "on the road:       ",
+            "queued:            0 (longest 0)",
+            "mean travel time:  ",
+            "detector 0:        500 m, mean flow ",
+            "detector 1:        1500 m, mean flow ",
+            "detectors:         ",
+        ] {
+            assert!(out.contains(k), "{k} missing in {out}");
+        }
+        // Two full periods and the last half one, two detectors each.
+        let rows = stopgo_io::read_detectors(&det).unwrap();
+        assert_eq!(rows.len(), 6, "{rows:?}");
+        assert!(out.contains(&format!("({} rows)", rows.len())), "{out}");
+        assert_eq!(
+            rows.iter().map(|r| r.complete).collect::<Vec<_>>(),
+            [true, true, true, true, false, false]
+        );
+        let steady = rows
+            .iter()
+            .find(|r| r.detector == 0 && r.period_start_s == 60.0)
+            .unwrap();
+        assert_eq!(steady.count, 30, "{steady:?}"); // 1800 veh/h, regular arrivals
+        assert_eq!(steady.flow_veh_per_h, 1800.0);
+        // The summary's mean flow is the detector's count over the run.
+        let total: u64 = rows
+            .iter()
+            .filter(|r| r.detector == 0)
+            .map(|r| r.count)
+            .sum();
+        assert!(out.contains(&format!("({total} vehicles)")), "{out}");
+        // The trajectory: a lane column, no ring length on an open road.
+        let tr = stopgo_io::read_trajectory(&traj).unwrap();
+        assert_eq!(tr.ring_length_m, None);
+        assert!(!tr.lane.is_empty() && tr.lane.iter().all(|&l| l == 0));
+        // Nothing left beside the files.
+        let names: Vec<String> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with('.'))
+            .collect();
+        assert!(names.is_empty(), "{names:?}");
+    }
+    {
+        let csv = std::fs::read_to_string(d.path().join("det.csv")).unwrap();
+        assert!(csv.starts_with("detector,position_m,period_start_s,period_end_s,count,flow_veh_per_h,time_mean_speed_mps,space_mean_speed_mps,occupancy,complete\n"));
+    }
+    let head = std::fs::read_to_string(d.path().join("t.csv")).unwrap();
+    let second = head.lines().nth(1).unwrap();
+    assert!(
+        second.ends_with(",,,,0"),
+        "empty ring_length, v_cmd, u; lane 0: {second}"
+    );
+    // A ring without [detectors]: the flag is refused before the run, naming it.
+    let det = d.path().join("x.csv");
+    fails_with(
+        &["run", "ring-human-22", "--detectors", det.to_str().unwrap()],
+        &["--detectors", "ring-human-22", "[detectors]"],
+    );
+    assert!(!det.exists());
+}
