@@ -72,7 +72,7 @@ pub fn run(a: Args) -> Result<()> {
         .transpose()?;
     let mut detectors = match (&sc.detectors, &a.detectors) {
         (None, Some(_)) => anyhow::bail!(
-            "--detectors: {} has no [detectors] section (positions_m, period_s: docs/metrics.md#detectors)",
+            "--detectors: {} has no [detectors] section (add one with positions_m and period_s: docs/metrics.md, Detectors)",
             a.scenario
         ),
         (None, None) => None,

@@ -27,10 +27,9 @@
 //! vehicles covering `p`: covering at the period's start, plus each front crossing's
 //! time to the period's end, minus each rear crossing's. With no collisions `c` is 0
 //! or 1 and this is the covered share exactly, up to the interpolation of the two
-//! crossing times: at an output interval `Δt` each time is off by at most
-//! `|Δv| Δt / (2 v)` seconds (`Δv` the speed change over the interval), so the
-//! occupancy of one vehicle is off by much less than `Δt` over the period; at 10 Hz
-//! and steady speeds the error is below 1e-3 of the occupancy. Overlapping bodies
+//! crossing times: exact at constant speed, otherwise off by about `a Δt² / (8 v)` at
+//! most (a vehicle accelerating at `a` over the output interval `Δt` at speed `v`: 0.6 ms
+//! at 10 Hz, 1 m/s² and 2 m/s), which is what each vehicle's cover is off by. Overlapping bodies
 //! (collisions with `on_collision = "continue"`) are counted once each and the share is
 //! capped at 1.
 //!
