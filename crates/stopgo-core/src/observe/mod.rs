@@ -34,6 +34,7 @@
 //! assert_eq!(slowest.frames, 301); // 10 s at 30 Hz, both ends included
 //! ```
 
+pub mod detectors;
 pub mod outcome;
 pub mod trajectory;
 
@@ -202,9 +203,10 @@ impl TrajectoryRecorder {
 
 impl Observer for TrajectoryRecorder {
     fn start(&mut self, info: &RunInfo) -> Result<()> {
+        // The ring's length; an open road has none (its positions are not wrapped).
         self.trajectory = Trajectory::new(
             &format!("{}-seed{}", info.name, info.seed),
-            Some(info.road.length_m()),
+            info.road.is_ring().then(|| info.road.length_m()),
         );
         Ok(())
     }
