@@ -248,17 +248,16 @@ impl Demand {
 
     /// The first time `Λ` reaches `level` (None: never, the demand ends below it).
     pub fn time_of(&self, level: f64) -> Option<f64> {
-        let k = self
-            .at_start
-            .partition_point(|&a| a <= level)
-            .saturating_sub(1);
-        let s = self.steps.get(k)?;
-        let rest = level - self.at_start[k];
-        if rest <= 0.0 {
-            return Some(s.t_s);
+        // The first step that starts at or above the level: reached at its start, unless
+        // the step before reaches it sooner.
+        let j = self.at_start.partition_point(|&a| a < level);
+        if j < self.steps.len() && self.at_start[j] == level {
+            return Some(self.steps[j].t_s);
         }
+        let k = j.checked_sub(1)?;
+        let s = self.steps[k];
         if s.veh_per_h > 0.0 {
-            Some(s.t_s + rest * 3600.0 / s.veh_per_h)
+            Some(s.t_s + (level - self.at_start[k]) * 3600.0 / s.veh_per_h)
         } else {
             None
         }
