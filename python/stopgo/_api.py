@@ -45,6 +45,8 @@ def run(
     ``controller_names``); ``role``, ``length_m``, ``ring_length_m``; the
     metrics ``intervals`` (list of dicts), ``onset_s``, ``tau_mps2``,
     ``summary``; and ``scenario``, ``seed``, ``steps``, ``collisions``.
+    On an open road column ``id - 1`` is vehicle ``id``, NaN (``controller``:
+    65535) where it is not on the road, and ``ring_length_m`` is None.
     The interpreter lock is released while it runs (unless ``controller`` is given).
     ``threads`` steps the one run's vehicles on that many threads (the result is the
     same bits for any count; it pays on large rings of human drivers).
