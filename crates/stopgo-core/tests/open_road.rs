@@ -370,3 +370,19 @@ fn a_leader_series_is_read_from_a_file_beside_the_scenario() {
         .to_string();
     assert!(e.contains("leader.start_s"), "{e}");
 }
+
+#[test]
+fn every_open_road_built_in_accounts_for_its_vehicles() {
+    let mut seen = 0;
+    for b in stopgo_core::scenario::BUILT_INS {
+        let mut sc = Scenario::built_in(b.name).unwrap();
+        if sc.road.is_ring() {
+            continue;
+        }
+        seen += 1;
+        sc.duration_s = sc.duration_s.min(120.0);
+        let c = run_checked(&sc);
+        assert!(c.on_road > 0, "{}: {c:?}", b.name);
+    }
+    assert_eq!(seen, 3);
+}
