@@ -141,20 +141,16 @@ impl Road {
         if n == 0 {
             return;
         }
+        for i in 0..n - 1 {
+            gap_m[i] = x_m[i + 1] - x_m[i] - length_m[i + 1];
+            v_lead_mps[i] = v_mps[i + 1];
+        }
         match *self {
             Road::Ring { length_m: ring } => {
-                for i in 0..n - 1 {
-                    gap_m[i] = x_m[i + 1] - x_m[i] - length_m[i + 1];
-                    v_lead_mps[i] = v_mps[i + 1];
-                }
                 gap_m[n - 1] = x_m[0] + ring - x_m[n - 1] - length_m[0];
                 v_lead_mps[n - 1] = v_mps[0];
             }
             Road::Open { .. } => {
-                for i in 0..n - 1 {
-                    gap_m[i] = x_m[i + 1] - x_m[i] - length_m[i + 1];
-                    v_lead_mps[i] = v_mps[i + 1];
-                }
                 gap_m[n - 1] = f64::INFINITY;
                 v_lead_mps[n - 1] = v_mps[n - 1];
             }
