@@ -709,10 +709,17 @@ pub fn detectors_summary(totals: &[DetectorTotals]) -> String {
 }
 
 /// The wall time of each engine stage as a Markdown table, with its share and
-/// the time per vehicle-step (`stopgo run --timings`).
+/// the time per vehicle-step (`stopgo run --timings`): over the vehicle-steps the engine
+/// counted (an open road's vehicles come and go), else `vehicles` per step.
 pub fn timings_markdown(t: &StageTimings, vehicles: usize) -> String {
     let total = t.total_s().max(1e-12);
-    let vs = (t.steps as f64 * vehicles as f64).max(1.0);
+    let counted = t.vehicle_steps as f64;
+    let vs = if counted > 0.0 {
+        counted
+    } else {
+        t.steps as f64 * vehicles as f64
+    }
+    .max(1.0);
     let mut s =
         String::from("| stage | time (s) | share | ns per vehicle-step |\n|---|---|---|---|\n");
     for (name, sec) in t.seconds() {

@@ -81,6 +81,8 @@ pub struct StageTimings {
     pub ns: [u64; 8],
     /// Steps timed.
     pub steps: u64,
+    /// Vehicle-steps timed (the vehicles on the road, summed over the steps timed).
+    pub vehicle_steps: u64,
 }
 
 impl StageTimings {

@@ -23,6 +23,7 @@ impl Sim {
             return Ok(());
         }
         let mut sw = Stopwatch::start(self.timings_enabled);
+        let n_stepped = self.state.len();
         let t = self.time_s();
         // The numeric guard, once a step: the state the last step left (a run that
         // fails here writes no file: its temporary output is removed). The fused
@@ -77,6 +78,7 @@ impl Sim {
         }
         if self.timings_enabled {
             self.timings.steps += 1;
+            self.timings.vehicle_steps += n_stepped as u64;
         }
         Ok(())
     }
