@@ -25,3 +25,16 @@ def test_an_open_roads_arrays_hold_nan_where_a_vehicle_is_absent(stopgo_bin, tmp
     assert np.all(np.diff(present.astype(int)) <= 0)
     assert (r["controller"][~np.isnan(r["speed_mps"])] != 65535).all()
     assert (r["controller"][np.isnan(r["speed_mps"])] == 65535).all()
+
+
+def test_an_open_roads_sim_arrays_are_copies_of_the_vehicles_on_the_road():
+    s = stopgo.Sim("open-road")
+    s.step(600)
+    v = s.speeds_mps
+    n = len(v)
+    s.step(600)
+    # The old array keeps its values (a copy: the engine's arrays grew meanwhile).
+    assert len(v) == n and np.isfinite(v).all()
+    assert len(s.speeds_mps) > n == len(v)
+    assert len(s.vehicle_ids) == len(s.speeds_mps)
+    assert np.isinf(s.gaps_m[-1]) and np.isfinite(s.gaps_m[:-1]).all()

@@ -75,14 +75,24 @@ pub struct Sim {
     observers: Vec<PyObserver>,
 }
 
-/// A read-only numpy view of `data`, kept alive by `owner`.
+/// A read-only numpy view of `data`, kept alive by `owner`; on an open road, whose
+/// vehicles enter and leave (the engine's arrays grow, shrink and move), a copy.
 fn view<'py>(owner: &Bound<'py, Sim>, data: &[f64]) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if !owner.borrow().sim.road().is_ring() {
+        let a = PyArray1::from_slice(owner.py(), data);
+        a.call_method(
+            "setflags",
+            (),
+            Some(&[("write", false)].into_py_dict(owner.py())?),
+        )?;
+        return Ok(a);
+    }
     let v = ArrayView1::from(data);
-    // SAFETY: the slice lives in the engine's state, allocated once in
-    // `Sim::new` and never resized; `owner` (the Python object holding the
-    // engine) is the array's base, so the memory outlives the view. Every
-    // step (`step`, `run`) writes it holding the interpreter lock, so Python
-    // never reads it mid-write.
+    // SAFETY: on a ring the slice lives in the engine's state, allocated once in
+    // `Sim::new` and never resized (an open road's arrays are, so it gets copies
+    // above); `owner` (the Python object holding the engine) is the array's base,
+    // so the memory outlives the view. Every step (`step`, `run`) writes it
+    // holding the interpreter lock, so Python never reads it mid-write.
     let a = unsafe { PyArray1::borrow_from_array(&v, owner.clone().into_any()) };
     a.call_method(
         "setflags",
