@@ -1036,3 +1036,13 @@ mod tests {
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }
 }
+
+/// The position axis' label: on the ring, or along an open road (a file without a ring
+/// length).
+pub(crate) fn position_label(p: &stopgo_core::analysis::panel::Panel) -> &'static str {
+    if p.ring_length_m.is_some() {
+        "Position on the ring (m)"
+    } else {
+        "Position along the road (m)"
+    }
+}

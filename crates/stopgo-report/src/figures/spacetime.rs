@@ -19,6 +19,8 @@ pub(crate) fn level(v: f64, v_max: f64) -> f64 {
     (v / v_max * LEVELS).round().clamp(0.0, LEVELS)
 }
 
+use super::position_label;
+
 pub(super) fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     input: &FigureInput,
@@ -43,7 +45,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         (0.0, ring),
         &Frame {
             x_desc: "Time (s)",
-            y_desc: "Position on the ring (m)",
+            y_desc: position_label(p),
             x_fmt: Some(&|x| format!("{x:.0}")),
             y_fmt: Some(&|y| format!("{y:.0}")),
             x_ticks: true,

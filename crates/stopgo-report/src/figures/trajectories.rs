@@ -31,7 +31,7 @@ pub(super) fn draw<DB: DrawingBackend>(
         &format!("{}: vehicle trajectories", input.title),
         has_av || a.intervals.len() > 1,
     )?;
-    let mut chart = time_chart(&area, (t0, t1), ring, "Position on the ring (m)", 0)?;
+    let mut chart = time_chart(&area, (t0, t1), ring, super::position_label(p), 0)?;
     let step = stride(p.times_s.len(), 3000);
     for i in draw_order(p) {
         let av = p.roles[i] == Role::Av;
