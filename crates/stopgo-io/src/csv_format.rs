@@ -168,6 +168,7 @@ pub fn read(path: &Path) -> Result<Trajectory> {
             tr.exp_id = get("exp_id").to_string();
             let ring = number("ring_length")?;
             tr.ring_length_m = (!ring.is_nan()).then_some(ring);
+            tr.open_road = tr.ring_length_m.is_none() && col.contains_key("lane");
             first = false;
         }
         let veh = ident("veh_id")?

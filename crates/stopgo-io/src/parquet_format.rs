@@ -318,6 +318,7 @@ fn read_unguarded(path: &Path) -> Result<Trajectory> {
             if first {
                 tr.exp_id = exp[k].clone();
                 tr.ring_length_m = (!ring[k].is_nan()).then_some(ring[k]);
+                tr.open_road = tr.ring_length_m.is_none() && schema.index_of("lane").is_ok();
                 first = false;
             }
             let v = to_id(k, "veh_id", veh[k])?.ok_or_else(|| {

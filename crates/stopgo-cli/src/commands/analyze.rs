@@ -49,7 +49,7 @@ pub fn run(a: Args) -> Result<()> {
         fill: a.fuel_model,
     };
     let (tr, p) = read_prepared(&a.traj, &ctx, &opts, &[])?;
-    if a.ring_length_m.is_none() && tr.ring_length_m.is_none() {
+    if a.ring_length_m.is_none() && tr.ring_length_m.is_none() && !tr.open_road {
         // The ring's length sets the throughput and the wave speed: say it was assumed.
         eprintln!(
             "stopgo: note: {} has no ring_length; assuming the paper's {} m ring (--ring-length-m sets it)",

@@ -208,6 +208,7 @@ impl Observer for TrajectoryRecorder {
             &format!("{}-seed{}", info.name, info.seed),
             info.road.is_ring().then(|| info.road.length_m()),
         );
+        self.trajectory.open_road = !info.road.is_ring();
         Ok(())
     }
     fn observe(&mut self, f: &Frame) -> Result<()> {

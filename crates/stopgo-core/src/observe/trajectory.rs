@@ -72,6 +72,9 @@ pub struct Trajectory {
     pub u_mps: Vec<f64>,
     /// Lane of each row, 0 the one lane of stopgo's roads (`lane`; 0 where a file has none).
     pub lane: Vec<u16>,
+    /// The data is of an open road: recorded on one, or a stopgo file with a `lane` column
+    /// and no ring length (a file of the data set's schema alone is taken as a ring's).
+    pub open_road: bool,
 }
 
 impl PartialEq for Trajectory {

@@ -457,6 +457,17 @@ pub fn prepare_trajectory(
             return prepare_panel(panel, source, model.as_deref(), how, opts);
         }
     }
+    // A stopgo file of an open road (a lane column, no ring length): the open road.
+    if ctx.ring_length_m.is_none() && ctx.scenario.is_none() && tr.open_road {
+        let length_m = tr
+            .distance_m
+            .iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let panel = Panel::from_trajectory_on(tr, source, crate::network::Road::Open { length_m })?;
+        return prepare_panel(panel, source, model.as_deref(), how, opts);
+    }
     let ring = ctx
         .ring_length_m
         .or(tr.ring_length_m)
