@@ -914,6 +914,16 @@ impl<'a> FigureInput<'a> {
     }
 }
 
+/// The position axis' label: on the ring, or along an open road (a file without a ring
+/// length).
+pub(crate) fn position_label(p: &stopgo_core::analysis::panel::Panel) -> &'static str {
+    if p.ring_length_m.is_some() {
+        "Position on the ring (m)"
+    } else {
+        "Position along the road (m)"
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1034,15 +1044,5 @@ mod tests {
         assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 2);
         let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
-    }
-}
-
-/// The position axis' label: on the ring, or along an open road (a file without a ring
-/// length).
-pub(crate) fn position_label(p: &stopgo_core::analysis::panel::Panel) -> &'static str {
-    if p.ring_length_m.is_some() {
-        "Position on the ring (m)"
-    } else {
-        "Position along the road (m)"
     }
 }
