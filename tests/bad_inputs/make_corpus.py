@@ -223,6 +223,14 @@ SCENARIOS.update({
     "detectors-period-zero": OPEN_DET + "\n[detectors]\npositions_m = [500.0]\nperiod_s = 0.0\n",
 })
 
+ZONE = "\n[[zones]]\nstart_m = 500.0\nend_m = 800.0\nspeed_limit_mps = 15.0\n"
+SCENARIOS.update({
+    "zones-overlap": OPEN + ZONE + "\n[[zones]]\nstart_m = 700.0\nend_m = 900.0\nspeed_limit_mps = 10.0\n",
+    "zone-beyond-road": OPEN + sub(ZONE, "end_m = 800.0", "end_m = 2500.0"),
+    "zone-backwards": OPEN + sub(ZONE, "end_m = 800.0", "end_m = 400.0"),
+    "zone-limit-zero": OPEN + sub(ZONE, "speed_limit_mps = 15.0", "speed_limit_mps = 0.0"),
+})
+
 for name, text in SCENARIOS.items():
     write(f"scenarios/{name}.toml", text)
 write("scenarios/binary.toml", bytes(range(256)) * 4)

@@ -384,5 +384,101 @@ fn every_open_road_built_in_accounts_for_its_vehicles() {
         let c = run_checked(&sc);
         assert!(c.on_road > 0, "{}: {c:?}", b.name);
     }
-    assert_eq!(seen, 3);
+    assert_eq!(seen, 4);
+}
+
+// ------------------------------------------------------------------ speed-limit zones
+
+#[test]
+fn drivers_keep_to_a_work_zones_limit_and_a_queue_grows_upstream() {
+    let sc = Scenario::built_in("work-zone").unwrap();
+    let z = sc.zones[0];
+    let mut rec = TrajectoryRecorder::new();
+    Sim::new(&sc)
+        .unwrap()
+        .run(&mut [&mut rec], &mut |_| {})
+        .unwrap();
+    let t = rec.into_trajectory();
+    let (mut over, mut slow_upstream) = (0.0f64, 0usize);
+    for k in 0..t.len() {
+        let (x, v) = (t.distance_m[k], t.velocity_mps[k]);
+        if x >= z.start_m && x < z.end_m {
+            over = over.max(v - z.speed_limit_mps);
+        }
+        if x < z.start_m - 1000.0 && t.timestamp_s[k] > 1200.0 && v < 2.0 {
+            slow_upstream += 1;
+        }
+    }
+    // Drivers slow to the limit ahead of the zone: inside it, at most a little over.
+    assert!(over < 1.0, "{over} m/s over the limit");
+    // The zone's capacity is below the demand: stopped traffic a km and more upstream.
+    assert!(slow_upstream > 100, "{slow_upstream}");
+    // Without the zone the same road flows freely.
+    let mut free = sc.clone();
+    free.zones.clear();
+    let mut rec = TrajectoryRecorder::new();
+    Sim::new(&free)
+        .unwrap()
+        .run(&mut [&mut rec], &mut |_| {})
+        .unwrap();
+    let slowest = rec
+        .into_trajectory()
+        .velocity_mps
+        .iter()
+        .zip(0..)
+        .filter(|(_, k)| *k > 0)
+        .map(|(v, _)| *v)
+        .fold(f64::INFINITY, f64::min);
+    assert!(slowest > 10.0, "{slowest}");
+}
+
+#[test]
+fn the_reviews_edge_cases_are_refused_or_handled() {
+    let err = |sc: Result<Scenario, stopgo_core::StopgoError>| sc.unwrap_err().to_string();
+    let base = open_road(1800.0, 1000.0, "").to_toml();
+    // A share of no vehicles.
+    let e = err(Scenario::from_toml_str(
+        &format!("{base}\n[[groups]]\nname = \"g\"\nshare = 0.5\n"),
+        "t",
+    ));
+    assert!(e.contains("groups[0].share"), "{e}");
+    // Velocity kicks would move a recorded leader off its record.
+    let p = Scenario::built_in("platoon-replay").unwrap().to_toml();
+    let p = p.replace(
+        "[noise]\nkind = \"ou-accel\"\nsigma_mps2 = 0.3\ntau_s = 5.0",
+        "[noise]\nkind = \"velocity-kick\"\nsigma = 0.3",
+    );
+    assert!(err(Scenario::from_toml_str(&p, "t")).contains("noise.kind"));
+    // No room to enter.
+    let e = err(Scenario::from_toml_str(
+        &base.replace("min_gap_m = 2.5", "min_gap_m = 0.0"),
+        "t",
+    ));
+    assert!(e.contains("inflow.min_gap_m"), "{e}");
+    // Explicit positions on an open road: on it, the first without a leader.
+    let explicit = |pos: &str| {
+        let t = base.replace("count = 0", "count = 2").replace(
+            "start = \"uniform-rest\"",
+            &format!("start = \"explicit\"\npositions_m = {pos}\nspeeds_mps = [0.0, 0.0]"),
+        );
+        Scenario::from_toml_str(&t, "t")
+    };
+    assert!(explicit("[2.0, 999.0]").is_ok());
+    assert!(err(explicit("[500.0, 1400.0]")).contains("vehicles.positions_m[1]"));
+    // No demand, no vehicle; a demand that starts later, its first vehicle then.
+    let c = run_checked(&open_road(0.0, 1000.0, ""));
+    assert_eq!(c.arrived, 0);
+    let later = open_road_with(
+        "",
+        1000.0,
+        "[[inflow.profile]]\nt_s = 0\nveh_per_h = 0\n[[inflow.profile]]\nt_s = 50\nveh_per_h = 36",
+    );
+    let mut sim = Sim::new(&later).unwrap();
+    while sim.time_s() < 49.9 {
+        sim.step(&mut []).unwrap();
+    }
+    assert_eq!(sim.outcome().road.arrived, 0);
+    sim.run(&mut [], &mut |_| {}).unwrap();
+    // 36 veh/h from 50 s: at 50, 150 and 250 s.
+    assert_eq!(sim.outcome().road.arrived, 3);
 }

@@ -88,7 +88,12 @@ impl Inflow {
     /// The vehicles that arrive by `t_s`, in order, with the seed's draws.
     fn arrive(&mut self, t_s: f64, seed: u64, counts: &mut RoadCounts) {
         let level = self.demand.cumulative(t_s);
-        while self.next_level <= level + 1e-12 {
+        // Regular arrivals: the first when the demand first turns positive (at level 0).
+        let started = self
+            .demand
+            .first_positive_s()
+            .is_some_and(|t0| t0 <= t_s + 1e-9);
+        while started && self.next_level <= level + 1e-12 {
             let t_arrive_s = self.demand.time_of(self.next_level).unwrap_or(t_s);
             let id = self.next_id;
             self.next_id += 1;

@@ -206,6 +206,8 @@ impl Sim {
             pool: None,
             inflow,
             leader,
+            zones: sc.zones.clone(),
+            zone_cap_mps: Vec::new(),
             counts: RoadCounts {
                 initial: n as u64,
                 on_road: n as u64,
@@ -216,7 +218,8 @@ impl Sim {
         // open road, whose vehicles come and go, runs the staged step.
         sim.fusable = sim.humans.groups.iter().all(|g| g.stateless())
             && !sim.noise.stepper.is_velocity_kick()
-            && sim.road.is_ring();
+            && sim.road.is_ring()
+            && sim.zones.is_empty();
         if let Some(l) = &sim.leader {
             if let Some(i) = sim.index_of(l.id) {
                 let k = sim.output.intern(RECORDED_LEADER);

@@ -385,6 +385,9 @@ pub struct Sim {
     counts: RoadCounts,
     /// The recorded leader an open road's first vehicle replays.
     leader: Option<Leader>,
+    /// Speed-limit zones, and each vehicle's cap from them this step (scratch).
+    zones: Vec<crate::scenario::zones::ZoneSpec>,
+    zone_cap_mps: Vec<f64>,
 }
 
 /// The controller name frames give the recorded leader.

@@ -102,6 +102,15 @@ impl Sim {
             stage_collisions(&mut self.collisions, &mut self.state, &self.road, t)?;
             sw.lap(&mut self.timings, 2);
             stage_humans(&mut self.humans, &mut self.state, t, self.clock.dt_s);
+            if !self.zones.is_empty() {
+                stage_zones(
+                    &self.zones,
+                    &self.road,
+                    &self.humans,
+                    &mut self.state,
+                    &mut self.zone_cap_mps,
+                );
+            }
             sw.lap(&mut self.timings, 3);
             stage_noise(
                 &mut self.noise,
@@ -124,6 +133,7 @@ impl Sim {
                 &mut self.avs,
                 &mut self.state,
                 &self.noise.state,
+                &self.zone_cap_mps,
                 &self.road,
                 t,
                 self.clock.dt_s,

@@ -198,11 +198,11 @@ impl InflowSpec {
                 ),
             );
         }
-        if !(self.min_gap_m.is_finite() && self.min_gap_m >= 0.0) {
+        if !(self.min_gap_m.is_finite() && self.min_gap_m > 0.0) {
             return bad(
                 "min_gap_m",
                 format!(
-                    "must be finite and >= 0 m, got {}",
+                    "must be positive (a vehicle enters with room to its leader), got {}",
                     show_number(self.min_gap_m)
                 ),
             );
@@ -232,6 +232,11 @@ impl Demand {
             at_start.push(acc);
         }
         Demand { steps, at_start }
+    }
+
+    /// When the demand is first positive (None: never).
+    pub fn first_positive_s(&self) -> Option<f64> {
+        self.steps.iter().find(|s| s.veh_per_h > 0.0).map(|s| s.t_s)
     }
 
     /// `Λ(t)`: the vehicles demanded in [0, t].

@@ -6,6 +6,7 @@
 pub mod detectors;
 pub mod inflow;
 pub mod leader;
+pub mod zones;
 
 use crate::behaviour::car_following::HumanModelSpec;
 use crate::behaviour::noise::NoiseSpec;
@@ -578,6 +579,9 @@ pub struct Scenario {
     /// An open road's first vehicle replays a recorded speed series (`[leader]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub leader: Option<leader::LeaderSpec>,
+    /// Speed-limit zones along the road (`[[zones]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub zones: Vec<zones::ZoneSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -635,6 +639,10 @@ pub const BUILT_INS: &[BuiltIn] = &[
     BuiltIn {
         name: "open-road-large",
         toml: include_str!("../../scenarios/open-road-large.toml"),
+    },
+    BuiltIn {
+        name: "work-zone",
+        toml: include_str!("../../scenarios/work-zone.toml"),
     },
     BuiltIn {
         name: "platoon-replay",
@@ -776,6 +784,9 @@ impl Scenario {
         let mut ids: Vec<u32> = if let Some(k) = g.every {
             every_kth(k, g.first, n)
         } else if let Some(share) = g.share {
+            if n == 0 {
+                return Vec::new();
+            }
             let m = ((share * n as f64).round() as u32).clamp(1, n);
             match g.placement {
                 // The j-th of m sits at the end of the j-th of m equal runs of vehicles.
@@ -943,10 +954,13 @@ impl Scenario {
                     format!("needs at least 2 vehicles, got {}", v.count),
                 ))
             }
-            (Road::Open { .. }, None) if v.count < 1 => {
+            (Road::Open { .. }, None) if v.count < 2 => {
                 return Err(err(
                     "vehicles.count",
-                    "an open road without an [inflow] needs at least 1 vehicle".into(),
+                    format!(
+                        "an open road without an [inflow] needs at least 2 vehicles, got {}",
+                        v.count
+                    ),
                 ))
             }
             _ => {}
@@ -958,7 +972,21 @@ impl Scenario {
                     .into(),
             ));
         }
+        if v.count == 0 {
+            if let Some(k) = self.groups.iter().position(|g| g.share.is_some()) {
+                return Err(err(
+                    &format!("groups[{k}].share"),
+                    "a share of the vehicles on the road at the start: there are none (vehicles.count = 0); arriving AVs come from inflow.av_share".into(),
+                ));
+            }
+        }
         if let Some(l) = &self.leader {
+            if matches!(self.noise, NoiseSpec::VelocityKick { .. }) {
+                return Err(err(
+                    "noise.kind",
+                    "velocity-kick noise would move the recorded leader off its series: use ou-accel or white-accel with [leader]".into(),
+                ));
+            }
             if self.road.is_ring() {
                 return Err(err(
                     "leader",
@@ -977,6 +1005,18 @@ impl Scenario {
                 return Err(err(
                     "leader",
                     format!("vehicle {leader_id}, the first on the road, replays the record: no event may automate it"),
+                ));
+            }
+        }
+        zones::validate(&self.zones, self.road.length_m(), self.road.is_ring())
+            .map_err(|(f, m)| err(&f, m))?;
+        if !self.zones.is_empty() {
+            let models = std::iter::once(&self.human.model)
+                .chain(self.human.groups.iter().map(|g| &g.model));
+            if let Some(m) = models.into_iter().find(|m| m.name() == "ov-ftl-delayed") {
+                return Err(err(
+                    "zones",
+                    format!("speed-limit zones need drivers without memory: {} has a reaction time (use ov-ftl, idm or ovm)", m.name()),
                 ));
             }
         }
@@ -1092,10 +1132,24 @@ impl Scenario {
                     }
                 }
                 for i in 0..v.count {
-                    let next = if i + 1 == v.count {
+                    let on_road = (0.0..ring).contains(&p[i]);
+                    if !self.road.is_ring() && !on_road {
+                        return Err(err(
+                            &format!("vehicles.positions_m[{i}]"),
+                            format!(
+                                "{} m is off the road (0 to {} m)",
+                                crate::error::show_number(p[i]),
+                                crate::error::show_number(ring)
+                            ),
+                        ));
+                    }
+                    let next = if i + 1 < v.count {
+                        p[i + 1]
+                    } else if self.road.is_ring() {
                         p[0] + ring
                     } else {
-                        p[i + 1]
+                        // An open road's first vehicle has no leader.
+                        f64::INFINITY
                     };
                     let gap = next - p[i] - lengths[(i + 1) % v.count];
                     if !(p[i].is_finite() && gap > 0.0) {

@@ -184,6 +184,13 @@ impl CarFollowing for Idm {
         Ok(())
     }
 
+    /// The desired speed v0 at most the limit (as SUMO and traffic-simulation.de do).
+    fn limited(p: &IdmParams, v_limit_mps: f64) -> IdmParams {
+        IdmParams {
+            v0_mps: p.v0_mps.min(v_limit_mps),
+            ..*p
+        }
+    }
     fn perturbed(p: &IdmParams, f: &mut dyn FnMut() -> f64) -> IdmParams {
         IdmParams {
             v0_mps: p.v0_mps * f(),

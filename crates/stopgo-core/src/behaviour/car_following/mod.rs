@@ -95,6 +95,9 @@ pub trait CarFollowing: Send + Sync + 'static {
     }
     /// A copy with each physical parameter multiplied by a factor from `factor`.
     fn perturbed(p: &Self::Params, factor: &mut dyn FnMut() -> f64) -> Self::Params;
+    /// The parameters of this driver obeying a speed limit of `v_limit_mps` (a
+    /// speed-limit zone, docs/roads.md): its free-road speed at most the limit.
+    fn limited(p: &Self::Params, v_limit_mps: f64) -> Self::Params;
     /// The state of a driver with parameters `p` before the first step of `dt_s`.
     fn init_state(_p: &Self::Params, _dt_s: f64) -> Self::State {
         Self::State::default()
@@ -276,6 +279,17 @@ pub trait DriverGroup: Send + Sync {
     /// The vehicle at index `at` leaves the driving order: it is no longer a member, and
     /// the members after it move down by one.
     fn remove_vehicle(&mut self, at: usize);
+    /// The acceleration member `vehicle` would have under a speed limit of `v_limit_mps`
+    /// ([`CarFollowing::limited`], the reference law [`CarFollowing::accel`]); None for a
+    /// vehicle not in the group or a group with memory.
+    fn accel_limited(
+        &self,
+        vehicle: usize,
+        v_limit_mps: f64,
+        gap_m: f64,
+        v_mps: f64,
+        v_lead_mps: f64,
+    ) -> Option<f64>;
 }
 
 /// Vehicles of one model with their parameters and states (struct of arrays) and
@@ -427,6 +441,21 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
             self.members.insert(k, at);
         }
         self.refresh();
+    }
+    fn accel_limited(
+        &self,
+        vehicle: usize,
+        v_limit_mps: f64,
+        gap_m: f64,
+        v_mps: f64,
+        v_lead_mps: f64,
+    ) -> Option<f64> {
+        if !M::STATELESS {
+            return None;
+        }
+        let k = self.members.binary_search(&vehicle).ok()?;
+        let p = M::limited(&self.params[k], v_limit_mps);
+        Some(M::accel(&p, gap_m, v_mps, v_lead_mps))
     }
     fn remove_vehicle(&mut self, at: usize) {
         let k = self.members.partition_point(|&i| i < at);
@@ -671,6 +700,9 @@ mod tests {
             Ok(())
         }
         fn perturbed(p: &LateParams, _f: &mut dyn FnMut() -> f64) -> LateParams {
+            *p
+        }
+        fn limited(p: &LateParams, _v_limit_mps: f64) -> LateParams {
             *p
         }
         fn init_state(p: &LateParams, dt_s: f64) -> LateState {

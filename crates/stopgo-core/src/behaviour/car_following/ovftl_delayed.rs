@@ -94,6 +94,13 @@ impl CarFollowing for OvFtlDelayed {
     }
 
     /// Perturbs the OV-FTL law as OV-FTL does (same draws); the reaction time stays.
+    /// OV-FTL's limit ([`OvFtl`]'s `limited`), the reaction time unchanged.
+    fn limited(p: &OvFtlDelayedParams, v_limit_mps: f64) -> OvFtlDelayedParams {
+        OvFtlDelayedParams {
+            reaction_s: p.reaction_s,
+            ov_ftl: OvFtl::limited(&p.ov_ftl, v_limit_mps),
+        }
+    }
     fn perturbed(p: &OvFtlDelayedParams, f: &mut dyn FnMut() -> f64) -> OvFtlDelayedParams {
         OvFtlDelayedParams {
             reaction_s: p.reaction_s,

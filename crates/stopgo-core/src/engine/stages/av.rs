@@ -7,6 +7,7 @@ pub(in crate::engine) fn stage_av(
     avs: &mut AvStack,
     st: &mut VehicleState,
     noise_term: &[f64],
+    zone_cap_mps: &[f64],
     road: &Road,
     t: f64,
     dt: f64,
@@ -65,6 +66,10 @@ pub(in crate::engine) fn stage_av(
             };
             if let Some(c) = law.controller.as_mut() {
                 law.v_cmd_mps = c.command(&input).max(0.0);
+                // A speed-limit zone caps the command too (empty without zones).
+                if let Some(&cap) = zone_cap_mps.get(i) {
+                    law.v_cmd_mps = law.v_cmd_mps.min(cap);
+                }
                 // Safe-speed layer under the law: the command never exceeds the safe
                 // speed, and a vehicle already faster than it brakes fully.
                 let mut unsafe_speed = false;

@@ -11,6 +11,7 @@ mod integrate;
 mod noise;
 mod observe;
 mod timeline;
+mod zones;
 
 pub(in crate::engine) use av::stage_av;
 pub(in crate::engine) use collisions::stage_collisions;
@@ -18,3 +19,4 @@ pub(in crate::engine) use humans::stage_humans;
 pub(in crate::engine) use integrate::stage_integrate;
 pub(in crate::engine) use noise::stage_noise;
 pub(in crate::engine) use timeline::{apply_event, stage_timeline};
+pub(in crate::engine) use zones::stage_zones;
