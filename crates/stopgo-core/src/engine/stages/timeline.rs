@@ -42,9 +42,13 @@ pub(in crate::engine) fn apply_event(slot: &mut AvSlot, e: &EventSpec, st: &Vehi
     if let Some(spec) = &e.controller {
         let law = &mut slot.law;
         let mut c = spec.build(law.control_dt_s);
-        let (g, dv) = slot
-            .sensor
-            .estimate(st.gap_m[i], st.v_lead_mps[i] - st.v_mps[i]);
+        // No leader (an open road's first vehicle): what the sensor sees at its range.
+        let (gap, v_lead) = if st.gap_m[i].is_finite() {
+            (st.gap_m[i], st.v_lead_mps[i])
+        } else {
+            (NO_LEADER_SENSED_GAP_M, st.v_mps[i])
+        };
+        let (g, dv) = slot.sensor.estimate(gap, v_lead - st.v_mps[i]);
         let input = AvInput {
             t_s: t,
             dt_s: law.control_dt_s,
