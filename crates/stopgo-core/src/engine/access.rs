@@ -35,7 +35,7 @@ impl Sim {
     pub fn len(&self) -> usize {
         self.state.len()
     }
-    /// True when the road holds no vehicle (never, for a valid scenario).
+    /// True when the road holds no vehicle (never on a ring; an open road may be empty).
     pub fn is_empty(&self) -> bool {
         self.state.len() == 0
     }

@@ -199,7 +199,8 @@ struct DriverNoise {
     /// Per vehicle: the acceleration noise term of this step (the OU state; white
     /// noise's draw; the trained-human law adds it).
     state: Vec<f64>,
-    /// The run's key: vehicle `i` draws `counter_rng::normal(key, STREAM_DRIVER_NOISE, i, step)`.
+    /// The run's key: the vehicle with id `id` draws `counter_rng::normal(key, STREAM_DRIVER_NOISE, id - 1, step)`
+    /// (on a ring `id - 1` is its index; the fused passes draw by index).
     key: [u32; 2],
 }
 
