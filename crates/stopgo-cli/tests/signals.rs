@@ -15,19 +15,17 @@ fn files(dir: &Path) -> Vec<String> {
         .collect()
 }
 
-fn interrupted_run_leaves_nothing(signal: i32) {
-    let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("t.csv");
+/// A long `stopgo run` to `out` in `dir`, once its temporary file is there (it is writing).
+fn writing_run(dir: &std::path::Path, out: &std::path::Path, stderr: Stdio) -> std::process::Child {
     let mut child = Command::new(env!("CARGO_BIN_EXE_stopgo"))
         .args(["run", "ring-human-22", "--duration", "200000", "--out"])
-        .arg(&out)
+        .arg(out)
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        .stderr(stderr)
         .spawn()
         .unwrap();
-    // Wait until the temporary file is there (the run is writing).
     let start = Instant::now();
-    while files(d.path()).is_empty() {
+    while files(dir).is_empty() {
         assert!(
             start.elapsed() < Duration::from_secs(60),
             "no temporary file"
@@ -35,6 +33,13 @@ fn interrupted_run_leaves_nothing(signal: i32) {
         assert!(child.try_wait().unwrap().is_none(), "the run ended early");
         std::thread::sleep(Duration::from_millis(20));
     }
+    child
+}
+
+fn interrupted_run_leaves_nothing(signal: i32) {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("t.csv");
+    let mut child = writing_run(d.path(), &out, Stdio::piped());
     std::thread::sleep(Duration::from_millis(200));
     // SAFETY: signalling a child this test started.
     unsafe { libc::kill(child.id() as i32, signal) };
@@ -147,22 +152,7 @@ fn an_interrupted_sweep_keeps_its_journal_and_resumes_to_the_same_bytes() {
 fn a_killed_runs_temporary_file_is_removed_by_the_next_run_to_the_same_output() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("t.csv");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_stopgo"))
-        .args(["run", "ring-human-22", "--duration", "200000", "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    while files(d.path()).is_empty() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "no temporary file"
-        );
-        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut child = writing_run(d.path(), &out, Stdio::null());
     child.kill().unwrap(); // SIGKILL: nothing is removed
     child.wait().unwrap();
     let left = files(d.path());
