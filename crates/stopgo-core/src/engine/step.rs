@@ -123,7 +123,10 @@ impl Sim {
         if let Some(l) = &self.leader {
             // The recorded leader (part of stage `av`): its speed at the step's end is the
             // series' there.
-            if let Some(i) = self.index_of(l.id) {
+            // The leader drives at the front until it leaves: no search.
+            let n = self.state.len();
+            if n > 0 && self.state.ids[n - 1] == l.id {
+                let i = n - 1;
                 let v_end = l.series.speed_at(t + self.clock.dt_s + l.start_s);
                 self.state.a_mps2[i] = (v_end - self.state.v_mps[i]) / self.clock.dt_s;
             }
