@@ -29,9 +29,7 @@ enum Drivers {
 fn scenario(n: usize, drivers: Drivers, avs: bool) -> Scenario {
     let mut sc = Scenario::built_in("ring-large").expect("built-in");
     sc.vehicles.count = n;
-    sc.road = stopgo_core::network::Road::Ring {
-        length_m: n as f64 * 11_818_181.8 / 1_000_000.0,
-    };
+    sc.road = stopgo_core::network::Road::ring(n as f64 * 11_818_181.8 / 1_000_000.0);
     sc.duration_s = 1.0e5;
     if let Drivers::IdmNoNoise = drivers {
         sc.human.model = HumanModelSpec::Idm(IdmParams::default());

@@ -14,7 +14,7 @@ fn ring(n: usize, ring: f64, dur: f64, dt: f64) -> Scenario {
     sc.vehicles.count = n;
     sc.vehicles.fleet = None;
     sc.vehicles.length_m = Some(5.0);
-    sc.road = stopgo_core::network::Road::Ring { length_m: ring };
+    sc.road = stopgo_core::network::Road::ring(ring);
     sc.human.model = HumanModelSpec::Idm(IdmParams::default());
     sc.human.max_accel_mps2 = None;
     sc.noise = NoiseSpec::None;

@@ -17,7 +17,7 @@ fn uniform_ring(model: HumanModelSpec, n: usize, ring: f64, duration: f64) -> Sc
     sc.vehicles.fleet = None;
     sc.vehicles.length_m = Some(4.5);
     sc.vehicles.start = StartKind::UniformEquilibrium;
-    sc.road = stopgo_core::network::Road::Ring { length_m: ring };
+    sc.road = stopgo_core::network::Road::ring(ring);
     sc.duration_s = duration;
     sc
 }

@@ -43,9 +43,7 @@ fn run(sc: &Scenario, threads: usize, staged: bool, steps: usize) -> (Vec<u64>, 
 fn large(n: usize) -> Scenario {
     let mut sc = Scenario::built_in("ring-large").unwrap();
     sc.vehicles.count = n;
-    sc.road = stopgo_core::network::Road::Ring {
-        length_m: n as f64 * 11.8181818,
-    };
+    sc.road = stopgo_core::network::Road::ring(n as f64 * 11.8181818);
     sc.duration_s = 60.0;
     sc
 }

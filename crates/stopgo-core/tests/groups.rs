@@ -158,7 +158,7 @@ fn impossible_runs_are_refused_up_front() {
     }
     sc.vehicles.count = 1_000_000;
     sc.vehicles.fleet = None;
-    sc.road = stopgo_core::network::Road::Ring { length_m: 2e7 };
+    sc.road = stopgo_core::network::Road::ring(2e7);
     (sc.duration_s, sc.step_s, sc.output_hz) = (1e7, 0.05, 1e-3);
     let e = sc.validate("x").unwrap_err().to_string();
     assert!(e.contains("step_s") && e.contains("days"), "{e}");

@@ -1201,6 +1201,7 @@ fn a_vehicle_on_an_open_road_for_part_of_an_interval_counts_that_part() {
             controller_names: &["human"],
             v_cmd_mps: &nan,
             u_mps: &nan,
+            lanes: None,
         };
         online.observe(&f).unwrap();
         for i in 0..n {

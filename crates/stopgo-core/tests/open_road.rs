@@ -389,7 +389,7 @@ fn every_open_road_built_in_accounts_for_its_vehicles() {
             assert!(c.max_queued > 0, "{}: {c:?}", b.name);
         }
     }
-    assert_eq!(seen, 5);
+    assert_eq!(seen, 6);
 }
 
 // ------------------------------------------------------------------ speed-limit zones

@@ -33,7 +33,7 @@ fn scenario(model: HumanModelSpec, length_m: f64, duration_s: f64, kick_m: f64) 
     sc.vehicles.length_m = Some(LEN_M);
     sc.vehicles.start = StartKind::UniformEquilibrium;
     sc.vehicles.perturbation_m = kick_m;
-    sc.road = stopgo_core::network::Road::Ring { length_m };
+    sc.road = stopgo_core::network::Road::ring(length_m);
     sc.duration_s = duration_s;
     sc.step_s = 0.02;
     sc.output_hz = 10.0;

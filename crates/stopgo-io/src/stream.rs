@@ -174,11 +174,16 @@ impl TrajectoryWriter {
     }
 
     /// Writes the rows of one frame (whatever [`TrajectoryWriter::every`] says), each in
-    /// the lane at its position (lane 0 on a road without `[[lanes]]`).
+    /// its lane: side by side on a road of several lanes (0 the rightmost), else the
+    /// `[[lanes]]` lane at its position (lane 0 on a road without them).
     pub fn push_frame(&mut self, frame: &Frame) -> Result<()> {
         for i in 0..frame.len() {
             let r = frame.row(i);
-            let lane = self.lanes.as_ref().map_or(0, |l| l.lane_at(r.position_m));
+            let lane = match (&frame.lanes, &self.lanes) {
+                (Some(l), _) => l.lane[i] as u16,
+                (None, Some(chain)) => chain.lane_at(r.position_m),
+                (None, None) => 0,
+            };
             self.push_in_lane(&r, frame.controller_names[r.controller as usize], lane)?;
         }
         Ok(())

@@ -154,7 +154,7 @@ fn episode_scenario(
 ) -> stopgo_core::Result<Scenario> {
     let mut sc = cfg.base.clone();
     sc.seed = seed;
-    sc.road = stopgo_core::network::Road::Ring { length_m };
+    sc.road = stopgo_core::network::Road::ring(length_m);
     sc.vehicles.count = n;
     sc.duration_s = (cfg.warmup_steps.max(1) + cfg.horizon_steps) as f64 * sc.step_s;
     sc.output_hz = 1.0 / sc.step_s;

@@ -693,6 +693,15 @@ pub fn open_road_summary(c: &RoadCounts) -> String {
     s
 }
 
+/// A road of several lanes' lane changes as `stopgo run` prints them: changes and cut-ins
+/// (changes into the gap of an AV under a controller).
+pub fn lane_change_summary(c: &RoadCounts) -> String {
+    format!(
+        "lane changes:      {} ({} cut-ins into an AV's gap)\n",
+        c.lane_changes, c.cut_ins
+    )
+}
+
 /// Each loop detector's mean flow over the run, one line each (`stopgo run`).
 pub fn detectors_summary(totals: &[DetectorTotals]) -> String {
     let mut s = String::new();

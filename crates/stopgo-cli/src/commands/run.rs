@@ -113,6 +113,9 @@ pub fn run(a: Args) -> Result<()> {
     if !sc.road.is_ring() {
         print!("{}", tables::open_road_summary(&run.outcome.road));
     }
+    if sc.road.is_multilane() {
+        print!("{}", tables::lane_change_summary(&run.outcome.road));
+    }
     if let Some(d) = &detectors {
         print!("{}", tables::detectors_summary(d.totals()));
         if let (Some(o), Some(w)) = (&a.detectors, d.sink().as_ref()) {

@@ -94,8 +94,8 @@ impl Panel {
     /// that the metrics treat vehicles as entering and leaving.
     pub fn from_trajectory_on(tr: &Trajectory, source: &str, road: Road) -> Result<Panel> {
         match road {
-            Road::Ring { length_m } => Self::build(tr, source, Some(length_m)),
-            Road::Open { length_m } => {
+            Road::Ring { length_m, .. } => Self::build(tr, source, Some(length_m)),
+            Road::Open { length_m, .. } => {
                 let mut p = Self::build(tr, source, None)?;
                 p.open_road_m = Some(length_m);
                 Ok(p)

@@ -75,6 +75,21 @@ impl Sim {
     pub fn collisions(&self) -> &[CollisionRecord] {
         &self.collisions.records
     }
+    /// Each vehicle's lane side by side, by index (None on a one-lane road: all on lane 0).
+    pub fn lanes_of(&self) -> Option<&[u8]> {
+        self.multilane.as_ref().map(|ml| ml.orders.lane_column())
+    }
+    /// Each vehicle's leader on its lane, by index (None: a free road ahead).
+    pub fn leader_index(&self, i: usize) -> Option<usize> {
+        match &self.multilane {
+            Some(ml) => ml.orders.leader(i),
+            None => self.road.leader_of(i, self.len()),
+        }
+    }
+    /// The lane changes so far, in order (none on a one-lane road).
+    pub fn lane_changes(&self) -> &[crate::engine::multilane::LaneChangeRecord] {
+        self.multilane.as_ref().map_or(&[], |ml| &ml.records)
+    }
 
     /// True where the fused passes apply to this run ([`crate::engine::pass`]).
     pub fn is_fused(&self) -> bool {

@@ -114,8 +114,17 @@ impl Sim {
     /// queue, and its first vehicle enters if there is room.
     pub(in crate::engine) fn boundaries(&mut self, t: f64) {
         let end = self.road.length_m();
-        while self.state.len() > 0 && self.state.x_m[self.state.len() - 1] >= end {
-            self.remove_front(t);
+        if self.multilane.is_some() {
+            // Several lanes: whoever passed the end leaves, wherever its index.
+            for i in (0..self.state.len()).rev() {
+                if self.state.x_m[i] >= end {
+                    self.remove_at(i, t);
+                }
+            }
+        } else {
+            while self.state.len() > 0 && self.state.x_m[self.state.len() - 1] >= end {
+                self.remove_at(self.state.len() - 1, t);
+            }
         }
         let Some(mut inflow) = self.inflow.take() else {
             return;
@@ -124,9 +133,17 @@ impl Sim {
         if let Some(&p) = inflow.queue.front() {
             let length = inflow.spec.length_m;
             let x_new = length;
-            let room = match self.state.len() {
-                0 => Some((f64::INFINITY, 0.0)),
-                _ => {
+            let mut entry_lane = 0;
+            let room = match (&self.multilane, self.state.len()) {
+                (Some(ml), _) => {
+                    // The lane with the most room at the start.
+                    let (lane, gap, last) = ml.entry_lane(&self.state, x_new);
+                    entry_lane = lane;
+                    let v_lead = last.map_or(0.0, |j| self.state.v_mps[j]);
+                    (gap >= inflow.spec.min_gap_m).then_some((gap, v_lead))
+                }
+                (None, 0) => Some((f64::INFINITY, 0.0)),
+                (None, _) => {
                     let gap = self.state.x_m[0] - self.state.length_m[0] - x_new;
                     (gap >= inflow.spec.min_gap_m).then_some((gap, self.state.v_mps[0]))
                 }
@@ -142,6 +159,9 @@ impl Sim {
                 let v = inflow.free_speed_mps.min(v_safe).max(0.0);
                 inflow.queue.pop_front();
                 self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
+                if let Some(ml) = &mut self.multilane {
+                    ml.insert_vehicle(entry_lane, &self.state.x_m);
+                }
             }
         }
         self.counts.queued = inflow.queue.len() as u64;
@@ -149,15 +169,16 @@ impl Sim {
         self.inflow = Some(inflow);
     }
 
-    /// The front vehicle (index n - 1) leaves the road at `t`.
-    fn remove_front(&mut self, t: f64) {
-        let i = self.state.len() - 1;
+    /// Vehicle `i` leaves the road at `t` (on one lane the front one, index n - 1).
+    fn remove_at(&mut self, i: usize, t: f64) {
         let st = &mut self.state;
         let id = st.ids[i];
         if id as u64 > self.counts.initial {
             self.counts.trips += 1;
             self.counts.travel_time_sum_s += t - st.entered_s[i];
         }
+        // On one lane the front vehicle is the last index: nobody's index moves.
+        let last = i + 1 == st.len();
         for col in [
             &mut st.length_m,
             &mut st.x0_m,
@@ -169,14 +190,14 @@ impl Sim {
             &mut st.entered_s,
             &mut self.noise.state,
         ] {
-            col.pop();
+            col.remove(i);
         }
-        st.ids.pop();
-        st.roles.pop();
+        st.ids.remove(i);
+        st.roles.remove(i);
         for g in &mut self.humans.groups {
             g.remove_vehicle(i);
         }
-        let k = self.avs.slot_of.pop().unwrap_or(usize::MAX);
+        let k = self.avs.slot_of.remove(i);
         if k != usize::MAX {
             self.avs.slots.remove(k);
             for s in &mut self.avs.slot_of {
@@ -185,11 +206,25 @@ impl Sim {
                 }
             }
         }
+        if !last {
+            for s in &mut self.avs.slots {
+                if s.vehicle > i {
+                    s.vehicle -= 1;
+                }
+            }
+        }
         for e in &mut self.timeline.events {
             e.targets.retain(|&v| v != i);
+            if !last {
+                for v in &mut e.targets {
+                    if *v > i {
+                        *v -= 1;
+                    }
+                }
+            }
         }
         let out = &mut self.output;
-        out.controller.pop();
+        out.controller.remove(i);
         for col in [
             &mut out.x,
             &mut out.v,
@@ -199,13 +234,23 @@ impl Sim {
             &mut out.v_cmd,
             &mut out.u,
         ] {
-            col.pop();
+            col.remove(i);
         }
         if let Some(groups) = &mut out.fuel {
             for g in groups.iter_mut() {
                 g.members.retain(|&v| v != i);
+                if !last {
+                    for v in &mut g.members {
+                        if *v > i {
+                            *v -= 1;
+                        }
+                    }
+                }
             }
             groups.retain(|g| !g.members.is_empty());
+        }
+        if let Some(ml) = &mut self.multilane {
+            ml.remove_vehicle(i);
         }
         self.counts.left += 1;
         self.counts.on_road -= 1;

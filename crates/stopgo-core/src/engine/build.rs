@@ -84,6 +84,32 @@ impl Sim {
         if let Some(x0) = x.first_mut() {
             *x0 += sc.vehicles.perturbation_m;
         }
+        // Several lanes: each lane's vehicles spread over it (or as given), at rest or at
+        // the equilibrium speed of their lane's spacing.
+        let mut lane_of = None;
+        let mut v = v;
+        if sc.road.is_multilane() {
+            let (lanes, xs) =
+                crate::scenario::multilane::start_lanes(sc).map_err(|(field, message)| {
+                    StopgoError::ScenarioInvalid {
+                        source_name: sc.name.clone(),
+                        field,
+                        message,
+                    }
+                })?;
+            if sc.vehicles.start == StartKind::UniformEquilibrium {
+                let per_lane = |l: u8| lanes.iter().filter(|&&k| k == l).count().max(1);
+                for i in 0..n {
+                    let g = ring / per_lane(lanes[i]) as f64 - lengths[i];
+                    v[i] = equilibrium(i, g);
+                }
+            }
+            if sc.vehicles.start == StartKind::UniformRest {
+                v = vec![0.0; n];
+            }
+            x = xs;
+            lane_of = Some(lanes);
+        }
 
         // AV slots for every vehicle some event automates.
         let mut slot_of = vec![usize::MAX; n];
@@ -128,6 +154,7 @@ impl Sim {
             .as_ref()
             .map(|f| Inflow::new(sc, f, &mut groups))
             .transpose()?;
+        let x_start = x.clone();
         let mut sim = Sim {
             name: sc.name.clone(),
             seed,
@@ -208,6 +235,7 @@ impl Sim {
             zones: sc.zones.clone(),
             zone_cap_mps: Vec::new(),
             lanes: crate::network::lanes::LaneChain::of(&sc.lanes),
+            multilane: lane_of.map(|l| Box::new(multilane::MultiLane::new(sc, l, &x_start))),
             slowdowns: sc
                 .slowdowns
                 .iter()
@@ -230,7 +258,7 @@ impl Sim {
             // Arrivals due at the start enter before the first step (the first frame).
             sim.boundaries(0.0);
         }
-        sim.state.sense(&sim.road);
+        sim.sense_state();
         Ok(sim)
     }
 }

@@ -16,7 +16,8 @@ impl Sim {
         let noise = self.road.is_ring() || !self.noise.stepper.is_accel_noise();
         // Speed-limit zones and slowdowns act between the stages humans and noise.
         let caps = self.zones.is_empty() && self.slowdowns.is_empty();
-        drivers && noise && caps
+        // The passes read each vehicle's leader as the next index: one lane.
+        drivers && noise && caps && self.multilane.is_none()
     }
 
     /// The one-pass step ([`pass::OnePass`]): stages sense to noise and integrate.

@@ -12,7 +12,9 @@
 //! 6. `av`: each AV's sensor, lap observer and set point, law, low-level
 //!    controller and plant;
 //! 7. `observe`: the output ticks that fall in this step go to the observers;
-//! 8. `integrate`: the ballistic update (and velocity-kick noise).
+//! 8. `integrate`: the ballistic update (and velocity-kick noise);
+//! 9. `lane_change`: on a road of several lanes, every driver's decision on the moved
+//!    state, then the changes ([`multilane`]).
 //!
 //! State is grouped in parts with one job each: [`VehicleState`] (struct of
 //! arrays in driving order), `HumanDrivers`, `DriverNoise`, `AvStack`,
@@ -32,6 +34,7 @@ mod boundary;
 mod build;
 mod fused;
 mod guard;
+pub mod multilane;
 pub mod pass;
 mod stages;
 mod step;
@@ -63,7 +66,7 @@ use std::time::Instant;
 pub const IDEAL_LAG_S: f64 = 0.5;
 
 /// The named stages of a step, in order.
-pub const STAGES: [&str; 8] = [
+pub const STAGES: [&str; 9] = [
     "timeline",
     "sense",
     "collisions",
@@ -72,13 +75,14 @@ pub const STAGES: [&str; 8] = [
     "av",
     "observe",
     "integrate",
+    "lane_change",
 ];
 
 /// Wall time spent in each stage (`STAGES` order), when enabled.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StageTimings {
     /// Nanoseconds per stage, summed over the steps.
-    pub ns: [u64; 8],
+    pub ns: [u64; 9],
     /// Steps timed.
     pub steps: u64,
     /// Vehicle-steps timed (the vehicles on the road, summed over the steps timed).
@@ -174,7 +178,7 @@ impl VehicleState {
     fn len(&self) -> usize {
         self.ids.len()
     }
-    /// Recomputes every gap and leader speed from the positions.
+    /// Recomputes every gap and leader speed from the positions (one lane).
     fn sense(&mut self, road: &Road) {
         road.compute_gaps(
             &self.x_m,
@@ -394,6 +398,8 @@ pub struct Sim {
     slowdowns: Vec<stages::Slowdown>,
     /// The road's lanes in driving order (one without `[[lanes]]`).
     lanes: crate::network::lanes::LaneChain,
+    /// Lanes side by side (None on a one-lane road).
+    multilane: Option<Box<multilane::MultiLane>>,
 }
 
 /// The controller name frames give the recorded leader.
@@ -448,9 +454,7 @@ mod tests {
         for (i, v) in [(4, 1e308), (700, -1e308), (1500, f64::MAX)] {
             let mut sc = Scenario::built_in("ring-large").unwrap();
             sc.vehicles.count = 2000;
-            sc.road = Road::Ring {
-                length_m: 2000.0 * 11.8,
-            };
+            sc.road = Road::ring(2000.0 * 11.8);
             sc.groups.clear();
             sc.events.clear();
             let poisoned = || {

@@ -3,6 +3,14 @@
 use super::*;
 
 impl Sim {
+    /// Stage `sense`: gaps and leader speeds, along each lane on a road of several.
+    pub(in crate::engine) fn sense_state(&mut self) {
+        match &mut self.multilane {
+            Some(ml) => ml.sense(&mut self.state),
+            None => self.state.sense(&self.road),
+        }
+    }
+
     /// Advances one step; the output ticks that fall in it go to `observers`.
     ///
     /// Driving a run step by step, call each observer's `start` with
@@ -64,14 +72,30 @@ impl Sim {
             self.staged_or_fused(observers, t, fused, &mut sw)?;
         }
         self.clock.steps += 1;
+        if let Some(ml) = &mut self.multilane {
+            ml.stage(
+                &mut self.state,
+                &self.humans,
+                &self.avs,
+                &mut self.counts,
+                self.clock.t_s(),
+            );
+            sw.lap(&mut self.timings, 8);
+        }
         if !self.road.is_ring() {
             self.boundaries(self.time_s());
         }
         if self.finished() {
             let t_end = self.time_s();
             self.check_finite(t_end)?;
-            self.state.sense(&self.road);
-            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t_end)?;
+            self.sense_state();
+            stage_collisions(
+                &mut self.collisions,
+                &mut self.state,
+                &self.road,
+                self.multilane.as_deref(),
+                t_end,
+            )?;
             self.observe(observers, true)?;
         }
         if self.timings_enabled {
@@ -95,9 +119,15 @@ impl Sim {
             self.drivers_pass(t)?;
             sw.lap(&mut self.timings, 3);
         } else {
-            self.state.sense(&self.road);
+            self.sense_state();
             sw.lap(&mut self.timings, 1);
-            stage_collisions(&mut self.collisions, &mut self.state, &self.road, t)?;
+            stage_collisions(
+                &mut self.collisions,
+                &mut self.state,
+                &self.road,
+                self.multilane.as_deref(),
+                t,
+            )?;
             sw.lap(&mut self.timings, 2);
             stage_humans(
                 &mut self.humans,

@@ -1,12 +1,15 @@
 //! Roads: the geometry the engine moves vehicles on.
 //!
-//! A road is one lane: a closed ring (its end wraps to its start) or an open road
-//! (its end is a free outflow, its start takes the scenario's inflow). The engine asks
-//! the road for each vehicle's leader and gap, so the ring and the open road are one
-//! engine. Vehicles are kept in driving order, index 0 the one furthest upstream.
-//! A road may be cut into a chain of named lanes ([`lanes`]), each with its end.
+//! A road is a closed ring (its end wraps to its start) or an open road (its end is a
+//! free outflow, its start takes the scenario's inflow), of one lane or of several side
+//! by side (`road.lanes`, [`multilane`]). The engine asks the road for each vehicle's
+//! leader and gap, so the ring and the open road are one engine. On one lane, vehicles
+//! are kept in driving order, index 0 the one furthest upstream; on several, each lane
+//! keeps its vehicles' indices in driving order ([`multilane::LaneOrders`]).
+//! A one-lane road may be cut into a chain of named lanes ([`lanes`]), each with its end.
 
 pub mod lanes;
+pub mod multilane;
 
 use serde::{Deserialize, Serialize};
 
@@ -17,10 +20,12 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(from = "RoadToml", into = "RoadToml")]
 pub enum Road {
-    /// A single-lane closed ring of circumference `length_m` (the paper: 260 m).
+    /// A closed ring of circumference `length_m` (the paper: 260 m, one lane).
     Ring {
         /// Circumference at the lane centre in metres.
         length_m: f64,
+        /// Lanes side by side (1 to [`MAX_LANES`]; lane 0 the rightmost).
+        lanes: u32,
     },
     /// A single-lane straight road of `length_m`: vehicles enter at 0 (the scenario's
     /// `[inflow]`) and leave when their front passes `length_m` (free outflow). The
@@ -29,8 +34,13 @@ pub enum Road {
     Open {
         /// Length of the lane in metres.
         length_m: f64,
+        /// Lanes side by side (1 to [`MAX_LANES`]; lane 0 the rightmost).
+        lanes: u32,
     },
 }
+
+/// The most lanes a road may have side by side.
+pub const MAX_LANES: u32 = 16;
 
 /// The kinds of road (`road.kind`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -50,16 +60,30 @@ pub struct RoadToml {
     pub kind: RoadKind,
     /// Circumference (ring) or length (open road) at the lane centre in metres.
     pub length_m: f64,
+    /// Lanes side by side (default 1; checked to be 1 to [`MAX_LANES`] at validation).
+    #[serde(default = "one_lane", skip_serializing_if = "is_one_lane")]
+    pub lanes: i64,
+}
+
+fn one_lane() -> i64 {
+    1
+}
+fn is_one_lane(n: &i64) -> bool {
+    *n == 1
 }
 
 impl From<RoadToml> for Road {
     fn from(r: RoadToml) -> Self {
+        // Out of range stays out of range (validation names it): below 1 as 0.
+        let lanes = r.lanes.clamp(0, u32::MAX as i64) as u32;
         match r.kind {
             RoadKind::Ring => Road::Ring {
                 length_m: r.length_m,
+                lanes,
             },
             RoadKind::Open => Road::Open {
                 length_m: r.length_m,
+                lanes,
             },
         }
     }
@@ -68,13 +92,15 @@ impl From<RoadToml> for Road {
 impl From<Road> for RoadToml {
     fn from(r: Road) -> Self {
         match r {
-            Road::Ring { length_m } => RoadToml {
+            Road::Ring { length_m, lanes } => RoadToml {
                 kind: RoadKind::Ring,
                 length_m,
+                lanes: lanes as i64,
             },
-            Road::Open { length_m } => RoadToml {
+            Road::Open { length_m, lanes } => RoadToml {
                 kind: RoadKind::Open,
                 length_m,
+                lanes: lanes as i64,
             },
         }
     }
@@ -82,15 +108,45 @@ impl From<Road> for RoadToml {
 
 impl Default for Road {
     fn default() -> Self {
-        Road::Ring { length_m: 260.0 }
+        Road::ring(260.0)
     }
 }
 
 impl Road {
+    /// A one-lane ring of circumference `length_m`.
+    pub fn ring(length_m: f64) -> Road {
+        Road::Ring { length_m, lanes: 1 }
+    }
+
+    /// A one-lane open road of `length_m`.
+    pub fn open(length_m: f64) -> Road {
+        Road::Open { length_m, lanes: 1 }
+    }
+
+    /// The same road with `lanes` lanes side by side.
+    pub fn with_lanes(self, lanes: u32) -> Road {
+        match self {
+            Road::Ring { length_m, .. } => Road::Ring { length_m, lanes },
+            Road::Open { length_m, .. } => Road::Open { length_m, lanes },
+        }
+    }
+
+    /// Lanes side by side.
+    pub fn lanes(&self) -> u32 {
+        match *self {
+            Road::Ring { lanes, .. } | Road::Open { lanes, .. } => lanes,
+        }
+    }
+
+    /// True for a road of more than one lane side by side.
+    pub fn is_multilane(&self) -> bool {
+        self.lanes() > 1
+    }
+
     /// Length of the road in metres.
     pub fn length_m(&self) -> f64 {
         match *self {
-            Road::Ring { length_m } | Road::Open { length_m } => length_m,
+            Road::Ring { length_m, .. } | Road::Open { length_m, .. } => length_m,
         }
     }
 
@@ -104,7 +160,7 @@ impl Road {
     #[inline]
     pub fn seam_m(&self) -> f64 {
         match *self {
-            Road::Ring { length_m } => length_m,
+            Road::Ring { length_m, .. } => length_m,
             Road::Open { .. } => f64::INFINITY,
         }
     }
@@ -149,7 +205,7 @@ impl Road {
             v_lead_mps[i] = v_mps[i + 1];
         }
         match *self {
-            Road::Ring { length_m: ring } => {
+            Road::Ring { length_m: ring, .. } => {
                 gap_m[n - 1] = x_m[0] + ring - x_m[n - 1] - length_m[0];
                 v_lead_mps[n - 1] = v_mps[0];
             }
@@ -163,7 +219,7 @@ impl Road {
     /// Position `x_m` folded onto the road, in `[0, L)` on a ring (as it is on an open road).
     pub fn wrap(&self, x_m: f64) -> f64 {
         match *self {
-            Road::Ring { length_m } => x_m.rem_euclid(length_m),
+            Road::Ring { length_m, .. } => x_m.rem_euclid(length_m),
             Road::Open { .. } => x_m,
         }
     }
@@ -175,7 +231,7 @@ mod tests {
 
     #[test]
     fn ring_gaps_wrap_around() {
-        let road = Road::Ring { length_m: 100.0 };
+        let road = Road::ring(100.0);
         let x = [0.0, 30.0, 60.0];
         let v = [1.0, 2.0, 3.0];
         let len = [5.0, 4.0, 3.0];
@@ -191,7 +247,7 @@ mod tests {
 
     #[test]
     fn the_open_roads_first_vehicle_sees_a_free_road() {
-        let road = Road::Open { length_m: 100.0 };
+        let road = Road::open(100.0);
         let x = [0.0, 30.0, 60.0];
         let v = [1.0, 2.0, 3.0];
         let len = [5.0, 4.0, 3.0];

@@ -312,7 +312,7 @@ impl<S: DetectorSink> LoopDetectors<S> {
                     each(p);
                 }
             }
-            Road::Ring { length_m: l } => {
+            Road::Ring { length_m: l, .. } => {
                 let mut k = ((lo - p) / l).floor() + 1.0;
                 // Guard the float: the first point above lo.
                 while p + (k - 1.0) * l > lo {
@@ -339,7 +339,7 @@ impl<S: DetectorSink> LoopDetectors<S> {
         let p = self.positions_m[d];
         match self.road {
             Road::Open { .. } => rear < p && p <= front,
-            Road::Ring { length_m: l } => {
+            Road::Ring { length_m: l, .. } => {
                 let ahead = (front - p).rem_euclid(l);
                 ahead < front - rear
             }

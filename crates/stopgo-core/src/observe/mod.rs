@@ -106,6 +106,20 @@ pub struct Frame<'a> {
     pub v_cmd_mps: &'a [f64],
     /// Each vehicle's AV controller's set point U at its last control tick, m/s (NaN without one).
     pub u_mps: &'a [f64],
+    /// On a road of several lanes: each vehicle's lane, leader and follower (None: one
+    /// lane, the vehicles in driving order).
+    pub lanes: Option<FrameLanes<'a>>,
+}
+
+/// Each vehicle's lane and neighbours on a road of several lanes, by index.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameLanes<'a> {
+    /// The lane (0 the rightmost).
+    pub lane: &'a [u8],
+    /// The leader's index on the same lane ([`crate::network::multilane::NONE`]: none).
+    pub leader: &'a [u32],
+    /// The follower's index on the same lane (`NONE`: none).
+    pub follower: &'a [u32],
 }
 
 impl Frame<'_> {
@@ -117,13 +131,27 @@ impl Frame<'_> {
     pub fn is_empty(&self) -> bool {
         self.ids.is_empty()
     }
-    /// Index of vehicle `i`'s leader.
+    /// Index of vehicle `i`'s leader (on its lane).
     pub fn leader_of(&self, i: usize) -> Option<usize> {
-        self.road.leader_of(i, self.len())
+        match &self.lanes {
+            Some(l) => Some(l.leader[i])
+                .filter(|&j| j != crate::network::multilane::NONE)
+                .map(|j| j as usize),
+            None => self.road.leader_of(i, self.len()),
+        }
     }
-    /// Index of vehicle `i`'s follower.
+    /// Index of vehicle `i`'s follower (on its lane).
     pub fn follower_of(&self, i: usize) -> Option<usize> {
-        self.road.follower_of(i, self.len())
+        match &self.lanes {
+            Some(l) => Some(l.follower[i])
+                .filter(|&j| j != crate::network::multilane::NONE)
+                .map(|j| j as usize),
+            None => self.road.follower_of(i, self.len()),
+        }
+    }
+    /// Vehicle `i`'s lane side by side (0 the rightmost; 0 on a one-lane road).
+    pub fn lane_of(&self, i: usize) -> u8 {
+        self.lanes.as_ref().map_or(0, |l| l.lane[i])
     }
     /// Position of vehicle `i` on the road, in [0, L).
     pub fn position_m(&self, i: usize) -> f64 {
@@ -230,7 +258,11 @@ impl Observer for TrajectoryRecorder {
         for i in 0..f.len() {
             let mut r = f.row(i);
             r.controller = map[r.controller as usize];
-            let lane = self.lanes.as_ref().map_or(0, |l| l.lane_at(r.position_m));
+            let lane = match (&f.lanes, &self.lanes) {
+                (Some(l), _) => l.lane[i] as u16,
+                (None, Some(chain)) => chain.lane_at(r.position_m),
+                (None, None) => 0,
+            };
             self.trajectory.push_in_lane(&r, lane);
         }
         Ok(())

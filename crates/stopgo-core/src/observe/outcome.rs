@@ -63,6 +63,10 @@ pub struct RoadCounts {
     pub travel_time_sum_s: f64,
     /// Sum over the vehicles that entered from the inflow of their waits in the queue, s.
     pub queue_wait_sum_s: f64,
+    /// Lane changes so far (on a road of several lanes).
+    pub lane_changes: u64,
+    /// Lane changes into the gap of an AV under a controller (cut-ins).
+    pub cut_ins: u64,
 }
 
 impl RoadCounts {

@@ -6,11 +6,13 @@
 pub mod detectors;
 pub mod inflow;
 pub mod leader;
+pub mod multilane;
 pub mod platoon;
 pub mod slowdowns;
 pub mod zones;
 
 use crate::behaviour::car_following::HumanModelSpec;
+use crate::behaviour::lane_change::LaneChangeSpec;
 use crate::behaviour::noise::NoiseSpec;
 use crate::control::laws::{trained_human::MPS_PER_MPH, ControllerSpec};
 use crate::control::low_level::{LowLevelSpec, PlantSpec};
@@ -106,6 +108,9 @@ pub struct VehiclesSpec {
     pub speeds_mps: Option<Vec<f64>>,
     /// Moves vehicle 1 forward by this many metres after placing (a perturbation).
     pub perturbation_m: f64,
+    /// Explicit lanes, one per vehicle (with `start = "explicit"` on several lanes; 0 the
+    /// rightmost).
+    pub lanes: Option<Vec<u32>>,
 }
 
 impl Default for VehiclesSpec {
@@ -119,6 +124,7 @@ impl Default for VehiclesSpec {
             positions_m: None,
             speeds_mps: None,
             perturbation_m: 0.0,
+            lanes: None,
         }
     }
 }
@@ -440,6 +446,9 @@ pub struct AvSpec {
     pub safe_reaction_s: f64,
     /// The gap the safe-speed layer keeps when both have stopped, m.
     pub safe_gap_m: f64,
+    /// The AVs' lane-changing model on several lanes (default "never": they keep their lane).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lane_change: Option<LaneChangeSpec>,
 }
 
 impl Default for AvSpec {
@@ -452,6 +461,7 @@ impl Default for AvSpec {
             aeb_ttc_s: 1.5,
             safe_reaction_s: DEFAULT_SAFE_REACTION_S,
             safe_gap_m: DEFAULT_SAFE_GAP_M,
+            lane_change: None,
         }
     }
 }
@@ -590,6 +600,13 @@ pub struct Scenario {
     /// Moving bottlenecks: vehicles that drive slowly for a while (`[[slowdowns]]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub slowdowns: Vec<slowdowns::SlowdownSpec>,
+    /// The human drivers' lane-changing model on several lanes (`[lane_change]`; default
+    /// MOBIL with its defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lane_change: Option<LaneChangeSpec>,
+    /// Lanes that end (`[[lane_drops]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lane_drops: Vec<multilane::LaneDropSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -659,6 +676,18 @@ pub const BUILT_INS: &[BuiltIn] = &[
     BuiltIn {
         name: "platoon-replay",
         toml: include_str!("../../scenarios/platoon-replay.toml"),
+    },
+    BuiltIn {
+        name: "ring-2lane",
+        toml: include_str!("../../scenarios/ring-2lane.toml"),
+    },
+    BuiltIn {
+        name: "ring-3lane",
+        toml: include_str!("../../scenarios/ring-3lane.toml"),
+    },
+    BuiltIn {
+        name: "lane-drop",
+        toml: include_str!("../../scenarios/lane-drop.toml"),
     },
 ];
 
@@ -923,9 +952,7 @@ impl Scenario {
     pub fn set_vehicles_at_density(&mut self, n: usize) {
         let density = self.vehicles.count as f64 / self.road.length_m();
         self.vehicles.count = n;
-        self.road = crate::network::Road::Ring {
-            length_m: n as f64 / density,
-        };
+        self.road = crate::network::Road::ring(n as f64 / density).with_lanes(self.road.lanes());
     }
 
     /// Number of output frames of the whole run (both ends included).
@@ -1011,6 +1038,8 @@ impl Scenario {
         }
         let ring = self.road.length_m();
         pos("road.length_m", ring)?;
+        multilane::validate(self).map_err(|(f, m)| err(&f, m))?;
+        let single_lane = !self.road.is_multilane();
         let v = &self.vehicles;
         match (self.road, &self.inflow) {
             (Road::Ring { .. }, Some(_)) => return Err(err(
@@ -1176,7 +1205,7 @@ impl Scenario {
         }
         let lengths = self.lengths_m();
         let total: f64 = lengths.iter().sum();
-        if total >= ring {
+        if total >= ring * self.road.lanes() as f64 {
             return Err(err(
                 "road.length_m",
                 format!(
@@ -1210,6 +1239,8 @@ impl Scenario {
             }
         }
         match v.start {
+            // Several lanes: checked lane by lane (`multilane::validate`).
+            _ if !single_lane => {}
             StartKind::Explicit => {
                 let p = v.positions_m.as_ref().ok_or_else(|| {
                     err(

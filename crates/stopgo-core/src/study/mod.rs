@@ -466,7 +466,7 @@ pub fn prepare_trajectory(
             .copied()
             .filter(|x| x.is_finite())
             .fold(0.0, f64::max);
-        let panel = Panel::from_trajectory_on(tr, source, crate::network::Road::Open { length_m })?;
+        let panel = Panel::from_trajectory_on(tr, source, crate::network::Road::open(length_m))?;
         return prepare_panel(panel, source, model.as_deref(), how, opts);
     }
     let ring = ctx

@@ -307,6 +307,10 @@ pub trait DriverGroup: Send + Sync {
     /// The vehicle at index `at` leaves the driving order: it is no longer a member, and
     /// the members after it move down by one.
     fn remove_vehicle(&mut self, at: usize);
+    /// The nominal (present-acting) acceleration member `vehicle` would have at `gap_m`,
+    /// `v_mps` and `v_lead_mps` ([`CarFollowing::accel`] of its parameters: what a lane
+    /// change weighs); None for a vehicle not in the group.
+    fn accel_of(&self, vehicle: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> Option<f64>;
     /// The acceleration member `vehicle` would have under a speed limit of `v_limit_mps`
     /// ([`CarFollowing::limited`], the reference law [`CarFollowing::accel`]); None for a
     /// vehicle not in the group or a group with memory.
@@ -526,6 +530,15 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
             _ => self.refresh(),
         }
         self.span = Self::span_of(&self.members);
+    }
+    #[inline]
+    fn accel_of(&self, vehicle: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> Option<f64> {
+        let k = match self.span {
+            Some((first, end)) if (first..end).contains(&vehicle) => vehicle - first,
+            Some(_) => return None,
+            None => self.members.binary_search(&vehicle).ok()?,
+        };
+        Some(M::accel(&self.params[k], gap_m, v_mps, v_lead_mps))
     }
     fn accel_limited(
         &self,

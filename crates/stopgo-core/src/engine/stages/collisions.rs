@@ -7,11 +7,32 @@ pub(in crate::engine) fn stage_collisions(
     log: &mut CollisionLog,
     st: &mut VehicleState,
     road: &Road,
+    lanes: Option<&super::super::multilane::MultiLane>,
     t: f64,
 ) -> Result<()> {
     let n = st.len();
     for i in 0..n {
         if st.gap_m[i] > 0.0 {
+            continue;
+        }
+        if let Some(ml) = lanes {
+            // Along its lane: its leader, or the lane's end (itself as the leader).
+            let l = ml.orders.leader(i).unwrap_or(i);
+            let rec = CollisionRecord {
+                t_s: t,
+                follower_id: st.ids[i],
+                leader_id: st.ids[l],
+                gap_m: st.gap_m[i],
+            };
+            match log.policy {
+                CollisionPolicy::Stop => return Err(rec.into()),
+                CollisionPolicy::Continue => {
+                    log.records.push(rec);
+                    st.x_m[i] += st.gap_m[i] - 0.01;
+                    st.v_mps[i] = st.v_mps[i].min(st.v_lead_mps[i]);
+                    st.gap_m[i] = 0.01;
+                }
+            }
             continue;
         }
         let l = road.leader_of(i, n).unwrap_or(i);

@@ -39,7 +39,9 @@ impl Sim {
             pass::frame_state(
                 &st.x_m, &st.v_mps, &st.a_mps2, tau, &mut out.x, &mut out.v, &mut out.a,
             );
-            if !st.x_m.is_empty() {
+            if let Some(ml) = &self.multilane {
+                ml.frame_gaps(&out.x, &st.length_m, &mut out.gap);
+            } else if !st.x_m.is_empty() {
                 pass::gaps_of(&out.x, &st.length_m, self.road.seam_m(), &mut out.gap);
                 if !self.road.is_ring() {
                     // The first vehicle of an open road has no leader.
@@ -76,6 +78,14 @@ impl Sim {
                 controller_names: &out.controller_names,
                 v_cmd_mps: &out.v_cmd,
                 u_mps: &out.u,
+                lanes: self
+                    .multilane
+                    .as_ref()
+                    .map(|ml| crate::observe::FrameLanes {
+                        lane: ml.orders.lane_column(),
+                        leader: ml.orders.leader_column(),
+                        follower: ml.orders.follower_column(),
+                    }),
             };
             for o in observers.iter_mut() {
                 o.observe(&frame)?;

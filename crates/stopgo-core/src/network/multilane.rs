@@ -1,0 +1,365 @@
+//! Lanes side by side (`road.lanes` > 1): each lane keeps the indices of its vehicles in
+//! driving order, as SUMO's `MSLane` keeps its vehicles, and each vehicle's leader and
+//! follower are found on its own lane and on the lanes beside it.
+//!
+//! The engine's arrays stay indexed by vehicle (a vehicle keeps its index while it drives,
+//! whatever lane it is on); only these orders know who is behind whom. On a ring a lane's
+//! order is by position folded onto `[0, L)`, so a vehicle that has overtaken many times on
+//! another lane (its unwrapped position laps ahead) still slots in where it is.
+
+/// No vehicle (an index where there is none).
+pub const NONE: u32 = u32::MAX;
+
+/// Each lane's vehicles in driving order, and each vehicle's lane, leader and follower.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaneOrders {
+    /// Per lane, vehicle indices from the furthest upstream to the front (by folded position
+    /// on a ring).
+    order: Vec<Vec<u32>>,
+    /// Per vehicle, its lane (0 the rightmost).
+    lane: Vec<u8>,
+    /// Per vehicle, its leader on its own lane as of the last [`LaneOrders::sense`]
+    /// ([`NONE`]: a free road ahead; on a ring a vehicle alone on its lane leads itself).
+    leader: Vec<u32>,
+    /// Per vehicle, its follower on its own lane as of the last sense ([`NONE`]: none).
+    follower: Vec<u32>,
+    /// The ring's circumference (None on an open road).
+    ring_m: Option<f64>,
+}
+
+/// A vehicle's neighbours on a lane at a position: the nearest ahead and the nearest
+/// behind (at the same position: behind).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Neighbours {
+    /// The nearest vehicle ahead ([`NONE`]: none).
+    pub leader: u32,
+    /// The nearest vehicle behind ([`NONE`]: none).
+    pub follower: u32,
+}
+
+impl LaneOrders {
+    /// The orders of `lanes` lanes with vehicle `i` on lane `lane_of[i]` at `x_m[i]` (a ring
+    /// of circumference `ring_m`, or an open road with None).
+    pub fn new(lanes: usize, ring_m: Option<f64>, lane_of: Vec<u8>, x_m: &[f64]) -> LaneOrders {
+        let mut o = LaneOrders {
+            order: vec![Vec::new(); lanes],
+            leader: vec![NONE; lane_of.len()],
+            follower: vec![NONE; lane_of.len()],
+            lane: lane_of,
+            ring_m,
+        };
+        for (i, &l) in o.lane.iter().enumerate() {
+            o.order[l as usize].push(i as u32);
+        }
+        o.resort(x_m);
+        o
+    }
+
+    /// Number of lanes.
+    pub fn lanes(&self) -> usize {
+        self.order.len()
+    }
+
+    /// Vehicle `i`'s lane.
+    #[inline]
+    pub fn lane_of(&self, i: usize) -> usize {
+        self.lane[i] as usize
+    }
+
+    /// Every vehicle's lane, by index.
+    pub fn lane_column(&self) -> &[u8] {
+        &self.lane
+    }
+
+    /// Lane `l`'s vehicles from the furthest upstream to the front.
+    pub fn order(&self, l: usize) -> &[u32] {
+        &self.order[l]
+    }
+
+    /// Vehicle `i`'s leader on its own lane as of the last sense.
+    #[inline]
+    pub fn leader(&self, i: usize) -> Option<usize> {
+        Some(self.leader[i])
+            .filter(|&j| j != NONE)
+            .map(|j| j as usize)
+    }
+
+    /// Vehicle `i`'s follower on its own lane as of the last sense.
+    #[inline]
+    pub fn follower(&self, i: usize) -> Option<usize> {
+        Some(self.follower[i])
+            .filter(|&j| j != NONE)
+            .map(|j| j as usize)
+    }
+
+    /// Every vehicle's leader index ([`NONE`]: none).
+    pub fn leader_column(&self) -> &[u32] {
+        &self.leader
+    }
+
+    /// Every vehicle's follower index ([`NONE`]: none).
+    pub fn follower_column(&self) -> &[u32] {
+        &self.follower
+    }
+
+    /// The position lanes are ordered by: folded onto `[0, L)` on a ring.
+    #[inline]
+    pub fn key(&self, x_m: f64) -> f64 {
+        match self.ring_m {
+            Some(l) => x_m.rem_euclid(l),
+            None => x_m,
+        }
+    }
+
+    /// The bumper-to-bumper gap from a front bumper at `x_follow_m` to a leader whose
+    /// front is at `x_lead_m` and whose length is `len_lead_m` (around the ring where
+    /// there is one; a vehicle that is its own leader has the ring less its length).
+    #[inline]
+    pub fn gap_m(&self, x_follow_m: f64, x_lead_m: f64, len_lead_m: f64, same: bool) -> f64 {
+        match self.ring_m {
+            Some(l) if same => l - len_lead_m,
+            Some(l) => (x_lead_m - x_follow_m).rem_euclid(l) - len_lead_m,
+            None => x_lead_m - x_follow_m - len_lead_m,
+        }
+    }
+
+    /// Restores each lane's driving order after the vehicles moved (insertion sort: a lane
+    /// is out of order only where a vehicle crossed a ring's seam or a collision let one
+    /// pass another).
+    pub fn resort(&mut self, x_m: &[f64]) {
+        let ring = self.ring_m;
+        let key = |i: u32| match ring {
+            Some(l) => x_m[i as usize].rem_euclid(l),
+            None => x_m[i as usize],
+        };
+        for ord in &mut self.order {
+            for k in 1..ord.len() {
+                let v = ord[k];
+                let kv = key(v);
+                if key(ord[k - 1]) <= kv {
+                    continue;
+                }
+                let mut j = k;
+                while j > 0 && key(ord[j - 1]) > kv {
+                    ord[j] = ord[j - 1];
+                    j -= 1;
+                }
+                ord[j] = v;
+            }
+        }
+    }
+
+    /// Every vehicle's gap to its leader on its own lane and the leader's speed (a free
+    /// road at an open road's front: an infinite gap and the vehicle's own speed); sets
+    /// the leaders and followers.
+    pub fn sense(
+        &mut self,
+        x_m: &[f64],
+        v_mps: &[f64],
+        length_m: &[f64],
+        gap_m: &mut [f64],
+        v_lead_mps: &mut [f64],
+    ) {
+        self.resort(x_m);
+        let ring = self.ring_m;
+        for ord in &self.order {
+            let m = ord.len();
+            for k in 0..m {
+                let i = ord[k] as usize;
+                let next = if k + 1 < m {
+                    Some(ord[k + 1])
+                } else if ring.is_some() {
+                    Some(ord[0])
+                } else {
+                    None
+                };
+                let prev = if k > 0 {
+                    Some(ord[k - 1])
+                } else if ring.is_some() {
+                    Some(ord[m - 1])
+                } else {
+                    None
+                };
+                self.follower[i] = prev.unwrap_or(NONE);
+                match next {
+                    Some(j) => {
+                        let j = j as usize;
+                        self.leader[i] = j as u32;
+                        gap_m[i] = match ring {
+                            Some(l) if j == i => l - length_m[j],
+                            Some(l) => (x_m[j] - x_m[i]).rem_euclid(l) - length_m[j],
+                            None => x_m[j] - x_m[i] - length_m[j],
+                        };
+                        v_lead_mps[i] = v_mps[j];
+                    }
+                    None => {
+                        self.leader[i] = NONE;
+                        gap_m[i] = f64::INFINITY;
+                        v_lead_mps[i] = v_mps[i];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The neighbours on lane `l` of a vehicle (not on it) at `x_m`: the first ahead and
+    /// the last at or behind; around the ring where there is one.
+    pub fn neighbours(&self, l: usize, x_m: f64, positions_m: &[f64]) -> Neighbours {
+        let ord = &self.order[l];
+        if ord.is_empty() {
+            return Neighbours {
+                leader: NONE,
+                follower: NONE,
+            };
+        }
+        let p = self.key(x_m);
+        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
+        let m = ord.len();
+        match self.ring_m {
+            Some(_) => Neighbours {
+                leader: ord[k % m],
+                follower: ord[(k + m - 1) % m],
+            },
+            None => Neighbours {
+                leader: ord.get(k).copied().unwrap_or(NONE),
+                follower: if k > 0 { ord[k - 1] } else { NONE },
+            },
+        }
+    }
+
+    /// Vehicle `i`, at `x_m`, moves from its lane onto lane `to`.
+    pub fn change_lane(&mut self, i: usize, to: usize, positions_m: &[f64]) {
+        let from = self.lane[i] as usize;
+        if let Some(k) = self.order[from].iter().position(|&j| j as usize == i) {
+            self.order[from].remove(k);
+        }
+        let p = self.key(positions_m[i]);
+        let ord = &self.order[to];
+        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
+        self.order[to].insert(k, i as u32);
+        self.lane[i] = to as u8;
+    }
+
+    /// A vehicle enters at index `at` on lane `lane` at `x_m` (`positions_m` already holds
+    /// it at `at`): every index from `at` on moves up by one.
+    pub fn insert_vehicle(&mut self, at: usize, lane: usize, positions_m: &[f64]) {
+        let at32 = at as u32;
+        for ord in &mut self.order {
+            for j in ord.iter_mut() {
+                if *j >= at32 {
+                    *j += 1;
+                }
+            }
+        }
+        for col in [&mut self.leader, &mut self.follower] {
+            for j in col.iter_mut() {
+                if *j != NONE && *j >= at32 {
+                    *j += 1;
+                }
+            }
+        }
+        self.lane.insert(at, lane as u8);
+        self.leader.insert(at, NONE);
+        self.follower.insert(at, NONE);
+        let p = self.key(positions_m[at]);
+        let ord = &self.order[lane];
+        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
+        self.order[lane].insert(k, at32);
+    }
+
+    /// The vehicle at index `at` leaves: every index after it moves down by one.
+    pub fn remove_vehicle(&mut self, at: usize) {
+        let at32 = at as u32;
+        let l = self.lane[at] as usize;
+        if let Some(k) = self.order[l].iter().position(|&j| j == at32) {
+            self.order[l].remove(k);
+        }
+        for ord in &mut self.order {
+            for j in ord.iter_mut() {
+                if *j > at32 {
+                    *j -= 1;
+                }
+            }
+        }
+        self.lane.remove(at);
+        self.leader.remove(at);
+        self.follower.remove(at);
+        for col in [&mut self.leader, &mut self.follower] {
+            for j in col.iter_mut() {
+                if *j == at32 {
+                    *j = NONE;
+                } else if *j != NONE && *j > at32 {
+                    *j -= 1;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_lane_senses_its_own_leader() {
+        // Lane 0: vehicles 0 (x 0) and 2 (x 50); lane 1: vehicle 1 (x 20), 3 (x 60).
+        let x = [0.0, 20.0, 50.0, 60.0];
+        let v = [1.0, 2.0, 3.0, 4.0];
+        let len = [5.0; 4];
+        let mut o = LaneOrders::new(2, None, vec![0, 1, 0, 1], &x);
+        let (mut g, mut vl) = ([0.0; 4], [0.0; 4]);
+        o.sense(&x, &v, &len, &mut g, &mut vl);
+        assert_eq!(g, [45.0, 35.0, f64::INFINITY, f64::INFINITY]);
+        assert_eq!(vl, [3.0, 4.0, 3.0, 4.0]);
+        assert_eq!(o.leader(0), Some(2));
+        assert_eq!(o.follower(3), Some(1));
+        assert_eq!(o.follower(0), None);
+        let n = o.neighbours(1, 30.0, &x);
+        assert_eq!((n.leader, n.follower), (3, 1));
+        let n = o.neighbours(1, 70.0, &x);
+        assert_eq!((n.leader, n.follower), (NONE, 3));
+    }
+
+    #[test]
+    fn a_ring_lane_wraps_and_a_lone_vehicle_leads_itself() {
+        let ring = 100.0;
+        // Vehicle 1 has lapped: 230 folds to 30.
+        let x = [10.0, 230.0, 80.0, 50.0];
+        let v = [1.0, 2.0, 3.0, 4.0];
+        let len = [4.0; 4];
+        let mut o = LaneOrders::new(2, Some(ring), vec![0, 0, 0, 1], &x);
+        assert_eq!(o.order(0), &[0, 1, 2]);
+        let (mut g, mut vl) = ([0.0; 4], [0.0; 4]);
+        o.sense(&x, &v, &len, &mut g, &mut vl);
+        assert_eq!(g, [16.0, 46.0, 26.0, 96.0]);
+        assert_eq!(vl, [2.0, 3.0, 1.0, 4.0]);
+        let n = o.neighbours(0, 95.0, &x);
+        assert_eq!((n.leader, n.follower), (0, 2));
+        // Vehicle 3 changes onto lane 0 between 1 (30) and 2 (80).
+        o.change_lane(3, 0, &x);
+        assert_eq!(o.order(0), &[0, 1, 3, 2]);
+        assert!(o.order(1).is_empty());
+        assert_eq!(o.lane_of(3), 0);
+    }
+
+    #[test]
+    fn entering_and_leaving_shift_the_indices() {
+        let mut x = vec![10.0, 20.0, 30.0];
+        let mut o = LaneOrders::new(2, None, vec![0, 1, 0], &x);
+        x.insert(0, 0.0);
+        o.insert_vehicle(0, 1, &x);
+        assert_eq!(o.order(0), &[1, 3]);
+        assert_eq!(o.order(1), &[0, 2]);
+        o.remove_vehicle(3);
+        x.remove(3);
+        assert_eq!(o.order(0), &[1]);
+        assert_eq!(o.lane_column(), &[1, 0, 1]);
+        // Out of order after a move: resorted.
+        x[2] = 5.0;
+        o.resort(&x);
+        assert_eq!(o.order(1), &[0, 2]);
+        x[0] = 6.0;
+        o.resort(&x);
+        assert_eq!(o.order(1), &[2, 0]);
+    }
+}
