@@ -3,7 +3,8 @@
 A Python front end to stopgo's Rust engine (Stern et al. 2018): the paper's
 ring experiments, their metrics, step-by-step simulation, a Gymnasium
 environment for learning ring controllers (``stopgo/Ring-v0``) and one
-for a platoon behind a recorded leader (``stopgo/Platoon-v0``), and sweeps on
+for a platoon behind a recorded leader (``stopgo/Platoon-v0``), one agent per AV as a
+PettingZoo ParallelEnv (``stopgo.multiagent.parallel_env``), and sweeps on
 any ``concurrent.futures``-style executor (Dask, Ray, a process pool).
 
 >>> import stopgo
@@ -16,7 +17,14 @@ from __future__ import annotations
 
 from . import _stopgo
 from ._api import Sim, analyze, run, scenario_toml
-from ._stopgo import Controller, PlatoonCore, RingBatch, StopgoError, built_in_scenarios
+from ._stopgo import (
+    Controller,
+    MultiAgentCore,
+    PlatoonCore,
+    RingBatch,
+    StopgoError,
+    built_in_scenarios,
+)
 from .policies import FollowerStopperPolicy, PiSaturationPolicy, Policy
 from .sweep import sweep, sweep_plan
 
@@ -25,6 +33,7 @@ __version__ = _stopgo.__version__
 __all__ = [
     "Controller",
     "FollowerStopperPolicy",
+    "MultiAgentCore",
     "PiSaturationPolicy",
     "PlatoonCore",
     "Policy",

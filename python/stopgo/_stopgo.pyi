@@ -205,3 +205,57 @@ class PlatoonCore:
     def true_state(self) -> tuple[float, float, float]: ...
     def time_s(self) -> float: ...
     def episode_info(self) -> tuple[str, float, int]: ...
+
+class MultiAgentCore:
+    def __new__(
+        cls,
+        scenario_: ScenarioLike | None = None,
+        *,
+        overrides: Mapping[str, Any] | None = None,
+        vehicles: int | None = None,
+        warmup_s: float | None = None,
+        horizon_s: float = 300.0,
+        step_s: float | None = None,
+        action_mode: str = "velocity",
+        v_max_mps: float = 30.0,
+        a_max_mps2: float = 3.0,
+        normalize: bool = False,
+        max_gap_m: float = 200.0,
+        reward_speed: float = 1.0,
+        reward_accel: float = 0.0,
+        reward_fuel: float = 0.0,
+        reward_scope: str = "global",
+        collision_penalty: float = 100.0,
+        ideal_actuation: bool = True,
+        safe_speed: bool = True,
+        threads: int = 1,
+    ) -> Self: ...
+    @property
+    def is_ring(self) -> bool: ...
+    @property
+    def horizon_steps(self) -> int: ...
+    @property
+    def step_s(self) -> float: ...
+    @property
+    def obs_high(self) -> tuple[float, float, float]: ...
+    @property
+    def scenario_name(self) -> str: ...
+    def possible_ids(self) -> npt.NDArray[np.uint32]: ...
+    def reset(
+        self, seed: int | None = None
+    ) -> tuple[npt.NDArray[np.uint32], npt.NDArray[np.float64]]: ...
+    def step(
+        self, actions: npt.NDArray[np.float64]
+    ) -> tuple[
+        npt.NDArray[np.uint32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        bool,
+    ]: ...
+    def agent_ids(self) -> npt.NDArray[np.uint32]: ...
+    def speeds_mps(self) -> npt.NDArray[np.float64]: ...
+    def time_s(self) -> float: ...
+    def episode_steps(self) -> int: ...
+    def vehicles(self) -> int: ...

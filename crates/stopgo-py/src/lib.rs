@@ -1,7 +1,8 @@
 //! `stopgo._stopgo`: the Python bindings of stopgo (PyO3). The Python package
 //! `stopgo` (python/stopgo) wraps them: runs with numpy trajectories and the
 //! paper's metrics, analyses of files or arrays, step-by-step simulation, the
-//! batched ring core behind the Gymnasium environments, and sweep shards.
+//! batched ring core behind the Gymnasium environments, the multi-agent core
+//! behind the PettingZoo environment, and sweep shards.
 //!
 //! Every function is thin: the work is in stopgo-core and stopgo-io.
 
@@ -9,6 +10,7 @@ mod analyze;
 mod controller;
 mod convert;
 mod env;
+mod multiagent;
 mod platoon;
 mod run;
 mod sim;
@@ -44,5 +46,6 @@ fn _stopgo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::Controller>()?;
     m.add_class::<env::RingBatch>()?;
     m.add_class::<platoon::PlatoonCore>()?;
+    m.add_class::<multiagent::MultiAgentCore>()?;
     Ok(())
 }

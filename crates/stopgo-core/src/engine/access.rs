@@ -157,6 +157,18 @@ impl Sim {
         let i = self
             .index_of(id)
             .ok_or_else(|| StopgoError::Invalid(format!("no vehicle {id}")))?;
+        self.set_external_command_at(i, v_cmd_mps)
+    }
+
+    /// [`Sim::set_external_command`] for the vehicle at index `i` of the state's arrays
+    /// (driving order now), without looking its id up: for callers that command many AVs
+    /// a step and know their indices (an open road's ids are found by a search).
+    pub fn set_external_command_at(&mut self, i: usize, v_cmd_mps: f64) -> Result<()> {
+        let id = *self
+            .state
+            .ids
+            .get(i)
+            .ok_or_else(|| StopgoError::Invalid(format!("no vehicle at index {i}")))?;
         let k = self.avs.slot_of[i];
         if k == usize::MAX {
             return Err(StopgoError::Invalid(format!(

@@ -1,0 +1,193 @@
+"""stopgo.multiagent: one agent per AV as a PettingZoo ParallelEnv (rings and open roads)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+from stopgo import multiagent
+
+# A 1 km open road whose first 10 vehicles start on it (every second one an AV) and whose
+# arrivals (1,800 veh/h) are AVs at a share of 0.5: agents are there from the start,
+# arrive and leave all through an episode.
+OPEN = dict(
+    overrides={
+        "road.length_m": 1000.0,
+        "detectors.positions_m": [500.0],
+        "vehicles.count": 10,
+        "inflow.av_share": 0.5,
+        "inflow.av_controller": {"kind": "follower-stopper"},
+        "groups": [{"name": "avs", "every": 2}],
+        "events": [
+            {"t_s": 0.0, "group": "avs", "controller": {"kind": "follower-stopper"}, "u_mps": 15.0}
+        ],
+    },
+    horizon_s=120.0,
+)
+
+
+def open_road(**kw):
+    return multiagent.parallel_env("open-road", **{**OPEN, **kw})
+
+
+def test_default_ring_agents_and_spaces():
+    env = multiagent.parallel_env()
+    obs, infos = env.reset(seed=0)
+    assert len(env.agents) == 10 and env.agents == env.possible_agents
+    assert all(a.startswith("av_") for a in env.agents)
+    assert set(obs) == set(infos) == set(env.agents)
+    for a in env.agents:
+        assert env.observation_space(a).contains(obs[a])
+        assert env.action_space(a).shape == (1,)
+    # The AVs of ring-large: every 22nd vehicle.
+    assert [int(a[3:]) for a in env.agents] == list(range(22, 221, 22))
+
+
+def test_parallel_api_ring():
+    parallel_api_test(multiagent.parallel_env(horizon_s=20.0, warmup_s=5.0), num_cycles=300)
+
+
+def test_parallel_api_open_road_with_arriving_and_leaving_avs():
+    parallel_api_test(open_road(), num_cycles=1000)
+
+
+def test_open_road_agents_arrive_and_leave():
+    env = open_road(action_mode="accel", reward_scope="local")
+    obs, _ = env.reset(seed=3)
+    first = set(env.agents)
+    assert len(first) == 5
+    seen, left, arrived = set(first), set(), set()
+    rng = np.random.default_rng(0)
+    for _ in range(1200):
+        actions = {a: rng.uniform(-0.5, 1.5, size=1) for a in env.agents}
+        before = set(env.agents)
+        obs, rew, term, trunc, infos = env.step(actions)
+        assert before <= set(obs) and set(obs) == set(rew) == set(term) == set(trunc)
+        new = set(obs) - before
+        assert not (new & seen), "an agent came back"
+        assert all(not term[a] and not trunc[a] for a in new)
+        arrived |= new
+        seen |= new
+        gone = {a for a in obs if term[a]}
+        assert not any(trunc[a] for a in gone)
+        left |= gone
+        assert set(env.agents) == set(obs) - gone - {a for a in obs if trunc[a]}
+        assert set(env.agents) <= set(env.possible_agents)
+        for a in env.agents:
+            assert env.observation_space(a).contains(obs[a]), (a, obs[a])
+        if not env.agents:
+            break
+    assert len(arrived) >= 10 and len(left) >= 10
+    assert first <= left  # the first AVs reach the end of the 1 km road
+    # Truncated at the horizon: 120 s.
+    assert any(trunc.values()) and not env.agents
+    with pytest.raises(ValueError, match="call reset"):
+        env.step({})
+
+
+def test_determinism_with_a_seed():
+    def rollout(seed, env):
+        obs, _ = env.reset(seed=seed)
+        rng = np.random.default_rng(7)
+        out = [np.stack([obs[a] for a in env.agents])]
+        for _ in range(100):
+            acts = {a: rng.uniform(0.0, 10.0, size=1) for a in env.agents}
+            obs, rew, *_ = env.step(acts)
+            out.append(np.stack([obs[a] for a in sorted(obs)]))
+            out.append(np.array([rew[a] for a in sorted(rew)]))
+        return out
+
+    for make in (lambda: multiagent.parallel_env(warmup_s=10.0), open_road):
+        a, b = make(), make()
+        ra, rb, rc = rollout(5, a), rollout(5, b), rollout(6, b)
+        assert all(np.array_equal(x, y) for x, y in zip(ra, rb))
+        assert len(ra) != len(rc) or not all(np.array_equal(x, y) for x, y in zip(ra, rc))
+        # A reset with the same seed on a used environment gives the episode again.
+        assert all(np.array_equal(x, y) for x, y in zip(ra, rollout(5, a)))
+
+
+def test_actions_drive_the_avs():
+    # With ideal actuation an acceleration a gives v + a dt (where the safe speed allows).
+    env = multiagent.parallel_env(action_mode="accel", warmup_s=20.0, safe_speed=False)
+    obs, _ = env.reset(seed=1)
+    dt = env._core.step_s
+    obs2, *_ = env.step({a: np.array([-0.5]) for a in env.agents})
+    for a in env.agents:
+        if obs[a][0] > 0.1:
+            assert obs2[a][0] == pytest.approx(obs[a][0] - 0.5 * dt, abs=1e-6)
+    # Velocity commands: all AVs asked for 0 m/s slow down; an agent left out keeps its
+    # last command.
+    env = multiagent.parallel_env(warmup_s=20.0, normalize=True)
+    obs, _ = env.reset(seed=1)
+    assert all(o[1] <= 2.0 for o in obs.values())  # gaps normalised by 100 m (cap 200 m)
+    for _ in range(20):
+        obs, rew, *_ = env.step({a: np.array([0.0]) for a in env.agents[1:]})
+    v = {a: obs[a][0] for a in env.agents}
+    assert all(v[a] < 0.05 for a in env.agents[1:])
+    assert v[env.agents[0]] > 0.05
+    # The shared reward is the mean speed of all vehicles.
+    assert len(set(rew.values())) == 1
+    assert rew[env.agents[0]] == pytest.approx(float(env.speeds_mps().mean()))
+
+
+def test_any_scenario_with_avs():
+    # Experiment A: its one AV (the paper's fleet vehicle), its later events dropped.
+    env = multiagent.parallel_env("experiment-a", horizon_s=10.0)
+    obs, _ = env.reset(seed=1)
+    assert len(env.agents) == 1 and env.possible_agents == env.agents
+    for _ in range(200):
+        obs, rew, term, trunc, _ = env.step({a: np.array([5.0]) for a in env.agents})
+    assert all(trunc.values()) and env.agents == []
+    # A dict scenario and a ring resized at its density.
+    env = multiagent.parallel_env("ring-large", vehicles=2200, warmup_s=1.0, horizon_s=1.0)
+    env.reset(seed=0)
+    assert len(env.agents) == 100
+
+
+def test_aec_form():
+    from pettingzoo.test import api_test
+
+    api_test(multiagent.env(horizon_s=5.0, warmup_s=1.0), num_cycles=20)
+    assert multiagent.raw_env(horizon_s=5.0).possible_agents
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        (dict(action_mode="jump"), "action_mode"),
+        (dict(reward_scope="team"), "reward_scope"),
+        (dict(reward="comfort"), "reward"),
+        (dict(horizon_s=0.0), "horizon_s"),
+        (dict(warmup_s=-1.0), "warmup_s"),
+        (dict(vehicles=1), "vehicles"),
+        (dict(max_gap_m=0.0), "max_gap_m"),
+        (dict(v_max_mps=float("nan")), "v_max_mps"),
+        (dict(step_s=-0.1), "step_s"),
+        (dict(threads=0), "threads"),
+        (dict(action_mode="accel", ideal_actuation=False), "ideal_actuation"),
+        (dict(scenario="ring-human-22"), "no AVs"),
+        (dict(scenario="no-such-scenario"), "no-such-scenario"),
+        (dict(scenario="open-road", vehicles=10), "vehicles"),
+        (dict(scenario="open-road", overrides={"inflow.av_share": 0.1}, warmup_s=10.0), "warmup_s"),
+        (dict(overrides={"vehicles.count": "many"}), "vehicles.count"),
+        (dict(render_mode="human"), "render_mode"),
+    ],
+)
+def test_bad_options_raise_one_line(kw, match):
+    with pytest.raises(ValueError, match=match) as e:
+        multiagent.parallel_env(**kw)
+    assert "\n" not in str(e.value)
+
+
+def test_bad_steps_raise_one_line():
+    env = multiagent.parallel_env(warmup_s=1.0)
+    with pytest.raises(ValueError, match="reset"):
+        env.step({})
+    env.reset(seed=0)
+    for actions, match in [
+        ({"av_1": np.array([1.0])}, "av_1"),
+        ({env.agents[0]: np.array([np.inf])}, "finite"),
+    ]:
+        with pytest.raises(ValueError, match=match) as e:
+            env.step(actions)
+        assert "\n" not in str(e.value)
