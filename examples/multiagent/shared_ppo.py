@@ -10,7 +10,7 @@ slot is done and the environment resets, as SB3's vector environments do.
     python examples/multiagent/shared_ppo.py --timesteps 20480
 
 Prints the training log, then the mean speed of all vehicles over one episode under the
-learned policy against the AVs holding a constant command.
+learned policy against the AVs holding their speed (acceleration 0).
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ import argparse
 import time
 
 import numpy as np
+import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stopgo import multiagent
 
 
@@ -32,9 +33,7 @@ class SharedPolicyVecEnv(VecEnv):
         self.par_env = par_env
         self.slots = list(par_env.possible_agents)
         a0 = self.slots[0]
-        super().__init__(
-            len(self.slots), par_env.observation_space(a0), par_env.action_space(a0)
-        )
+        super().__init__(len(self.slots), par_env.observation_space(a0), par_env.action_space(a0))
         self._seed = seed
         self._actions = None
 
@@ -99,9 +98,14 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--timesteps", type=int, default=20_480, help="agent-steps of training")
     p.add_argument("--horizon-s", type=float, default=60.0)
+    p.add_argument("--torch-threads", type=int, default=1)
     args = p.parse_args()
-    options = dict(normalize=True, horizon_s=args.horizon_s, warmup_s=75.0, v_max_mps=15.0)
-    venv = SharedPolicyVecEnv(multiagent.parallel_env(**options))
+    torch.set_num_threads(args.torch_threads)
+    # Accelerations in [-1, 1] m/s^2: an untrained policy (mean 0) about holds its speed.
+    options = dict(
+        action_mode="accel", a_max_mps2=1.0, normalize=True, horizon_s=args.horizon_s, warmup_s=75.0
+    )
+    venv = VecMonitor(SharedPolicyVecEnv(multiagent.parallel_env(**options)))
     model = PPO("MlpPolicy", venv, n_steps=128, batch_size=256, verbose=1, seed=0)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
@@ -111,8 +115,10 @@ def main() -> None:
     learned = episode_mean_speed(
         env, lambda o: model.predict(o.astype(np.float32), deterministic=True)[0], seed=100
     )
-    constant = episode_mean_speed(env, lambda o: np.array([5.0]), seed=100)
-    print(f"mean speed: learned policy {learned:.2f} m/s, constant 5 m/s command {constant:.2f} m/s")
+    hold = episode_mean_speed(env, lambda o: np.array([0.0]), seed=100)
+    print(
+        f"mean speed of all vehicles: learned policy {learned:.2f} m/s, AVs at 0 m/s^2 {hold:.2f} m/s"
+    )
 
 
 if __name__ == "__main__":

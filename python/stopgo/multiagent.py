@@ -143,8 +143,8 @@ class MultiAgentEnv(ParallelEnv):
             )
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
         self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
-        self.agents: list[str] = []
-        self._live: set[str] = set()
+        self._shared = reward_scope == "global"  # one reward for all: every row the same
+        self._set_agents([])
         self._started = False
 
     # One space object for every agent (PettingZoo asks for the same object each call).
@@ -172,43 +172,58 @@ class MultiAgentEnv(ParallelEnv):
         ids, obs = self._core.reset(None if seed is None else int(seed))
         self._started = True
         names = [self._name(i) for i in ids.tolist()]
-        self.agents = names
-        self._live = set(names)
+        self._set_agents(names)
         return dict(zip(names, obs)), {a: {} for a in names}
 
-    def step(self, actions: Mapping[str, Any]):
+    def _set_agents(self, names: list[str]) -> None:
+        self.agents = names
+        self._live = set(names)
+        self._false = dict.fromkeys(names, False)
+
+    def _actions(self, actions: Mapping[str, Any]) -> np.ndarray:
         agents = self.agents
+        n = len(agents)
+        try:
+            vals = [actions[a] for a in agents]
+            complete = len(actions) == n
+        except KeyError:
+            vals = [actions.get(a, _NAN) for a in agents]
+            complete = False
+        if not complete:
+            extra = actions.keys() - self._live
+            if extra:
+                raise ValueError(
+                    f"actions: {', '.join(sorted(map(str, extra))[:3])} not among the live agents"
+                )
+        if not n:
+            return np.empty(0, dtype=np.float64)
+        try:
+            return np.asarray(vals, dtype=np.float64).reshape(n, -1)[:, 0]
+        except (TypeError, ValueError):
+            return np.array(
+                [np.asarray(v, dtype=np.float64).reshape(-1)[0] for v in vals], np.float64
+            )
+
+    def step(self, actions: Mapping[str, Any]):
         if not self._started:
             raise ValueError("the environment is not reset: call reset()")
-        extra = actions.keys() - self._live
-        if extra:
-            raise ValueError(
-                f"actions: {', '.join(sorted(map(str, extra))[:3])} not among the live agents"
-            )
-        if agents:
-            vals = [actions.get(a, _NAN) for a in agents]
-            try:
-                a = np.asarray(vals, dtype=np.float64).reshape(len(agents), -1)[:, 0]
-            except (TypeError, ValueError):
-                a = np.array(
-                    [np.asarray(v, dtype=np.float64).reshape(-1)[0] for v in vals], np.float64
-                )
-        else:
-            a = np.empty(0, dtype=np.float64)
-        ids, obs, rew, term, trunc, changed = self._core.step(a)
+        agents = self.agents
+        ids, obs, rew, term, trunc, changed = self._core.step(self._actions(actions))
         ended = changed or bool(term.any()) or bool(trunc.any())
         names = [self._name(i) for i in ids.tolist()] if ended else agents
         observations = dict(zip(names, obs))
-        rewards = dict(zip(names, rew.tolist()))
+        if self._shared and len(rew):
+            rewards = dict.fromkeys(names, float(rew[0]))
+        else:
+            rewards = dict(zip(names, rew.tolist()))
         if ended:
             terminations = dict(zip(names, term.tolist()))
             truncations = dict(zip(names, trunc.tolist()))
             live = ~(term | trunc)
-            self.agents = [n for n, k in zip(names, live.tolist()) if k]
-            self._live = set(self.agents)
+            self._set_agents([n for n, k in zip(names, live.tolist()) if k])
         else:
-            terminations = dict.fromkeys(names, False)
-            truncations = dict.fromkeys(names, False)
+            terminations = self._false.copy()
+            truncations = self._false.copy()
         return observations, rewards, terminations, truncations, {a: {} for a in names}
 
     def render(self) -> None:
