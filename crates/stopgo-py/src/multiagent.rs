@@ -329,7 +329,8 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
     };
     // The agents' indices: where every one still sits at its index (a ring), no search.
     let st_ids = ep.sim.vehicle_ids();
-    let same = ep.sim.road().is_ring() && ep.agents.iter().all(|a| st_ids.get(a.idx) == Some(&a.id));
+    let same =
+        ep.sim.road().is_ring() && ep.agents.iter().all(|a| st_ids.get(a.idx) == Some(&a.id));
     let n = ep.agents.len();
     out.ids.reserve(n);
     out.obs.reserve(3 * n);
@@ -410,7 +411,11 @@ fn possible_ids(sc: &Scenario, steps: u64) -> Vec<u32> {
                     .any(|s| s.name == g && s.share.is_some() && s.placement == Placement::Random)
             })
     });
-    let mut ids = if random { sc.vehicle_ids() } else { sc.av_ids() };
+    let mut ids = if random {
+        sc.vehicle_ids()
+    } else {
+        sc.av_ids()
+    };
     if let Some(f) = sc.inflow.as_ref().filter(|f| f.av_share > 0.0) {
         let first = sc.vehicle_ids().last().copied().unwrap_or(0) + 1;
         let level = Demand::new(f.steps()).cumulative(steps as f64 * sc.step_s);
@@ -443,11 +448,10 @@ impl MultiAgentCore {
     }
 }
 
-fn arrays<'py>(
-    py: Python<'py>,
-    ids: Vec<u32>,
-    obs: Vec<f64>,
-) -> PyResult<(Bound<'py, PyArray1<u32>>, Bound<'py, PyArray2<f64>>)> {
+/// Agent ids and their observations `(n, 3)`, as numpy arrays.
+type IdsObs<'py> = (Bound<'py, PyArray1<u32>>, Bound<'py, PyArray2<f64>>);
+
+fn arrays<'py>(py: Python<'py>, ids: Vec<u32>, obs: Vec<f64>) -> PyResult<IdsObs<'py>> {
     let n = ids.len();
     Ok((
         ids.into_pyarray(py),
@@ -624,16 +628,13 @@ impl MultiAgentCore {
     /// Starts an episode from `seed` (or, with `None`, from the last episode's stream):
     /// runs the warm-up; returns the live agents' ids (increasing) and observations `(n, 3)`.
     #[pyo3(signature = (seed=None))]
-    #[allow(clippy::type_complexity)]
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seed: Option<u64>,
-    ) -> PyResult<(Bound<'py, PyArray1<u32>>, Bound<'py, PyArray2<f64>>)> {
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<IdsObs<'py>> {
         let rng = match (seed, self.ep.as_mut()) {
             (Some(s), _) => ChaCha8Rng::seed_from_u64(s),
             (None, Some(e)) => ChaCha8Rng::seed_from_u64(e.rng.random()),
-            (None, None) => return Err(bad("the environment has had no episode: give a seed".into())),
+            (None, None) => {
+                return Err(bad("the environment has had no episode: give a seed".into()))
+            }
         };
         let cfg = &self.cfg;
         let ep = py.detach(|| new_episode(cfg, rng)).map_err(py_err)?;
@@ -672,7 +673,10 @@ impl MultiAgentCore {
         }
         let n = ep.agents.len();
         check(actions.len() == n, || {
-            format!("give {n} action(s), one per live agent, got {}", actions.len())
+            format!(
+                "give {n} action(s), one per live agent, got {}",
+                actions.len()
+            )
         })?;
         let owned;
         let acts: &[f64] = match actions.as_slice() {
