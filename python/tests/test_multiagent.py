@@ -106,6 +106,18 @@ def test_determinism_with_a_seed():
         assert all(np.array_equal(x, y) for x, y in zip(ra, rollout(5, a)))
 
 
+def test_threads_give_the_same_bits():
+    def rollout(threads):
+        env = multiagent.parallel_env(vehicles=2200, warmup_s=2.0, threads=threads)
+        obs, _ = env.reset(seed=4)
+        for _ in range(20):
+            obs, *_ = env.step({a: np.array([5.0]) for a in env.agents})
+        return np.stack([obs[a] for a in env.agents]), env.speeds_mps()
+
+    for x, y in zip(rollout(1), rollout(2)):
+        assert np.array_equal(x, y)
+
+
 def test_actions_drive_the_avs():
     # With ideal actuation an acceleration a gives v + a dt (where the safe speed allows).
     env = multiagent.parallel_env(action_mode="accel", warmup_s=20.0, safe_speed=False)
