@@ -14,17 +14,7 @@ use std::sync::Arc;
 use stopgo_core::study::sweep::{Param, ParamKind, ParamValue, RunResult, Sweep};
 
 /// The metric columns after the parameters and the interval label, in order.
-pub const METRIC_COLUMNS: [&str; 9] = [
-    "start_s",
-    "end_s",
-    "mean_velocity_mps",
-    "velocity_std_mps",
-    "fuel_l_per_100km",
-    "braking_events_per_veh_km",
-    "throughput_veh_per_h",
-    "onset_s",
-    "collisions",
-];
+pub use stopgo_core::study::sweep::METRIC_COLUMNS;
 
 /// One row: one interval of one run.
 #[derive(Debug, Clone, PartialEq)]

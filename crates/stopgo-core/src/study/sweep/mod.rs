@@ -19,6 +19,7 @@
 //! ([`Shard`]) is every N-th run. Every point is built and validated when the
 //! spec is loaded, so a bad path, type or value is refused before anything runs.
 
+mod axes;
 mod values;
 
 use crate::analysis::metrics::{AnalyzeOptions, IntervalMetrics};
@@ -28,7 +29,21 @@ use std::path::Path;
 use toml::Value;
 
 pub use crate::toml_path::set as set_path;
+pub use axes::{DerivedAxis, Expr, Op};
 pub use values::MAX_VALUES;
+
+/// The metric columns of a sweep's rows after the parameters and the interval label, in order.
+pub const METRIC_COLUMNS: [&str; 9] = [
+    "start_s",
+    "end_s",
+    "mean_velocity_mps",
+    "velocity_std_mps",
+    "fuel_l_per_100km",
+    "braking_events_per_veh_km",
+    "throughput_veh_per_h",
+    "onset_s",
+    "collisions",
+];
 
 /// Most runs (points × seeds) one sweep may have.
 pub const MAX_RUNS: u64 = 100_000_000;
@@ -141,6 +156,12 @@ pub struct Sweep {
     pub points: Vec<Vec<Value>>,
     /// How each run is analysed.
     pub options: AnalyzeOptions,
+    /// How many of the last parameters are zipped together (`[zip]`; 0 without).
+    pub zipped: usize,
+    /// `[labels]`: a parameter's, metric's or derived axis's name on figures.
+    pub labels: Vec<(String, String)>,
+    /// `[axes]`: derived axes, with their value at each point.
+    pub axes: Vec<DerivedAxis>,
 }
 
 /// One finished run of a sweep.
@@ -159,7 +180,16 @@ pub struct RunResult {
 }
 
 /// The keys a spec may have.
-const SPEC_KEYS: &[&str] = &["scenario", "description", "seeds", "set", "grid", "zip"];
+const SPEC_KEYS: &[&str] = &[
+    "scenario",
+    "description",
+    "seeds",
+    "set",
+    "grid",
+    "zip",
+    "labels",
+    "axes",
+];
 
 impl Sweep {
     /// Reads and validates a spec file; a relative scenario path is taken from the spec's folder.
@@ -313,7 +343,28 @@ impl Sweep {
                 path,
             })
             .collect();
-        let sweep = Sweep {
+        let labels = axes::labels(spec.get("labels")).map_err(bad)?;
+        let mut derived = axes::axes(spec.get("axes")).map_err(bad)?;
+        for a in &derived {
+            if params.iter().any(|p| p.path == a.name) || METRIC_COLUMNS.contains(&a.name.as_str())
+            {
+                return Err(bad(format!(
+                    "axes: `{}` is already a parameter or metric column; name the axis otherwise",
+                    a.name
+                )));
+            }
+        }
+        for (k, _) in &labels {
+            let known = params.iter().any(|p| &p.path == k)
+                || derived.iter().any(|a| &a.name == k)
+                || METRIC_COLUMNS.contains(&k.as_str());
+            if !known {
+                return Err(bad(format!(
+                    "labels: `{k}` is not a swept parameter, a metric column or an `[axes]` name"
+                )));
+            }
+        }
+        let mut sweep = Sweep {
             source: source.to_string(),
             scenario_name,
             base,
@@ -322,11 +373,58 @@ impl Sweep {
             params,
             points,
             options: AnalyzeOptions::default(),
+            zipped: zip.len(),
+            labels,
+            axes: vec![],
         };
         for p in 0..sweep.points.len() {
-            sweep.point_scenario(p)?;
+            let sc = sweep.point_scenario(p)?;
+            if derived.is_empty() {
+                continue;
+            }
+            let v = Value::try_from(&sc)
+                .map_err(|e| bad(format!("cannot represent the scenario as TOML: {e}")))?;
+            for a in &mut derived {
+                let x = a.expr.eval(&v, &sc).map_err(|m| {
+                    bad(format!(
+                        "axes: `{}` at point {} ({}): {m}",
+                        a.name,
+                        p + 1,
+                        sweep.describe_point(p)
+                    ))
+                })?;
+                a.values.push(x);
+            }
         }
+        sweep.axes = derived;
         Ok(sweep)
+    }
+
+    /// The parameters that move together, as indices into `params`: each grid key
+    /// alone, then the zipped keys as one group.
+    pub fn blocks(&self) -> Vec<Vec<usize>> {
+        let n = self.params.len();
+        let grid = n - self.zipped;
+        let mut out: Vec<Vec<usize>> = (0..grid).map(|k| vec![k]).collect();
+        if self.zipped > 0 {
+            out.push((grid..n).collect());
+        }
+        out
+    }
+
+    /// The label `[labels]` gives `key` (a parameter, metric or derived axis), or
+    /// a derived axis's own `label`.
+    pub fn label(&self, key: &str) -> Option<&str> {
+        self.labels
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, l)| l.as_str())
+            .or_else(|| {
+                self.axes
+                    .iter()
+                    .find(|a| a.name == key)
+                    .and_then(|a| a.label.as_deref())
+            })
     }
 
     /// Number of runs: points × seeds.

@@ -144,6 +144,8 @@ fn bad_specs_name_the_spec_and_the_parameter_before_running() {
         assert!(e.contains(needle), "`{text}`: `{needle}` not in: {e}");
         assert!(!e.contains('\n'), "one line: {e}");
     }
+    let e = err(&format!("labels = 3\n{BASE}"));
+    assert!(e.contains("`labels` must be a table"), "{e}");
 }
 
 #[test]
@@ -238,4 +240,70 @@ fn paths_override_one_scenario_and_name_the_path() {
         .unwrap_err()
         .to_string();
     assert!(e.starts_with("d: "), "{e}");
+}
+
+#[test]
+fn labels_and_derived_axes_are_read_and_checked_at_load() {
+    let d = tempfile::tempdir().unwrap();
+    let mut sc = Scenario::built_in("ring-human-22").unwrap();
+    sc.groups
+        .push(toml::from_str("name = \"avs\"\nevery = 11").unwrap());
+    std::fs::write(d.path().join("avs.toml"), sc.to_toml()).unwrap();
+    let load = |text: &str| Sweep::from_toml_str(text, "s.toml", Some(d.path()));
+    let base = "scenario = \"avs.toml\"\nseeds = [1, 2]\n[set]\nduration_s = 20.0\n";
+    let zip = "[zip]\n\"groups.0.every\" = [11, 22]\n\"human.model.vm_mps\" = [9.0, 10.5]\n";
+    let s = load(&format!(
+        "{base}[grid]\n\"noise.sigma_mps2\" = [0.1, 0.3]\n{zip}\
+         [labels]\n\"groups.0.every\" = \"Vehicles per AV\"\nvelocity_std_mps = \"Std (m/s)\"\n\
+         [axes.av_share]\nexpr = \"100 * groups.avs.size / vehicles.count\"\nlabel = \"AV share (%)\"\n"
+    ))
+    .unwrap();
+    assert_eq!(s.zipped, 2);
+    assert_eq!(s.blocks(), [vec![0], vec![1, 2]]);
+    assert_eq!(s.label("groups.0.every"), Some("Vehicles per AV"));
+    assert_eq!(s.label("velocity_std_mps"), Some("Std (m/s)"));
+    assert_eq!(s.label("av_share"), Some("AV share (%)"));
+    assert_eq!(s.label("human.model.vm_mps"), None);
+    // 2 sigmas × 2 zip points: 2 AVs among 22 (every 11), then 1 (every 22).
+    assert_eq!(s.axes.len(), 1);
+    let want = [200.0 / 22.0, 100.0 / 22.0, 200.0 / 22.0, 100.0 / 22.0];
+    assert_eq!(s.axes[0].values.len(), 4);
+    for (x, w) in s.axes[0].values.iter().zip(want) {
+        assert!((x - w).abs() < 1e-12, "{x} {w}");
+    }
+    // Labels and axes never change the rows, so not the fingerprint.
+    let plain = load(&format!(
+        "{base}[grid]\n\"noise.sigma_mps2\" = [0.1, 0.3]\n{zip}"
+    ))
+    .unwrap();
+    assert_eq!(s.fingerprint(), plain.fingerprint());
+    assert_eq!(plain.blocks(), [vec![0], vec![1, 2]]);
+}
+
+#[test]
+fn bad_labels_and_axes_are_one_line_naming_the_field() {
+    let grid = "[grid]\n\"human.model.vm_mps\" = [9.0, 10.5]\n";
+    for (extra, want) in [
+        (
+            "[labels]\n\"vehicles.cont\" = \"N\"\n",
+            "s.toml: labels: `vehicles.cont` is not a swept parameter, a metric column or an `[axes]` name",
+        ),
+        ("[labels]\n\"human.model.vm_mps\" = \"\"\n", "s.toml: labels: `human.model.vm_mps` must be a non-empty string"),
+        ("[axes.n]\nexpr = \"vehicles.count *\"\n", "s.toml: axes: `n`.expr `vehicles.count *`: expected a number"),
+        (
+            "[axes.n]\nexpr = \"1 / (human.model.vm_mps - 9)\"\n",
+            "s.toml: axes: `n` at point 1 (human.model.vm_mps = 9.0): division of 1 by zero",
+        ),
+        (
+            "[axes.n]\nexpr = \"groups.avs.size\"\n",
+            "s.toml: axes: `n` at point 1 (human.model.vm_mps = 9.0): `groups.avs.size`: no group named `avs`",
+        ),
+        ("[axes.\"human.model.vm_mps\"]\nexpr = \"1\"\n", "already a parameter or metric column"),
+    ] {
+        let e = err(&format!("{BASE}{grid}{extra}"));
+        assert!(e.contains(want), "{extra}: {e}");
+        assert!(!e.contains('\n'), "one line: {e}");
+    }
+    let e = err(&format!("labels = 3\n{BASE}"));
+    assert!(e.contains("`labels` must be a table"), "{e}");
 }
