@@ -10,7 +10,7 @@
 //! `Autonomy 7.50m/s#1`, is the first). A key that is a label as it stands
 //! wins over that reading.
 
-use stopgo_core::study::sweep::{ParamKind, ParamValue};
+use stopgo_core::study::sweep::{DerivedAxis, ParamKind, ParamValue, Sweep};
 use stopgo_core::study::{MeanSd, StudyInterval, StudyResult};
 use stopgo_io::sweep::{SweepTable, METRIC_COLUMNS};
 
@@ -79,6 +79,8 @@ pub enum QueryField {
     Y,
     /// The interval.
     Interval,
+    /// The sweep spec the file is read with.
+    Spec,
 }
 
 impl QueryField {
@@ -88,6 +90,7 @@ impl QueryField {
             QueryField::X => "x",
             QueryField::Y => "y",
             QueryField::Interval => "interval",
+            QueryField::Spec => "spec",
         }
     }
 }
@@ -118,6 +121,8 @@ pub struct SweepQuery<'a> {
     pub y: Option<&'a str>,
     /// The interval key (None: the file's only one).
     pub interval: Option<&'a str>,
+    /// The spec the file was run from, where given: its zip group, `[labels]` and `[axes]`.
+    pub spec: Option<&'a Sweep>,
 }
 
 fn fail(field: QueryField, message: String) -> QueryError {
@@ -238,42 +243,176 @@ fn points(mut xy: Vec<(f64, f64)>) -> Vec<SeedPoint> {
     out
 }
 
-/// The metric `q.y` of the rows of interval `q.interval` against the numeric
-/// parameter `q.x`: per x, the mean and sample sd over the runs (seeds) with
-/// a finite value; one series per combination of the other parameters'
-/// values, in the order the combinations first appear.
-pub fn sweep_stats(t: &SweepTable, q: &SweepQuery) -> Result<SeedStats, QueryError> {
-    let params: Vec<&str> = t.params.iter().map(|p| p.path.as_str()).collect();
-    let numeric = numeric_params(t);
-    let x = q.x.ok_or_else(|| {
-        fail(
-            QueryField::X,
-            format!(
-                "name the parameter on x (numeric parameter columns: {})",
-                listed(&numeric)
-            ),
-        )
-    })?;
-    let xi = params.iter().position(|p| *p == x).ok_or_else(|| {
-        fail(
-            QueryField::X,
-            format!(
-                "unknown parameter `{x}` (parameter columns: {})",
-                listed(&params)
-            ),
-        )
-    })?;
-    if !numeric.contains(&x) {
-        let sample = t.rows.first().map(|r| r.params[xi].to_string());
+/// The x of each row: a parameter column's number, or a derived axis's value at the row's point.
+enum XSource<'a> {
+    Column(usize),
+    Derived(&'a DerivedAxis, &'a Sweep),
+}
+
+/// Checks that the table is one of `spec`'s sweeps: the same parameter columns, and every
+/// row's run a run of the spec with its point's values.
+fn check_spec(t: &SweepTable, spec: &Sweep) -> Result<(), QueryError> {
+    let file: Vec<&str> = t.params.iter().map(|p| p.path.as_str()).collect();
+    let want: Vec<&str> = spec.params.iter().map(|p| p.path.as_str()).collect();
+    if file != want {
         return Err(fail(
-            QueryField::X,
+            QueryField::Spec,
             format!(
-                "parameter `{x}` is not numeric (e.g. `{}`); numeric parameter columns: {}",
-                sample.unwrap_or_default(),
-                listed(&numeric)
+                "the file's parameter columns ({}) are not the spec's ({}): the file is not of this spec",
+                listed(&file),
+                listed(&want)
             ),
         ));
     }
+    let mut checked: Option<u64> = None;
+    for r in &t.rows {
+        if checked == Some(r.run) {
+            continue;
+        }
+        checked = Some(r.run);
+        if r.run >= spec.runs() {
+            return Err(fail(
+                QueryField::Spec,
+                format!(
+                    "run {} is not in the spec (its runs are 0 to {}): the file is not of this spec",
+                    r.run,
+                    spec.runs().saturating_sub(1)
+                ),
+            ));
+        }
+        let (point, seed) = spec.point_and_seed(r.run);
+        if seed != r.seed || spec.cells(point) != r.params {
+            return Err(fail(
+                QueryField::Spec,
+                format!(
+                    "run {}'s seed and parameters are not the spec's ({}, seed {seed}): the file is not of this spec",
+                    r.run,
+                    spec.describe_point(point)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether the pairs `(a, b)` (one per row) are a one-to-one correspondence between
+/// the `a`s and the `b`s seen.
+fn one_to_one<A: PartialEq, B: PartialEq>(pairs: &[(A, B)]) -> bool {
+    let mut seen: Vec<(&A, &B)> = Vec::new();
+    for (a, b) in pairs {
+        match seen.iter().find(|(x, y)| *x == a || *y == b) {
+            Some((x, y)) if *x == a && *y == b => {}
+            Some(_) => return false,
+            None => seen.push((a, b)),
+        }
+    }
+    true
+}
+
+/// The parameter columns that move together: the spec's blocks (each grid key
+/// alone, the zipped keys together), or without a spec, columns whose values
+/// go one to one (over two values or more), in column order.
+fn blocks(t: &SweepTable, spec: Option<&Sweep>) -> Vec<Vec<usize>> {
+    if let Some(spec) = spec {
+        return spec.blocks();
+    }
+    let column =
+        |k: usize| -> Vec<String> { t.rows.iter().map(|r| r.params[k].to_string()).collect() };
+    let distinct = |c: &[String]| {
+        let mut v: Vec<&String> = c.iter().collect();
+        v.sort();
+        v.dedup();
+        v.len()
+    };
+    let mut out: Vec<Vec<usize>> = Vec::new();
+    for k in 0..t.params.len() {
+        let ck = column(k);
+        let joined = distinct(&ck) >= 2
+            && out.iter_mut().any(|b| {
+                let c0 = column(b[0]);
+                let pairs: Vec<(&String, &String)> = c0.iter().zip(&ck).collect();
+                if distinct(&c0) >= 2 && one_to_one(&pairs) {
+                    b.push(k);
+                    true
+                } else {
+                    false
+                }
+            });
+        if !joined {
+            out.push(vec![k]);
+        }
+    }
+    out
+}
+
+/// The metric `q.y` of the rows of interval `q.interval` against `q.x` (a
+/// numeric parameter, or with `q.spec` a derived axis of the spec's `[axes]`):
+/// per x, the mean and sample sd over the runs (seeds) with a finite value.
+///
+/// Parameters that move with x (its zipped companions: the spec's `[zip]`
+/// group, or without a spec, columns whose values go one to one with x's)
+/// are x's axis, not series. The other parameters' groups (each grid key, the
+/// zip group) give one series per combination of their values, in the order
+/// the combinations first appear, each named in the legend by its first
+/// parameter (the first with a `[labels]` entry, where the spec has one).
+pub fn sweep_stats(t: &SweepTable, q: &SweepQuery) -> Result<SeedStats, QueryError> {
+    let params: Vec<&str> = t.params.iter().map(|p| p.path.as_str()).collect();
+    let numeric = numeric_params(t);
+    let derived: Vec<&str> = q
+        .spec
+        .map(|s| s.axes.iter().map(|a| a.name.as_str()).collect())
+        .unwrap_or_default();
+    let choices = || {
+        let mut c = format!("numeric parameter columns: {}", listed(&numeric));
+        if !derived.is_empty() {
+            c.push_str(&format!("; derived axes of the spec: {}", listed(&derived)));
+        }
+        c
+    };
+    if let Some(spec) = q.spec {
+        check_spec(t, spec)?;
+    }
+    let x = q.x.ok_or_else(|| {
+        fail(
+            QueryField::X,
+            format!("name the parameter on x ({})", choices()),
+        )
+    })?;
+    let source = match (params.iter().position(|p| *p == x), q.spec) {
+        (Some(xi), _) => {
+            if !numeric.contains(&x) {
+                let sample = t.rows.first().map(|r| r.params[xi].to_string());
+                return Err(fail(
+                    QueryField::X,
+                    format!(
+                        "parameter `{x}` is not numeric (e.g. `{}`); {}",
+                        sample.unwrap_or_default(),
+                        choices()
+                    ),
+                ));
+            }
+            XSource::Column(xi)
+        }
+        (None, Some(spec)) if derived.contains(&x) => {
+            let a = spec
+                .axes
+                .iter()
+                .find(|a| a.name == x)
+                .expect("listed above");
+            XSource::Derived(a, spec)
+        }
+        (None, _) => {
+            let mut m = format!(
+                "unknown parameter `{x}` (parameter columns: {}",
+                listed(&params)
+            );
+            if !derived.is_empty() {
+                m.push_str(&format!("; derived axes of the spec: {}", listed(&derived)));
+            }
+            m.push(')');
+            return Err(fail(QueryField::X, m));
+        }
+    };
     let y = q.y.ok_or_else(|| {
         fail(
             QueryField::Y,
@@ -291,24 +430,70 @@ pub fn sweep_stats(t: &SweepTable, q: &SweepQuery) -> Result<SeedStats, QueryErr
     })?;
     let keys = row_keys(t);
     let interval = resolve_interval(&interval_keys(t), q.interval)?;
-    let others: Vec<usize> = (0..params.len()).filter(|&k| k != xi).collect();
-    // Per combination of the other parameters' values (as text): its (x, y) pairs.
+    let x_of = |r: &stopgo_io::sweep::SweepRow| -> Option<f64> {
+        match &source {
+            XSource::Column(xi) => number(&r.params[*xi]),
+            XSource::Derived(a, spec) => a.values.get(spec.point_and_seed(r.run).0).copied(),
+        }
+        .filter(|v| v.is_finite())
+    };
+    let rows: Vec<&stopgo_io::sweep::SweepRow> = t
+        .rows
+        .iter()
+        .zip(&keys)
+        .filter(|(_, k)| **k == interval)
+        .map(|(r, _)| r)
+        .collect();
+    // The groups of parameters that are not x's: those x does not go one to one with.
+    let block_text = |b: &[usize], r: &stopgo_io::sweep::SweepRow| -> Vec<String> {
+        b.iter().map(|&k| r.params[k].to_string()).collect()
+    };
+    let others: Vec<Vec<usize>> = blocks(t, q.spec)
+        .into_iter()
+        .filter(|b| {
+            let pairs: Vec<(u64, Vec<String>)> = rows
+                .iter()
+                .filter_map(|r| Some((x_of(r)?.to_bits(), block_text(b, r))))
+                .collect();
+            !one_to_one(&pairs)
+        })
+        .collect();
+    // Each group is named by its first parameter with a label, else its first parameter.
+    let named: Vec<(usize, String)> = others
+        .iter()
+        .map(|b| {
+            let labelled = q.spec.and_then(|s| {
+                b.iter()
+                    .find_map(|&k| s.label(params[k]).map(|l| (k, l.to_string())))
+            });
+            labelled.unwrap_or_else(|| (b[0], params[b[0]].to_string()))
+        })
+        .collect();
+    // Per combination of the other groups' values (as text): its (x, y) pairs.
     type Group = (Vec<String>, Vec<(f64, f64)>);
     let mut groups: Vec<Group> = Vec::new();
-    for (r, _) in t.rows.iter().zip(&keys).filter(|(_, k)| **k == interval) {
-        let Some(xv) = number(&r.params[xi]).filter(|v| v.is_finite()) else {
+    for r in rows {
+        let Some(xv) = x_of(r) else {
             continue;
         };
         let yv = match r.metrics.get(yi) {
             Some(v) => *v,
             None => r.collisions as f64,
         };
-        let g: Vec<String> = others.iter().map(|&k| r.params[k].to_string()).collect();
+        let g: Vec<String> = others.iter().flat_map(|b| block_text(b, r)).collect();
         match groups.iter_mut().find(|(k, _)| *k == g) {
             Some((_, xy)) => xy.push((xv, yv)),
             None => groups.push((g, vec![(xv, yv)])),
         }
     }
+    let first_cells: Vec<usize> = others
+        .iter()
+        .scan(0, |at, b| {
+            let i = *at;
+            *at += b.len();
+            Some(i)
+        })
+        .collect();
     let stats = SeedStats {
         x: XAxis::Column(x.to_string()),
         y: y.to_string(),
@@ -319,8 +504,12 @@ pub fn sweep_stats(t: &SweepTable, q: &SweepQuery) -> Result<SeedStats, QueryErr
                 label: (!others.is_empty()).then(|| {
                     others
                         .iter()
-                        .zip(&g)
-                        .map(|(&k, v)| format!("{} = {v}", params[k]))
+                        .zip(&named)
+                        .zip(&first_cells)
+                        .map(|((b, (k, name)), at)| {
+                            let j = b.iter().position(|i| i == k).unwrap_or(0);
+                            format!("{name} = {}", g[at + j])
+                        })
                         .collect::<Vec<_>>()
                         .join(", ")
                 }),
@@ -428,6 +617,7 @@ mod tests {
             x: Some(x),
             y: Some(y),
             interval,
+            spec: None,
         }
     }
 
@@ -540,6 +730,7 @@ mod tests {
                     x,
                     y,
                     interval: None,
+                    spec: None,
                 },
             )
             .unwrap_err()
@@ -585,6 +776,138 @@ mod tests {
         let s = sweep_stats(&t, &q("human.model.vm_mps", "velocity_std_mps", None)).unwrap();
         let xs: Vec<f64> = s.series[0].points.iter().map(|p| p.x).collect();
         assert_eq!(xs, [21.0, 22.0]);
+    }
+
+    /// A penetration-like spec: 2 noise levels (grid) × one AV among 22 or 44
+    /// (zipped count, ring and group), 2 seeds, with labels and a derived AV share.
+    fn zipped_spec(extra: &str) -> Sweep {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/studies");
+        let text = format!(
+            "scenario = \"penetration-ring.toml\"\nseeds = [1, 2]\n\
+             [grid]\n\"noise.sigma_mps2\" = [0.1, 0.3]\n\
+             [zip]\n\"vehicles.count\" = [22, 44]\n\"road.length_m\" = [260.0, 520.0]\n\"groups.0.every\" = [22, 44]\n\
+             [axes.av_share]\nexpr = \"100 * groups.avs.size / vehicles.count\"\nlabel = \"AV share (%)\"\n{extra}"
+        );
+        Sweep::from_toml_str(&text, "p.toml", Some(&dir)).unwrap()
+    }
+
+    /// The rows of every run of `spec`, one interval "E", std = 10 × point + seed.
+    fn rows_of(spec: &Sweep) -> SweepTable {
+        SweepTable {
+            params: spec.params.clone(),
+            rows: (0..spec.runs())
+                .map(|run| {
+                    let (point, seed) = spec.point_and_seed(run);
+                    SweepRow {
+                        run,
+                        seed,
+                        params: spec.cells(point),
+                        interval: "E".into(),
+                        metrics: [
+                            0.0,
+                            1.0,
+                            5.0,
+                            10.0 * point as f64 + seed as f64,
+                            1.0,
+                            2.0,
+                            1600.0,
+                            f64::NAN,
+                        ],
+                        collisions: 0,
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    fn with_spec<'a>(x: &'a str, spec: Option<&'a Sweep>) -> SweepQuery<'a> {
+        SweepQuery {
+            spec,
+            ..q(x, "velocity_std_mps", None)
+        }
+    }
+
+    #[test]
+    fn zipped_parameters_are_one_axis_with_a_series_per_other_parameter() {
+        let spec = zipped_spec("");
+        let t = rows_of(&spec);
+        // With the spec, and without it (the zipped columns found as going one to one).
+        for sp in [Some(&spec), None] {
+            for x in ["vehicles.count", "road.length_m", "groups.0.every"] {
+                let s = sweep_stats(&t, &with_spec(x, sp)).unwrap();
+                assert_eq!(s.series.len(), 2, "{x}: {s:?}");
+                for (k, series) in s.series.iter().enumerate() {
+                    let sigma = ["0.1", "0.3"][k];
+                    assert_eq!(
+                        series.label.as_deref(),
+                        Some(format!("noise.sigma_mps2 = {sigma}").as_str())
+                    );
+                    assert_eq!(series.points.len(), 2, "{x}");
+                    // Points 2k and 2k + 1, seeds 1 and 2: means 10 p + 1.5.
+                    for (j, p) in series.points.iter().enumerate() {
+                        assert!(
+                            close(p.stat.mean, 10.0 * (2 * k + j) as f64 + 1.5),
+                            "{x} {p:?}"
+                        );
+                        assert_eq!(p.seeds, 2);
+                    }
+                }
+            }
+            // Against the noise: one series per zip point, named by its first parameter.
+            let s = sweep_stats(&t, &with_spec("noise.sigma_mps2", sp)).unwrap();
+            let labels: Vec<_> = s.series.iter().map(|x| x.label.clone().unwrap()).collect();
+            assert_eq!(labels, ["vehicles.count = 22", "vehicles.count = 44"]);
+        }
+        // A label names a group by its first labelled parameter.
+        let spec = zipped_spec(
+            "[labels]\n\"road.length_m\" = \"Ring (m)\"\n\"noise.sigma_mps2\" = \"Noise\"\n",
+        );
+        let s = sweep_stats(&t, &with_spec("noise.sigma_mps2", Some(&spec))).unwrap();
+        assert_eq!(s.series[1].label.as_deref(), Some("Ring (m) = 520.0"));
+        let s = sweep_stats(&t, &with_spec("vehicles.count", Some(&spec))).unwrap();
+        assert_eq!(s.series[0].label.as_deref(), Some("Noise = 0.1"));
+    }
+
+    #[test]
+    fn a_derived_axis_is_computed_at_each_point() {
+        let spec = zipped_spec("");
+        let t = rows_of(&spec);
+        let s = sweep_stats(&t, &with_spec("av_share", Some(&spec))).unwrap();
+        assert_eq!(s.x, XAxis::Column("av_share".into()));
+        assert_eq!(s.series.len(), 2);
+        let p = &s.series[0].points;
+        // 1 AV in 44 (point 1), then 1 in 22 (point 0), by increasing x.
+        assert!(
+            close(p[0].x, 100.0 / 44.0) && close(p[1].x, 100.0 / 22.0),
+            "{p:?}"
+        );
+        assert!(close(p[0].stat.mean, 11.5) && close(p[1].stat.mean, 1.5));
+        // Without the spec there is no such axis; with it, it is listed.
+        let e = sweep_stats(&t, &with_spec("av_share", None)).unwrap_err();
+        assert_eq!(e.field, QueryField::X);
+        let e = sweep_stats(&t, &with_spec("share", Some(&spec))).unwrap_err();
+        assert!(
+            e.message.contains("derived axes of the spec: `av_share`"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_file_of_another_spec_is_refused() {
+        let spec = zipped_spec("");
+        let mut t = rows_of(&spec);
+        t.rows[3].params[1] = ParamValue::Integer(88);
+        let e = sweep_stats(&t, &with_spec("vehicles.count", Some(&spec))).unwrap_err();
+        assert_eq!(e.field, QueryField::Spec);
+        assert!(
+            e.message
+                .contains("run 3's seed and parameters are not the spec's"),
+            "{e}"
+        );
+        let other = table(&[(0, 1, 9.0, 0.1, "E", 1.0)]);
+        let e = sweep_stats(&other, &with_spec("human.model.vm_mps", Some(&spec))).unwrap_err();
+        assert_eq!(e.field, QueryField::Spec);
+        assert!(e.message.contains("parameter columns"), "{e}");
     }
 
     #[test]

@@ -7,12 +7,13 @@ use crate::progress::Progress;
 use anyhow::{anyhow, bail, Result};
 use std::path::PathBuf;
 use stopgo_core::control::laws::FollowerStopperParams;
+use stopgo_core::study::sweep::Sweep;
 use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_io::sweep::SweepTable;
 use stopgo_report::figures::sweep::SweepFigure;
 use stopgo_report::figures::{self, FigureInput, FigureKind, FigureSelection};
 use stopgo_report::folder::create_folder;
-use stopgo_report::seed_stats::{sweep_stats, SweepQuery};
+use stopgo_report::seed_stats::{sweep_stats, QueryField, SweepQuery};
 
 /// The arguments of this command.
 #[derive(clap::Args)]
@@ -47,6 +48,16 @@ pub struct Args {
     /// label's second interval in a run); default: the file's only interval.
     #[arg(long)]
     interval: Option<String>,
+    /// --kind sweep: the spec the file was run from: its zipped parameters are
+    /// one axis, its [labels] name the axes and legend, its [axes] can be --x.
+    #[arg(long)]
+    spec: Option<PathBuf>,
+    /// --kind sweep: the x axis's title (default: the spec's label, else the column's name).
+    #[arg(long)]
+    x_label: Option<String>,
+    /// --kind sweep: the y axis's title (default: the spec's label, else the column's name).
+    #[arg(long)]
+    y_label: Option<String>,
     /// Draw the PNGs this many times larger (1 to 6; 2 or 3 for print). SVGs are vector.
     #[arg(long, default_value_t = figures::DEFAULT_SCALE)]
     scale: u32,
@@ -70,6 +81,9 @@ fn sweep_option(a: &Args) -> Option<&'static str> {
         ("--x", a.x.is_some()),
         ("--y", a.y.is_some()),
         ("--interval", a.interval.is_some()),
+        ("--spec", a.spec.is_some()),
+        ("--x-label", a.x_label.is_some()),
+        ("--y-label", a.y_label.is_some()),
     ])
 }
 
@@ -95,16 +109,37 @@ fn plot_sweep(a: &Args) -> Result<()> {
     let Some(file) = &a.traj else {
         bail!("plot --kind sweep needs a sweep file (one `stopgo sweep` wrote)");
     };
+    for (flag, label) in [("--x-label", &a.x_label), ("--y-label", &a.y_label)] {
+        if label.as_deref().is_some_and(|l| l.trim().is_empty()) {
+            bail!("plot --kind sweep: {flag} is empty");
+        }
+    }
     let table = SweepTable::read(file).map_err(|e| anyhow!("--kind sweep: {e}"))?;
+    let spec = a
+        .spec
+        .as_deref()
+        .map(Sweep::load)
+        .transpose()
+        .map_err(|e| anyhow!("--spec: {e}"))?;
     let query = SweepQuery {
         x: a.x.as_deref(),
         y: a.y.as_deref(),
         interval: a.interval.as_deref(),
+        spec: spec.as_ref(),
     };
-    let stats = sweep_stats(&table, &query)
-        .map_err(|e| anyhow!("{}: --{}: {e}", file.display(), e.field.name()))?;
+    let stats = sweep_stats(&table, &query).map_err(|e| match (e.field, &a.spec) {
+        (QueryField::Spec, Some(s)) => {
+            anyhow!("{}: --spec {}: {e}", file.display(), s.display())
+        }
+        _ => anyhow!("{}: --{}: {e}", file.display(), e.field.name()),
+    })?;
     let title = a.data.title.clone().unwrap_or_else(|| file_title(file));
-    let fig = SweepFigure::of_sweep(&title, stats, a.interval.is_some());
+    let spec_label =
+        |key: Option<&str>| -> Option<String> { Some(spec.as_ref()?.label(key?)?.to_string()) };
+    let x_label = a.x_label.clone().or_else(|| spec_label(a.x.as_deref()));
+    let y_label = a.y_label.clone().or_else(|| spec_label(a.y.as_deref()));
+    let fig = SweepFigure::of_sweep(&title, stats, a.interval.is_some())
+        .with_labels(x_label.as_deref(), y_label.as_deref());
     create_folder(&a.out)?;
     let [png, svg] = fig.write_scaled(&a.out, a.scale)?;
     println!("{}\n{}", png.display(), svg.display());

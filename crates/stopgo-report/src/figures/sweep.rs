@@ -31,6 +31,10 @@ pub struct SweepFigure {
     pub paper: Vec<f64>,
     /// The legend label of the paper's values, e.g. "paper (Table 2)".
     pub paper_label: String,
+    /// The x axis's title instead of the one made from its column name.
+    pub x_label: Option<String>,
+    /// The y axis's title instead of the one made from its column name.
+    pub y_label: Option<String>,
 }
 
 /// Size of a figure over a numeric axis, px (width, height).
@@ -53,6 +57,8 @@ impl SweepFigure {
             stats,
             paper: vec![],
             paper_label: String::new(),
+            x_label: None,
+            y_label: None,
         }
     }
 
@@ -64,6 +70,8 @@ impl SweepFigure {
             stats,
             paper: vec![],
             paper_label: String::new(),
+            x_label: None,
+            y_label: None,
         }
     }
 
@@ -71,6 +79,13 @@ impl SweepFigure {
     pub fn with_paper(mut self, values: Vec<f64>, label: &str) -> SweepFigure {
         self.paper = values;
         self.paper_label = label.to_string();
+        self
+    }
+
+    /// The figure with named axes (None: the title made from the column name).
+    pub fn with_labels(mut self, x: Option<&str>, y: Option<&str>) -> SweepFigure {
+        self.x_label = x.map(str::to_string);
+        self.y_label = y.map(str::to_string);
         self
     }
 
@@ -387,14 +402,22 @@ impl Drawing for SweepFigure {
             XAxis::Categories(c) => Some(c.as_slice()),
             XAxis::Column(_) => None,
         };
+        // A named axis goes by its name in the title too; else by its column.
+        let y_name = self.y_label.clone().unwrap_or_else(|| s.y.clone());
         let (title, x_desc) = match &s.x {
             XAxis::Column(c) => (
-                format!("{}: {} against {c}", self.title, s.y),
-                axis_title(c),
+                format!(
+                    "{}: {y_name} against {}",
+                    self.title,
+                    self.x_label.as_deref().unwrap_or(c)
+                ),
+                self.x_label.clone().unwrap_or_else(|| axis_title(c)),
             ),
             XAxis::Categories(_) => (
-                format!("{}: {} per interval", self.title, s.y),
-                "Interval (mean start)".to_string(),
+                format!("{}: {y_name} per interval", self.title),
+                self.x_label
+                    .clone()
+                    .unwrap_or_else(|| "Interval (mean start)".to_string()),
             ),
         };
         let seeds = match s.seed_range() {
@@ -456,7 +479,7 @@ impl Drawing for SweepFigure {
         let (dx, dy) = (decimals(x1 - x0), decimals(y1 - y0));
         let x_fmt = move |x: &f64| format!("{x:.dx$}");
         let y_fmt = move |y: &f64| format!("{y:.dy$}");
-        let y_desc = axis_title(&s.y);
+        let y_desc = self.y_label.clone().unwrap_or_else(|| axis_title(&s.y));
         let mut chart = framed_chart(
             &area,
             None,
@@ -788,6 +811,34 @@ mod tests {
             1,
             "one band: the second series is cut"
         );
+    }
+
+    #[test]
+    fn named_axes_replace_the_column_titles() {
+        let fig = SweepFigure::of_sweep("s", two_groups(), true)
+            .with_labels(Some("AV share (%)"), Some("Velocity std (m/s)"));
+        // The file keeps its column-named stem.
+        assert_eq!(
+            fig.stem,
+            "sweep-velocity_std_mps-vs-human.model.vm_mps-exp-start"
+        );
+        let svg = fig.render_svg().unwrap();
+        for t in [
+            ">AV share (%)</text>",
+            ">Velocity std (m/s)</text>",
+            ">s: Velocity std (m/s) against AV share (%)</text>",
+        ] {
+            assert!(svg.contains(t), "{t} not in the SVG");
+        }
+        for t in [">human.model.vm (m/s)</text>", ">velocity_std (m/s)</text>"] {
+            assert!(!svg.contains(t), "{t} still in the SVG");
+        }
+        // Only one named: the other keeps its column's title.
+        let svg = SweepFigure::of_sweep("s", two_groups(), true)
+            .with_labels(None, Some("Std"))
+            .render_svg()
+            .unwrap();
+        assert!(svg.contains(">human.model.vm (m/s)</text>") && svg.contains(">Std</text>"));
     }
 
     #[test]

@@ -273,7 +273,8 @@ fn lookup(path: &str, value: &Value, sc: &Scenario) -> Result<f64, String> {
             })?,
             Err(_) if sc.groups.iter().any(|x| x.name == *g) => g.to_string(),
             Err(_) => {
-                let names: Vec<String> = sc.groups.iter().map(|x| format!("`{}`", x.name)).collect();
+                let names: Vec<String> =
+                    sc.groups.iter().map(|x| format!("`{}`", x.name)).collect();
                 return Err(format!(
                     "`{path}`: no group named `{g}` (groups: {})",
                     if names.is_empty() {
@@ -293,12 +294,8 @@ fn lookup(path: &str, value: &Value, sc: &Scenario) -> Result<f64, String> {
             Value::Array(a) => key.parse::<usize>().ok().and_then(|i| a.get(i)),
             _ => None,
         };
-        v = next.ok_or_else(|| {
-            format!(
-                "`{path}`: the scenario has no `{}`",
-                keys[..=k].join(".")
-            )
-        })?;
+        v = next
+            .ok_or_else(|| format!("`{path}`: the scenario has no `{}`", keys[..=k].join(".")))?;
     }
     match v {
         Value::Integer(i) => Ok(*i as f64),
@@ -421,10 +418,7 @@ mod tests {
         assert_eq!(eval("groups.0.every").unwrap(), 11.0);
         let share = eval("100 * groups.avs.size / vehicles.count").unwrap();
         assert!((share - 100.0 * 2.0 / 22.0).abs() < 1e-12);
-        assert_eq!(
-            Expr::parse("a.b * (c - 1)").unwrap().paths(),
-            ["a.b", "c"]
-        );
+        assert_eq!(Expr::parse("a.b * (c - 1)").unwrap().paths(), ["a.b", "c"]);
     }
 
     #[test]
@@ -461,16 +455,23 @@ mod tests {
             [("b.c".to_string(), "B (m)".to_string())]
         );
         let v = t("[labels]\nx = 3\n");
-        assert!(labels(v.get("labels")).unwrap_err().contains("`x` must be a non-empty string"));
+        assert!(labels(v.get("labels"))
+            .unwrap_err()
+            .contains("`x` must be a non-empty string"));
         let v = t("[axes.share]\nexpr = \"1 + \"\n");
         let e = axes(v.get("axes")).unwrap_err();
         assert!(e.starts_with("axes: `share`.expr `1 + `: expected"), "{e}");
         let v = t("[axes.share]\nexpr = \"1\"\nunit = \"%\"\n");
-        assert!(axes(v.get("axes")).unwrap_err().contains("unknown key `unit`"));
+        assert!(axes(v.get("axes"))
+            .unwrap_err()
+            .contains("unknown key `unit`"));
         let v = t("[axes.share]\nlabel = \"S\"\n");
         assert!(axes(v.get("axes")).unwrap_err().contains("needs `expr`"));
         let v = t("[axes.share]\nexpr = \"2 * x\"\nlabel = \"S\"\n");
         let a = axes(v.get("axes")).unwrap();
-        assert_eq!((a[0].name.as_str(), a[0].label.as_deref()), ("share", Some("S")));
+        assert_eq!(
+            (a[0].name.as_str(), a[0].label.as_deref()),
+            ("share", Some("S"))
+        );
     }
 }
