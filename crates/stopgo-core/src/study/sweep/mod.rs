@@ -577,6 +577,28 @@ impl Sweep {
             };
             out.push(format!("parameter: {} = {shown}", p.path));
         }
+        for a in &self.axes {
+            let vs: Vec<String> = a.values.iter().map(|x| format!("{x:.4}")).collect();
+            let shown = if vs.len() > 8 {
+                format!(
+                    "{} ... {} ({} points)",
+                    vs[..3].join(", "),
+                    vs[vs.len() - 1],
+                    vs.len()
+                )
+            } else {
+                vs.join(", ")
+            };
+            let label = a
+                .label
+                .as_deref()
+                .map(|l| format!(" ({l})"))
+                .unwrap_or_default();
+            out.push(format!(
+                "axis:      {} = {}{label}: {shown}",
+                a.name, a.expr_text
+            ));
+        }
         out.push(format!("seeds:     {}", seeds_text(&self.seeds)));
         out
     }

@@ -277,6 +277,11 @@ fn labels_and_derived_axes_are_read_and_checked_at_load() {
     ))
     .unwrap();
     assert_eq!(s.fingerprint(), plain.fingerprint());
+    let plan = s.plan_lines().join("\n");
+    assert!(
+        plan.contains("axis:      av_share = 100 * groups.avs.size / vehicles.count (AV share (%)): 9.0909, 4.5455, 9.0909, 4.5455"),
+        "{plan}"
+    );
     assert_eq!(plain.blocks(), [vec![0], vec![1, 2]]);
 }
 
