@@ -1458,3 +1458,147 @@ fn study_plots_one_figure_per_metric_over_the_intervals() {
     let svg = std::fs::read_to_string(out.join("study-velocity_std_mps.svg")).unwrap();
     assert!(svg.contains(">velocity_std (m/s)</text>"));
 }
+
+/// The shipped penetration study: its spec and result file.
+fn penetration() -> (String, String) {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/studies");
+    (
+        d.join("penetration.toml").display().to_string(),
+        d.join("results/penetration.csv").display().to_string(),
+    )
+}
+
+#[test]
+fn plot_sweep_draws_zipped_parameters_as_one_axis_with_labels_and_a_derived_axis() {
+    let dir = tempfile::tempdir().unwrap();
+    let (spec, runs) = penetration();
+    let out = dir.path().join("f");
+    let o = out.to_str().unwrap();
+    let draw = |extra: &[&str]| -> String {
+        let mut args = vec![
+            "plot",
+            runs.as_str(),
+            "--kind",
+            "sweep",
+            "--y",
+            "velocity_std_mps",
+            "--interval",
+            "Late control",
+            "--out",
+            o,
+        ];
+        args.extend_from_slice(extra);
+        let printed = ok(&args);
+        let svg = printed.lines().find(|l| l.ends_with(".svg")).unwrap();
+        std::fs::read_to_string(svg).unwrap()
+    };
+    // One line of five points over the zipped N, with the spec or without it (the zipped
+    // columns go one to one with x); no second series colour, no legend.
+    let red = [220, 0, 0];
+    for extra in [
+        &["--x", "vehicles.count"][..],
+        &["--x", "vehicles.count", "--spec", &spec],
+    ] {
+        let svg = draw(extra);
+        assert_eq!(markers(&svg).len(), 5, "{extra:?}");
+        assert!(stopgo_report::figures::sweep::svg_markers(&svg, red).is_empty());
+        assert!(
+            !svg.contains("road.length_m = "),
+            "{extra:?}: a legend of zipped columns"
+        );
+    }
+    // The spec's labels name the axes; --x-label and --y-label win over them.
+    let svg = draw(&["--x", "vehicles.count", "--spec", &spec]);
+    assert!(svg.contains(">Vehicles on the ring (one AV)</text>"));
+    assert!(svg.contains(">Velocity std (m/s)</text>"));
+    let svg = draw(&[
+        "--x",
+        "vehicles.count",
+        "--spec",
+        &spec,
+        "--x-label",
+        "N",
+        "--y-label",
+        "Std",
+    ]);
+    assert!(svg.contains(">N</text>") && svg.contains(">Std</text>"));
+    assert!(svg.contains(">penetration: Std against N</text>"));
+    // The derived AV share (100 / N here): five points, by increasing share, the std falling.
+    let svg = draw(&["--x", "av_share", "--spec", &spec]);
+    assert!(svg.contains(">AV share (%)</text>"));
+    assert!(out
+        .join("sweep-velocity_std_mps-vs-av_share-late-control.png")
+        .exists());
+    let m = markers(&svg);
+    assert_eq!(m.len(), 5);
+    assert!(
+        m.windows(2).all(|w| w[0].0 < w[1].0 && w[0].1 < w[1].1),
+        "{m:?}"
+    );
+}
+
+#[test]
+fn plot_sweep_spec_and_label_errors_are_one_line_naming_the_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let (spec, runs) = penetration();
+    let o = dir.path().join("f");
+    let o = o.to_str().unwrap();
+    let other = spec.replace("penetration.toml", "penetration-k.toml");
+    let base = [
+        "plot",
+        runs.as_str(),
+        "--kind",
+        "sweep",
+        "--y",
+        "velocity_std_mps",
+        "--interval",
+        "Late control",
+        "--out",
+        o,
+    ];
+    fn with<'a>(base: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        [base, extra].concat()
+    }
+    fails_with(
+        &with(&base, &["--x", "vehicles.count", "--spec", &other]),
+        &[
+            "penetration.csv",
+            "--spec",
+            "penetration-k.toml",
+            "not of this spec",
+        ],
+    );
+    fails_with(
+        &with(&base, &["--x", "av_share"]),
+        &["--x", "unknown parameter `av_share`"],
+    );
+    fails_with(
+        &with(&base, &["--x", "share", "--spec", &spec]),
+        &["--x", "derived axes of the spec: `av_share`"],
+    );
+    fails_with(
+        &with(&base, &["--x", "vehicles.count", "--x-label", " "]),
+        &["--x-label is empty"],
+    );
+    fails_with(
+        &with(
+            &base,
+            &["--x", "vehicles.count", "--spec", "/nonexistent/spec.toml"],
+        ),
+        &["--spec", "/nonexistent/spec.toml", "cannot read"],
+    );
+    let traj = experiment_a_run(dir.path());
+    fails_with(
+        &[
+            "plot",
+            &traj.display().to_string(),
+            "--kind",
+            "std",
+            "--x-label",
+            "t",
+            "--out",
+            o,
+        ],
+        &["--x-label is for --kind sweep"],
+    );
+}
