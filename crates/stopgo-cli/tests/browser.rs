@@ -468,6 +468,74 @@ fn viewer_marks_intervals_and_reads_out_the_controller_in_headless_chromium() {
     assert!(errors.is_empty(), "script errors: {errors:?}");
 }
 
+#[test]
+fn viewer_interval_labels_never_overlap_in_headless_chromium() {
+    let Some(exe) = chromium_or_skip() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("a.parquet");
+    let page = dir.path().join("a.html");
+    // The whole of Experiment A: eight intervals, "Autonomy 7.50m/s" (292 s) and
+    // "Autonomy 8.00m/s" (347 s) close together on a 480 px trace.
+    ok(&["run", "experiment-a", "--out", traj.to_str().unwrap()]);
+    ok(&[
+        "view",
+        traj.to_str().unwrap(),
+        "--scenario",
+        "experiment-a",
+        "--out",
+        page.to_str().unwrap(),
+    ]);
+    let (mut b, s) = attached_browser(&exe, dir.path());
+    b.open_viewer(&s, &format!("file://{}", page.display()));
+    let out = b.eval(
+        &s,
+        "({ labels: window.stopgoViewer.traceLabels(), width: document.getElementById('trace').width, \
+           title: document.title, tooltip: document.getElementById('trace').title })",
+    );
+    eprintln!("trace labels in chromium: {out}");
+    let labels = out["labels"].as_array().unwrap();
+    assert!(labels.len() >= 8, "{out}");
+    let width = out["width"].as_f64().unwrap();
+    let drawn: Vec<&Value> = labels
+        .iter()
+        .filter(|l| l["drawn"] == json!(true))
+        .collect();
+    let f = |l: &Value, k: &str| l[k].as_f64().unwrap();
+    for (i, a) in drawn.iter().enumerate() {
+        assert!(
+            f(a, "x") >= 0.0 && f(a, "x") + f(a, "w") <= width + 0.5,
+            "outside: {a}"
+        );
+        assert!(f(a, "w") > 10.0, "a measured width: {a}");
+        for b in &drawn[..i] {
+            let apart_x = f(a, "x") >= f(b, "x") + f(b, "w") || f(b, "x") >= f(a, "x") + f(a, "w");
+            let apart_y = f(a, "top") >= f(b, "bottom") || f(b, "top") >= f(a, "bottom");
+            assert!(apart_x || apart_y, "labels overlap: {a} and {b}");
+        }
+    }
+    // Both close set points are labelled, and every interval is in the trace's tooltip.
+    for label in ["Autonomy 7.50m/s", "Autonomy 8.00m/s"] {
+        assert!(
+            drawn.iter().any(|l| l["label"] == json!(label)),
+            "{label}: {out}"
+        );
+    }
+    let tooltip = out["tooltip"].as_str().unwrap();
+    for l in labels {
+        assert!(tooltip.contains(l["label"].as_str().unwrap()), "{tooltip}");
+    }
+    // The page is titled by the run's scenario, seed and the paper's experiment.
+    assert_eq!(
+        out["title"],
+        json!("experiment-a, seed 1 (the paper's Experiment A)"),
+        "{out}"
+    );
+    let errors = b.errors();
+    assert!(errors.is_empty(), "script errors: {errors:?}");
+}
+
 /// The driver of the open-road test, evaluated in the page.
 const OPEN_ROAD_DRIVER: &str = include_str!("browser/drive_open_road.js");
 

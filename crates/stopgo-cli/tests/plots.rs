@@ -924,6 +924,33 @@ fn view_writes_one_self_contained_page() {
     assert!(links(&html).is_empty(), "{:?}", links(&html));
 }
 
+#[test]
+fn view_titles_the_page_with_the_runs_scenario_seed_and_experiment() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = experiment_a_run(dir.path());
+    let page = dir.path().join("a.html");
+    let title = |extra: &[&str]| -> String {
+        let mut args = vec![
+            "view",
+            traj.to_str().unwrap(),
+            "--out",
+            page.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        ok(&args);
+        let html = std::fs::read_to_string(&page).unwrap();
+        let i = html.find("<title>").unwrap() + "<title>".len();
+        html[i..i + html[i..].find("</title>").unwrap()].to_string()
+    };
+    // Not the file's stem ("a"): the exp_id's scenario (a built-in), its seed, the paper's experiment.
+    assert_eq!(
+        title(&[]),
+        "experiment-a, seed 1 (the paper's Experiment A)"
+    );
+    assert!(title(&["--scenario", "experiment-a"]).starts_with("experiment-a, seed 1 (the paper"));
+    assert_eq!(title(&["--title", "mine"]), "mine");
+}
+
 /// The float32 array `key` of a viewer page's data.
 fn page_series(html: &str, key: &str) -> Vec<f32> {
     use base64::Engine as _;

@@ -369,6 +369,43 @@ pub fn viewer_html(
         .replacen("__STOPGO_DATA__", &json, 1))
 }
 
+/// A page title from a run's metadata: its scenario's name (`scenario`, else the name
+/// in `exp_id`, which stopgo writes as `NAME-seedN`), its seed, and the paper's experiment
+/// it reproduces (`paper_experiment`: "A", "B", "C"), e.g. "experiment-a, seed 1 (the
+/// paper's Experiment A)". A recorded `exp_id` that is not the scenario's is kept beside
+/// its name. None where there is neither a scenario nor an `exp_id`.
+pub fn page_title(
+    exp_id: &str,
+    scenario: Option<&str>,
+    paper_experiment: Option<&str>,
+) -> Option<String> {
+    let exp_id = exp_id.trim();
+    let (run_name, seed) = match exp_id.rsplit_once("-seed") {
+        Some((name, n))
+            if !name.is_empty() && !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()) =>
+        {
+            (name, Some(n))
+        }
+        _ => (exp_id, None),
+    };
+    let mut t = match (scenario, run_name.is_empty()) {
+        (Some(sc), _) => sc.to_string(),
+        (None, false) => run_name.to_string(),
+        (None, true) => return None,
+    };
+    match seed {
+        Some(n) if scenario.is_none_or(|sc| sc == run_name) => t.push_str(&format!(", seed {n}")),
+        _ if scenario.is_some_and(|sc| !exp_id.is_empty() && sc != exp_id) => {
+            t.push_str(&format!(": {exp_id}"))
+        }
+        _ => {}
+    }
+    if let Some(x) = paper_experiment.filter(|x| !x.trim().is_empty()) {
+        t.push_str(&format!(" (the paper's Experiment {x})"));
+    }
+    Some(t)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -603,6 +640,29 @@ mod tests {
             d["marks"]["detectors_m"],
             serde_json::json!([1000.0, 5000.0, 9000.0])
         );
+    }
+
+    #[test]
+    fn page_titles_name_the_scenario_seed_and_experiment() {
+        let t = |e, sc, x| page_title(e, sc, x);
+        assert_eq!(
+            t("experiment-a-seed1", None, Some("A")).as_deref(),
+            Some("experiment-a, seed 1 (the paper's Experiment A)")
+        );
+        assert_eq!(
+            t("experiment-a-seed12", Some("experiment-a"), None).as_deref(),
+            Some("experiment-a, seed 12")
+        );
+        assert_eq!(t("mine-seed3", None, None).as_deref(), Some("mine, seed 3"));
+        // A recorded file's id is kept beside the scenario it is read with.
+        assert_eq!(
+            t("exp_A_2018", Some("experiment-a"), Some("A")).as_deref(),
+            Some("experiment-a: exp_A_2018 (the paper's Experiment A)")
+        );
+        assert_eq!(t("run-seedx", None, None).as_deref(), Some("run-seedx"));
+        assert_eq!(t("-seed4", None, None).as_deref(), Some("-seed4"));
+        assert_eq!(t("", Some("sugiyama"), None).as_deref(), Some("sugiyama"));
+        assert_eq!(t("  ", None, Some("A")), None);
     }
 
     #[test]

@@ -45,7 +45,27 @@ pub fn run(a: Args) -> Result<()> {
             );
         }
     }
-    let title = a.data.title.clone().unwrap_or_else(|| file_title(&a.traj));
+    // The title: --title, else the run's scenario, seed and paper experiment (from
+    // --scenario, or the built-in the file's exp_id names), else the file's name.
+    let named = sc.clone().or_else(|| {
+        let name = tr
+            .exp_id
+            .rsplit_once("-seed")
+            .map_or(tr.exp_id.as_str(), |(n, _)| n);
+        stopgo_core::scenario::BUILT_INS
+            .iter()
+            .any(|b| b.name == name)
+            .then(|| stopgo_core::scenario::Scenario::built_in(name).ok())
+            .flatten()
+    });
+    let title = a.data.title.clone().unwrap_or_else(|| {
+        viewer::page_title(
+            &tr.exp_id,
+            named.as_ref().map(|s| s.name.as_str()),
+            named.as_ref().and_then(|s| s.paper_experiment.as_deref()),
+        )
+        .unwrap_or_else(|| file_title(&a.traj))
+    });
     let lengths = viewer::vehicle_lengths_m(&prepared.panel, &tr);
     let marks = viewer::ViewerMarks::of_run(&prepared.analysis, sc.as_ref(), &tr, &prepared.panel);
     let html = viewer::viewer_html(
