@@ -63,3 +63,250 @@ fn a_driver_behind_a_slow_leader_overtakes_on_the_free_lane() {
     );
     assert_eq!(sim.lanes_of().unwrap()[0], 1);
 }
+
+/// Every lane's vehicles, front to back along the lane, do not overlap (folded on a ring).
+fn assert_no_overlap(sim: &Sim, what: &str) {
+    let lanes = sim.lanes_of().expect("several lanes");
+    let x = sim.positions_m();
+    let len = sim.lengths_m();
+    let ring = sim.road().is_ring().then(|| sim.road().length_m());
+    let n_lanes = sim.road().lanes() as u8;
+    for l in 0..n_lanes {
+        let key = |i: usize| ring.map_or(x[i], |r| x[i].rem_euclid(r));
+        let mut on: Vec<usize> = (0..x.len()).filter(|&i| lanes[i] == l).collect();
+        on.sort_by(|&a, &b| key(a).total_cmp(&key(b)));
+        for k in 0..on.len() {
+            let (i, j) = match (on.get(k + 1), ring) {
+                (Some(&j), _) => (on[k], j),
+                (None, Some(_)) if on.len() > 1 => (on[k], on[0]),
+                _ => continue,
+            };
+            let d = match ring {
+                Some(r) => (x[j] - x[i]).rem_euclid(r),
+                None => x[j] - x[i],
+            };
+            assert!(
+                d - len[j] > 0.0,
+                "{what}: t = {} s, lane {l}: vehicle {} overlaps vehicle {} (gap {})",
+                sim.time_s(),
+                sim.vehicle_ids()[i],
+                sim.vehicle_ids()[j],
+                d - len[j]
+            );
+        }
+    }
+}
+
+mod property {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// No two vehicles of a lane overlap after any step's lane changes, on rings and
+        /// open roads, with every lane-changing model and MOBIL's parameters anywhere in
+        /// their ranges.
+        #[test]
+        fn lane_changes_never_overlap_vehicles(
+            ring in any::<bool>(),
+            lanes in 2u32..=4,
+            per_lane in 3usize..=15,
+            model in 0usize..3,
+            politeness in 0.0f64..1.0,
+            threshold in 0.0f64..0.5,
+            bias in -0.3f64..0.3,
+            b_safe in 0.5f64..9.0,
+            min_gap in 0.0f64..3.0,
+            cooldown in 0.0f64..5.0,
+            seed in 1u64..1000,
+        ) {
+            let n = per_lane * lanes as usize;
+            let lc = match model {
+                0 => "kind = \"never\"".to_string(),
+                1 => format!("kind = \"mobil\"\npoliteness = {politeness}\nthreshold_mps2 = {threshold}\nbias_right_mps2 = {bias}\nsafe_decel_mps2 = {b_safe}\nmin_gap_m = {min_gap}\ncooldown_s = {cooldown}"),
+                _ => format!("kind = \"mobil\"\nsafe_decel_mps2 = {b_safe}\nsafe_decel_max_mps2 = {}\nmin_gap_m = {min_gap}\ncooldown_s = 0.0", b_safe + 8.0),
+            };
+            let text = format!(r#"
+name = "p"
+seed = {seed}
+duration_s = 40.0
+step_s = 0.1
+output_hz = 1.0
+on_collision = "stop"
+[road]
+kind = "{kind}"
+length_m = {length}
+lanes = {lanes}
+[vehicles]
+count = {n}
+length_m = 4.5
+start = "uniform-rest"
+[human]
+heterogeneity = 0.2
+[human.model]
+kind = "idm"
+[noise]
+kind = "ou-accel"
+sigma_mps2 = 0.2
+tau_s = 5.0
+[fuel]
+kind = "none"
+[lane_change]
+{lc}
+"#, kind = if ring { "ring" } else { "open" }, length = per_lane as f64 * 20.0);
+            let sc = Scenario::from_toml_str(&text, "p").unwrap();
+            let mut sim = Sim::new(&sc).unwrap();
+            for _ in 0..400 {
+                sim.step(&mut []).unwrap();
+                if sim.is_empty() { break; }
+                assert_no_overlap(&sim, "property");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_lane_drop_accounts_for_every_vehicle_and_none_passes_its_lane_end() {
+    let mut sc = Scenario::built_in("lane-drop").unwrap();
+    sc.duration_s = 600.0;
+    let end = sc.lane_drops[0].at_m;
+    let dropped = sc.lane_drops[0].lane as u8;
+    let mut sim = Sim::new(&sc).unwrap();
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        let c = sim.outcome().road;
+        assert_eq!(c.initial + c.entered, c.left + c.on_road, "{c:?}");
+        assert_eq!(c.arrived, c.entered + c.queued, "{c:?}");
+        assert_eq!(c.on_road as usize, sim.len());
+        let lanes = sim.lanes_of().unwrap();
+        for (i, &x) in sim.positions_m().iter().enumerate() {
+            assert!(
+                lanes[i] != dropped || x < end,
+                "vehicle {} at {x} m on the lane that ended at {end} m",
+                sim.vehicle_ids()[i]
+            );
+        }
+        assert_no_overlap(&sim, "lane-drop");
+    }
+    let c = sim.outcome().road;
+    assert!(c.left > 200 && c.lane_changes > 1000, "{c:?}");
+    // Mandatory changes took everyone off the ending lane.
+    assert!(sim
+        .lane_changes()
+        .iter()
+        .any(|r| r.mandatory && r.from_lane == dropped));
+}
+
+/// A lane change never makes the new follower brake harder than b_safe: with IDM drivers
+/// and no noise, the new follower's acceleration at the next step (on the state the change
+/// left) is its MOBIL-checked one.
+#[test]
+fn a_lane_change_never_makes_the_new_follower_brake_beyond_b_safe() {
+    for b_safe in [1.0, 2.0, 4.0] {
+        let mut sc = Scenario::built_in("lane-drop").unwrap();
+        sc.duration_s = 500.0;
+        sc.lane_change = Some(stopgo_core::behaviour::lane_change::LaneChangeSpec::Mobil(
+            stopgo_core::behaviour::lane_change::MobilParams {
+                safe_decel_mps2: b_safe,
+                ..Default::default()
+            },
+        ));
+        let mut sim = Sim::new(&sc).unwrap();
+        let mut checked = 0;
+        while !sim.finished() {
+            let before = sim.lane_changes().len();
+            sim.step(&mut []).unwrap();
+            let new: Vec<u32> = sim.lane_changes()[before..]
+                .iter()
+                .filter_map(|r| r.new_follower_id)
+                .collect();
+            if new.is_empty() || sim.finished() {
+                continue;
+            }
+            sim.step(&mut []).unwrap();
+            for id in new {
+                if let Some(i) = sim.vehicle_ids().iter().position(|&v| v == id) {
+                    let a = sim.accels_mps2()[i];
+                    assert!(
+                        a >= -b_safe - 1e-9,
+                        "b_safe {b_safe}: vehicle {id} brakes at {a}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 50, "b_safe {b_safe}: {checked}");
+    }
+}
+
+/// The cut-ins counted (changes into the gap of an AV under a controller) are the changes
+/// the trajectory shows, each seen as a vehicle on a new lane whose follower is such an AV,
+/// with one frame a step.
+#[test]
+fn cut_ins_are_the_changes_the_trajectory_shows_in_front_of_avs() {
+    use stopgo_core::observe::TrajectoryRecorder;
+    let mut sc = Scenario::built_in("lane-drop").unwrap();
+    sc.duration_s = 400.0;
+    sc.output_hz = 1.0 / sc.step_s;
+    let f = sc.inflow.as_mut().unwrap();
+    f.av_share = 0.15;
+    f.av_controller =
+        Some(stopgo_core::control::laws::ControllerSpec::from_name("follower-stopper").unwrap());
+    f.av_u_mps = Some(25.0);
+    let mut sim = Sim::new(&sc).unwrap();
+    let mut rec = TrajectoryRecorder::new();
+    let outcome = sim.run(&mut [&mut rec], &mut |_| {}).unwrap();
+    let tr = rec.into_trajectory();
+    // Each vehicle's rows in time order: a lane that differs from its last row is a change.
+    let mut last: std::collections::HashMap<u32, u16> = Default::default();
+    let (mut changes, mut cut_ins) = (Vec::new(), Vec::new());
+    let human = tr
+        .controller_names
+        .iter()
+        .position(|n| n == "human")
+        .unwrap() as u16;
+    let mut row_of: std::collections::HashMap<(u32, u64), usize> = Default::default();
+    for k in 0..tr.len() {
+        row_of.insert((tr.veh_id[k], (tr.timestamp_s[k] * 1e3).round() as u64), k);
+    }
+    for k in 0..tr.len() {
+        let id = tr.veh_id[k];
+        let lane = tr.lane(k);
+        if let Some(&l) = last.get(&id) {
+            if l != lane {
+                let t = (tr.timestamp_s[k] * 1e3).round() as u64;
+                changes.push((id, t));
+                let av_behind = tr.follower_id[k]
+                    .and_then(|f| row_of.get(&(f, t)))
+                    .is_some_and(|&j| tr.controller[j] != human);
+                if av_behind {
+                    cut_ins.push((id, t));
+                }
+            }
+        }
+        last.insert(id, lane);
+    }
+    let seen: std::collections::HashSet<(u32, u64)> = row_of.keys().copied().collect();
+    let recorded: Vec<(u32, u64)> = sim
+        .lane_changes()
+        .iter()
+        .map(|r| (r.vehicle_id, (r.t_s * 1e3).round() as u64))
+        .filter(|k| seen.contains(k))
+        .collect();
+    let recorded_cut_ins: Vec<(u32, u64)> = sim
+        .lane_changes()
+        .iter()
+        .filter(|r| r.cut_in)
+        .map(|r| (r.vehicle_id, (r.t_s * 1e3).round() as u64))
+        .filter(|k| seen.contains(k))
+        .collect();
+    assert_eq!(changes, recorded);
+    assert_eq!(cut_ins, recorded_cut_ins);
+    assert!(!cut_ins.is_empty(), "no cut-in in front of an AV");
+    assert_eq!(
+        outcome.road.cut_ins as usize,
+        sim.lane_changes().iter().filter(|r| r.cut_in).count()
+    );
+    assert_eq!(outcome.road.lane_changes as usize, sim.lane_changes().len());
+}

@@ -359,3 +359,198 @@ impl MultiLane {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A road of `lanes` lanes (ring or open) with IDM drivers placed as given.
+    fn scenario(ring: bool, lanes: u32, cars: &[(u32, f64, f64)]) -> Scenario {
+        let col = |f: &dyn Fn(&(u32, f64, f64)) -> String| {
+            cars.iter().map(f).collect::<Vec<_>>().join(", ")
+        };
+        let text = format!(
+            r#"
+name = "t"
+duration_s = 10.0
+step_s = 0.1
+[road]
+kind = "{kind}"
+length_m = 1000.0
+lanes = {lanes}
+[vehicles]
+count = {n}
+length_m = 5.0
+start = "explicit"
+lanes = [{l}]
+positions_m = [{x}]
+speeds_mps = [{v}]
+[human.model]
+kind = "idm"
+[noise]
+kind = "none"
+[fuel]
+kind = "none"
+"#,
+            kind = if ring { "ring" } else { "open" },
+            n = cars.len(),
+            l = col(&|c| c.0.to_string()),
+            x = col(&|c| format!("{:.6}", c.1)),
+            v = col(&|c| format!("{:.6}", c.2)),
+        );
+        Scenario::from_toml_str(&text, "t").unwrap()
+    }
+
+    /// Brute force: the nearest vehicle ahead (`ahead`) or at or behind of position `x` on
+    /// lane `l`, other than `me`, with its distance (front to front, around a ring).
+    fn nearest(
+        cars: &[(u32, f64, f64)],
+        ring: Option<f64>,
+        l: u32,
+        x: f64,
+        skip: &[usize],
+        ahead: bool,
+    ) -> Option<(usize, f64)> {
+        let mut best: Option<(usize, f64)> = None;
+        for (j, c) in cars.iter().enumerate() {
+            if skip.contains(&j) || c.0 != l {
+                continue;
+            }
+            let d = match (ring, ahead) {
+                (Some(r), true) => {
+                    let d = (c.1 - x).rem_euclid(r);
+                    if d == 0.0 {
+                        r
+                    } else {
+                        d
+                    }
+                }
+                (Some(r), false) => (x - c.1).rem_euclid(r),
+                (None, true) if c.1 > x => c.1 - x,
+                (None, false) if c.1 <= x => x - c.1,
+                _ => continue,
+            };
+            if best.is_none_or(|(_, b)| d < b) {
+                best = Some((j, d));
+            }
+        }
+        best
+    }
+
+    /// MOBIL's inputs as the stage builds them equal the IDM's accelerations worked out by
+    /// hand from the positions (own, new and old follower, before and after), at random
+    /// situations on rings and open roads; and the decision is the paper's inequality.
+    #[test]
+    fn situations_are_the_car_following_accelerations_before_and_after() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let idm = crate::behaviour::car_following::HumanModelSpec::from_name("idm").unwrap();
+        let mobil = crate::behaviour::lane_change::MobilParams::default();
+        let mut checked = 0;
+        for case in 0..300 {
+            let ring = case % 2 == 0;
+            let lanes = rng.random_range(2..=3u32);
+            // Cars on a 1 km road, 6 m apart at least on each lane.
+            let mut cars: Vec<(u32, f64, f64)> = Vec::new();
+            for l in 0..lanes {
+                let mut x = rng.random_range(0.0..20.0);
+                while x < 990.0 {
+                    if rng.random::<f64>() < 0.3 {
+                        // As the scenario's text gives them (six decimals).
+                        let v: f64 = rng.random_range(0.0..30.0);
+                        cars.push((l, (x * 1e6_f64).round() / 1e6, (v * 1e6).round() / 1e6));
+                    }
+                    x += rng.random_range(6.0..40.0);
+                }
+            }
+            if cars.len() < 2 {
+                continue;
+            }
+            let sc = scenario(ring, lanes, &cars);
+            let mut sim = Sim::new(&sc).unwrap();
+            sim.sense_state();
+            let ml = sim.multilane.as_ref().unwrap();
+            let r = ring.then_some(1000.0);
+            let i = rng.random_range(0..cars.len());
+            let (from, x, v) = cars[i];
+            for to in [from.wrapping_sub(1), from + 1] {
+                if to >= lanes {
+                    continue;
+                }
+                let (s, _) = ml
+                    .situation(&sim.state, &sim.humans, i, to as usize)
+                    .unwrap();
+                let gap_to = |lead: Option<(usize, f64)>, me_v: f64| {
+                    lead.map_or((f64::INFINITY, me_v), |(j, d)| (d - 5.0, cars[j].2))
+                };
+                // Own: now behind its lane's leader, after behind the target's.
+                let (g, vl) = gap_to(nearest(&cars, r, from, x, &[i], true), v);
+                let a_c = idm.accel(g, v, vl);
+                let (g, vl) = gap_to(nearest(&cars, r, to, x, &[i], true), v);
+                let a_c2 = idm.accel(g, v, vl);
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs());
+                assert!(
+                    close(s.accel_mps2, a_c),
+                    "case {case}: {} vs {a_c}",
+                    s.accel_mps2
+                );
+                assert!(close(s.accel_after_mps2, a_c2), "case {case}");
+                // New follower.
+                match nearest(&cars, r, to, x, &[i], false) {
+                    Some((n, d)) => {
+                        let (xn, vn) = (cars[n].1, cars[n].2);
+                        let (g0, vl0) = gap_to(nearest(&cars, r, to, xn, &[n], true), vn);
+                        let f = s.new_follower.unwrap();
+                        assert!(close(f.before_mps2, idm.accel(g0, vn, vl0)), "case {case}");
+                        assert!(
+                            close(f.after_mps2, idm.accel(d - 5.0, vn, v)),
+                            "case {case}"
+                        );
+                        assert!(close(s.gap_behind_m, d - 5.0));
+                    }
+                    None => assert!(s.new_follower.is_none()),
+                }
+                // Old follower: now behind `i`, after behind `i`'s leader.
+                match nearest(&cars, r, from, x, &[i], false) {
+                    Some((o, d)) => {
+                        let (xo, vo) = (cars[o].1, cars[o].2);
+                        let f = s.old_follower.unwrap();
+                        assert!(
+                            close(f.before_mps2, idm.accel(d - 5.0, vo, v)),
+                            "case {case}"
+                        );
+                        // Its leader after: the nearest ahead of it once `i` has gone.
+                        let (g1, vl1) = gap_to(nearest(&cars, r, from, xo, &[o, i], true), vo);
+                        let want = idm.accel(g1, vo, vl1);
+                        assert!(
+                            close(f.after_mps2, want),
+                            "case {case}: {} vs {want}",
+                            f.after_mps2
+                        );
+                    }
+                    None => assert!(s.old_follower.is_none()),
+                }
+                // The decision is the inequality (safety, then incentive).
+                let safe = s.gap_ahead_m >= mobil.min_gap_m
+                    && s.gap_behind_m >= mobil.min_gap_m
+                    && s.new_follower
+                        .is_none_or(|f| f.after_mps2 >= -mobil.safe_decel_mps2);
+                let gain =
+                    |f: Option<FollowerChange>| f.map_or(0.0, |f| f.after_mps2 - f.before_mps2);
+                let bias = if to < from { 0.05 } else { -0.05 };
+                let adv =
+                    a_c2 - a_c + 0.1 * (gain(s.new_follower) + gain(s.old_follower)) - 0.1 + bias;
+                let want = safe && adv > 0.0;
+                assert_eq!(
+                    crate::behaviour::lane_change::LaneChangeSpec::Mobil(mobil)
+                        .decide(&s)
+                        .is_some(),
+                    want,
+                    "case {case}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 250, "{checked}");
+    }
+}
