@@ -265,6 +265,8 @@ id = "exit"
 length_m = 500.0
 end = "free"
 """
+OPEN3 = sub(OPEN, 'kind = "open"', 'kind = "open"\nlanes = 3')
+DROP = "\n[[lane_drops]]\nlane = 2\nat_m = 1500.0\n"
 SLOW = "\n[[slowdowns]]\nvehicle = 3\nstart_s = 10.0\nend_s = 40.0\nspeed_mps = 5.0\n"
 SCENARIOS.update({
     "lane-continues-into-missing": OPEN + sub(LANES, 'next = "exit"', 'next = "ramp"'),
@@ -278,6 +280,17 @@ SCENARIOS.update({
     "slowdown-unknown-group": OPEN + sub(SLOW, "vehicle = 3", 'group = "trucks"'),
     "slowdown-no-vehicle": BASE + sub(SLOW, "vehicle = 3", "vehicle = 99"),
     "slowdown-after-end": OPEN + sub(sub(SLOW, "start_s = 10.0", "start_s = 100.0"), "end_s = 40.0", "end_s = 200.0"),
+    # Several lanes side by side.
+    "lanes-zero": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 0"),
+    "lanes-seventeen": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 17"),
+    "lane-drop-missing-lane": OPEN3 + sub(DROP, "lane = 2", "lane = 5"),
+    "lane-drop-middle-lane": OPEN3 + sub(DROP, "lane = 2", "lane = 1"),
+    "lane-drop-beyond-road": OPEN3 + sub(DROP, "at_m = 1500.0", "at_m = 2500.0"),
+    "lane-drop-on-ring": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2") + sub(DROP, "lane = 2", "lane = 1"),
+    "mobil-politeness-negative": OPEN3 + "\n[lane_change]\nkind = \"mobil\"\npoliteness = -0.5\n",
+    "mobil-b-safe-zero": OPEN3 + "\n[lane_change]\nkind = \"mobil\"\nsafe_decel_mps2 = 0.0\n",
+    "lane-change-unknown": OPEN3 + "\n[lane_change]\nkind = \"lc2013\"\n",
+    "vehicle-lane-missing": sub(sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2"), "count = 22", "count = 2\nstart = \"explicit\"\nlanes = [0, 3]\npositions_m = [0.0, 100.0]\nspeeds_mps = [0.0, 0.0]"),
 })
 
 for name, text in SCENARIOS.items():
