@@ -49,6 +49,8 @@ pub(in crate::engine) struct MultiLane {
     pub(in crate::engine) records: Vec<LaneChangeRecord>,
     /// The step's decisions (scratch): vehicle, target lane, incentive.
     decisions: Vec<(u32, u8, f64)>,
+    /// Each vehicle's best change this step (scratch): target lane (`u8::MAX`: none), incentive.
+    best: Vec<(u8, f64)>,
 }
 
 impl MultiLane {
@@ -77,6 +79,7 @@ impl MultiLane {
             merge_zone_m,
             records: Vec::new(),
             decisions: Vec::new(),
+            best: Vec::new(),
         }
     }
 
@@ -178,6 +181,19 @@ impl MultiLane {
         i: usize,
         to: usize,
     ) -> Option<(Situation, u32)> {
+        let nb = self.orders.neighbours(to, st.x_m[i], &st.x_m);
+        self.situation_with(st, humans, i, to, nb)
+    }
+
+    /// [`MultiLane::situation`] with the target lane's neighbours `nb` known.
+    fn situation_with(
+        &self,
+        st: &VehicleState,
+        humans: &HumanDrivers,
+        i: usize,
+        to: usize,
+        nb: crate::network::multilane::Neighbours,
+    ) -> Option<(Situation, u32)> {
         let x = st.x_m[i];
         let from = self.orders.lane_of(i);
         // The target lane must go on beyond the vehicle (not into its end zone).
@@ -194,7 +210,6 @@ impl MultiLane {
                 .unwrap_or(0.0)
         };
         let v = st.v_mps[i];
-        let nb = self.orders.neighbours(to, x, &st.x_m);
         // Own acceleration now (its lane's leader and end) and on the target lane.
         let (gap_now, vl_now) = self.ahead(
             st,
@@ -286,29 +301,46 @@ impl MultiLane {
         let lanes = self.orders.lanes();
         let mut decisions = std::mem::take(&mut self.decisions);
         decisions.clear();
-        for i in 0..st.len() {
-            let model = *self.model_of(st, i);
-            if model.never() || t_s - self.last_change_s[i] < model.cooldown_s() {
-                continue;
-            }
-            let from = self.orders.lane_of(i);
-            let mut best: Option<(usize, f64)> = None;
+        // Lane by lane, front to back along it, the neighbours on each lane beside found by
+        // walking that lane along (a merge of the two orders): each vehicle's best change.
+        let mut best = std::mem::take(&mut self.best);
+        best.clear();
+        best.resize(st.len(), (u8::MAX, f64::NEG_INFINITY));
+        for from in 0..lanes {
             for to in [from.wrapping_sub(1), from + 1] {
                 if to >= lanes {
                     continue;
                 }
-                if let Some((s, _)) = self.situation(st, humans, i, to) {
-                    if let Some(inc) = model.decide(&s) {
-                        if best.is_none_or(|(_, b)| inc > b) {
-                            best = Some((to, inc));
+                let (ord, keys) = (self.orders.order(from), self.orders.keys(from));
+                let target = self.orders.keys(to);
+                let mut k = 0;
+                for (&i, &p) in ord.iter().zip(keys) {
+                    while k < target.len() && target[k] <= p {
+                        k += 1;
+                    }
+                    let i = i as usize;
+                    let model = self.model_of(st, i);
+                    if model.never() || t_s - self.last_change_s[i] < model.cooldown_s() {
+                        continue;
+                    }
+                    let nb = self.orders.neighbours_at(to, k);
+                    if let Some((s, _)) = self.situation_with(st, humans, i, to, nb) {
+                        if let Some(inc) = model.decide(&s) {
+                            // The larger incentive; on a tie the lane to the right (visited first).
+                            if inc > best[i].1 {
+                                best[i] = (to as u8, inc);
+                            }
                         }
                     }
                 }
             }
-            if let Some((to, inc)) = best {
-                decisions.push((i as u32, to as u8, inc));
+        }
+        for (i, &(to, inc)) in best.iter().enumerate() {
+            if to != u8::MAX {
+                decisions.push((i as u32, to, inc));
             }
         }
+        self.best = best;
         for &(i, to, _) in &decisions {
             let (i, to) = (i as usize, to as usize);
             let model = *self.model_of(st, i);

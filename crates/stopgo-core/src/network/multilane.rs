@@ -16,6 +16,9 @@ pub struct LaneOrders {
     /// Per lane, vehicle indices from the furthest upstream to the front (by folded position
     /// on a ring).
     order: Vec<Vec<u32>>,
+    /// Per lane, the positions (folded on a ring) of `order`'s vehicles as of the last
+    /// [`LaneOrders::resort`], increasing.
+    keys: Vec<Vec<f64>>,
     /// Per vehicle, its lane (0 the rightmost).
     lane: Vec<u8>,
     /// Per vehicle, its leader on its own lane as of the last [`LaneOrders::sense`]
@@ -43,6 +46,7 @@ impl LaneOrders {
     pub fn new(lanes: usize, ring_m: Option<f64>, lane_of: Vec<u8>, x_m: &[f64]) -> LaneOrders {
         let mut o = LaneOrders {
             order: vec![Vec::new(); lanes],
+            keys: vec![Vec::new(); lanes],
             leader: vec![NONE; lane_of.len()],
             follower: vec![NONE; lane_of.len()],
             lane: lane_of,
@@ -50,6 +54,7 @@ impl LaneOrders {
         };
         for (i, &l) in o.lane.iter().enumerate() {
             o.order[l as usize].push(i as u32);
+            o.keys[l as usize].push(0.0);
         }
         o.resort(x_m);
         o
@@ -74,6 +79,36 @@ impl LaneOrders {
     /// Lane `l`'s vehicles from the furthest upstream to the front.
     pub fn order(&self, l: usize) -> &[u32] {
         &self.order[l]
+    }
+
+    /// Lane `l`'s positions (folded on a ring) of [`LaneOrders::order`]'s vehicles, as of
+    /// the last sense.
+    pub fn keys(&self, l: usize) -> &[f64] {
+        &self.keys[l]
+    }
+
+    /// The neighbours on lane `l` of a position whose first vehicle ahead on `l` is the
+    /// `k`-th of its order (`k` = the number at or behind; around the ring where there is one).
+    #[inline]
+    pub fn neighbours_at(&self, l: usize, k: usize) -> Neighbours {
+        let ord = &self.order[l];
+        let m = ord.len();
+        if m == 0 {
+            return Neighbours {
+                leader: NONE,
+                follower: NONE,
+            };
+        }
+        match self.ring_m {
+            Some(_) => Neighbours {
+                leader: ord[k % m],
+                follower: ord[(k + m - 1) % m],
+            },
+            None => Neighbours {
+                leader: ord.get(k).copied().unwrap_or(NONE),
+                follower: if k > 0 { ord[k - 1] } else { NONE },
+            },
+        }
     }
 
     /// Vehicle `i`'s leader on its own lane as of the last sense.
@@ -105,10 +140,7 @@ impl LaneOrders {
     /// The position lanes are ordered by: folded onto `[0, L)` on a ring.
     #[inline]
     pub fn key(&self, x_m: f64) -> f64 {
-        match self.ring_m {
-            Some(l) => x_m.rem_euclid(l),
-            None => x_m,
-        }
+        fold(self.ring_m, x_m)
     }
 
     /// The bumper-to-bumper gap from a front bumper at `x_follow_m` to a leader whose
@@ -118,7 +150,9 @@ impl LaneOrders {
     pub fn gap_m(&self, x_follow_m: f64, x_lead_m: f64, len_lead_m: f64, same: bool) -> f64 {
         match self.ring_m {
             Some(l) if same => l - len_lead_m,
-            Some(l) => (x_lead_m - x_follow_m).rem_euclid(l) - len_lead_m,
+            Some(l) => {
+                ahead_on_ring(l, fold(Some(l), x_follow_m), fold(Some(l), x_lead_m)) - len_lead_m
+            }
             None => x_lead_m - x_follow_m - len_lead_m,
         }
     }
@@ -128,23 +162,23 @@ impl LaneOrders {
     /// pass another).
     pub fn resort(&mut self, x_m: &[f64]) {
         let ring = self.ring_m;
-        let key = |i: u32| match ring {
-            Some(l) => x_m[i as usize].rem_euclid(l),
-            None => x_m[i as usize],
-        };
-        for ord in &mut self.order {
+        for (ord, keys) in self.order.iter_mut().zip(&mut self.keys) {
+            for (k, &i) in keys.iter_mut().zip(ord.iter()) {
+                *k = fold(ring, x_m[i as usize]);
+            }
             for k in 1..ord.len() {
-                let v = ord[k];
-                let kv = key(v);
-                if key(ord[k - 1]) <= kv {
+                let (v, kv) = (ord[k], keys[k]);
+                if keys[k - 1] <= kv {
                     continue;
                 }
                 let mut j = k;
-                while j > 0 && key(ord[j - 1]) > kv {
+                while j > 0 && keys[j - 1] > kv {
                     ord[j] = ord[j - 1];
+                    keys[j] = keys[j - 1];
                     j -= 1;
                 }
                 ord[j] = v;
+                keys[j] = kv;
             }
         }
     }
@@ -162,14 +196,14 @@ impl LaneOrders {
     ) {
         self.resort(x_m);
         let ring = self.ring_m;
-        for ord in &self.order {
+        for (ord, keys) in self.order.iter().zip(&self.keys) {
             let m = ord.len();
             for k in 0..m {
                 let i = ord[k] as usize;
                 let next = if k + 1 < m {
-                    Some(ord[k + 1])
+                    Some(k + 1)
                 } else if ring.is_some() {
-                    Some(ord[0])
+                    Some(0)
                 } else {
                     None
                 };
@@ -182,12 +216,12 @@ impl LaneOrders {
                 };
                 self.follower[i] = prev.unwrap_or(NONE);
                 match next {
-                    Some(j) => {
-                        let j = j as usize;
+                    Some(kj) => {
+                        let j = ord[kj] as usize;
                         self.leader[i] = j as u32;
                         gap_m[i] = match ring {
                             Some(l) if j == i => l - length_m[j],
-                            Some(l) => (x_m[j] - x_m[i]).rem_euclid(l) - length_m[j],
+                            Some(l) => ahead_on_ring(l, keys[k], keys[kj]) - length_m[j],
                             None => x_m[j] - x_m[i] - length_m[j],
                         };
                         v_lead_mps[i] = v_mps[j];
@@ -212,19 +246,9 @@ impl LaneOrders {
                 follower: NONE,
             };
         }
+        let _ = positions_m;
         let p = self.key(x_m);
-        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
-        let m = ord.len();
-        match self.ring_m {
-            Some(_) => Neighbours {
-                leader: ord[k % m],
-                follower: ord[(k + m - 1) % m],
-            },
-            None => Neighbours {
-                leader: ord.get(k).copied().unwrap_or(NONE),
-                follower: if k > 0 { ord[k - 1] } else { NONE },
-            },
-        }
+        self.neighbours_at(l, self.keys[l].partition_point(|&q| q <= p))
     }
 
     /// Vehicle `i`, at `x_m`, moves from its lane onto lane `to`.
@@ -232,12 +256,17 @@ impl LaneOrders {
         let from = self.lane[i] as usize;
         if let Some(k) = self.order[from].iter().position(|&j| j as usize == i) {
             self.order[from].remove(k);
+            self.keys[from].remove(k);
         }
-        let p = self.key(positions_m[i]);
-        let ord = &self.order[to];
-        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
-        self.order[to].insert(k, i as u32);
+        self.insert_sorted(to, i as u32, self.key(positions_m[i]));
         self.lane[i] = to as u8;
+    }
+
+    /// Vehicle `i` at key `p` into lane `l`'s order.
+    fn insert_sorted(&mut self, l: usize, i: u32, p: f64) {
+        let k = self.keys[l].partition_point(|&q| q <= p);
+        self.order[l].insert(k, i);
+        self.keys[l].insert(k, p);
     }
 
     /// A vehicle enters at index `at` on lane `lane` at `x_m` (`positions_m` already holds
@@ -261,10 +290,7 @@ impl LaneOrders {
         self.lane.insert(at, lane as u8);
         self.leader.insert(at, NONE);
         self.follower.insert(at, NONE);
-        let p = self.key(positions_m[at]);
-        let ord = &self.order[lane];
-        let k = ord.partition_point(|&j| self.key(positions_m[j as usize]) <= p);
-        self.order[lane].insert(k, at32);
+        self.insert_sorted(lane, at32, self.key(positions_m[at]));
     }
 
     /// The vehicle at index `at` leaves: every index after it moves down by one.
@@ -273,6 +299,7 @@ impl LaneOrders {
         let l = self.lane[at] as usize;
         if let Some(k) = self.order[l].iter().position(|&j| j == at32) {
             self.order[l].remove(k);
+            self.keys[l].remove(k);
         }
         for ord in &mut self.order {
             for j in ord.iter_mut() {
@@ -293,6 +320,35 @@ impl LaneOrders {
                 }
             }
         }
+    }
+}
+
+/// Position `x_m` folded onto `[0, L)` on a ring of `ring_m` (unchanged on an open road).
+#[inline]
+pub fn fold(ring_m: Option<f64>, x_m: f64) -> f64 {
+    match ring_m {
+        Some(l) => {
+            let y = x_m - l * (x_m / l).floor();
+            if y >= l {
+                y - l
+            } else if y < 0.0 {
+                y + l
+            } else {
+                y
+            }
+        }
+        None => x_m,
+    }
+}
+
+/// How far ahead folded position `to` is of folded position `from` on a ring of `l`, in [0, L).
+#[inline]
+fn ahead_on_ring(l: f64, from: f64, to: f64) -> f64 {
+    let d = to - from;
+    if d < 0.0 {
+        d + l
+    } else {
+        d
     }
 }
 

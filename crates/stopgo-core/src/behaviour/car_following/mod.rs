@@ -308,8 +308,8 @@ pub trait DriverGroup: Send + Sync {
     /// the members after it move down by one.
     fn remove_vehicle(&mut self, at: usize);
     /// The nominal (present-acting) acceleration member `vehicle` would have at `gap_m`,
-    /// `v_mps` and `v_lead_mps` ([`CarFollowing::accel`] of its parameters: what a lane
-    /// change weighs); None for a vehicle not in the group.
+    /// `v_mps` and `v_lead_mps` (its parameters' kernel, [`CarFollowing::accel_kernel`]:
+    /// what a lane change weighs); None for a vehicle not in the group.
     fn accel_of(&self, vehicle: usize, gap_m: f64, v_mps: f64, v_lead_mps: f64) -> Option<f64>;
     /// The acceleration member `vehicle` would have under a speed limit of `v_limit_mps`
     /// ([`CarFollowing::limited`], the reference law [`CarFollowing::accel`]); None for a
@@ -538,7 +538,9 @@ impl<M: CarFollowing> DriverGroup for ModelGroup<M> {
             Some(_) => return None,
             None => self.members.binary_search(&vehicle).ok()?,
         };
-        Some(M::accel(&self.params[k], gap_m, v_mps, v_lead_mps))
+        // The kernel: the law as the drivers' stage computes it (within each model's
+        // documented distance of `accel`).
+        Some(M::accel_kernel(self.coefs.get(k), gap_m, v_mps, v_lead_mps))
     }
     fn accel_limited(
         &self,
