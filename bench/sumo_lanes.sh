@@ -44,6 +44,10 @@ MAKE_ROAD="${MAKE_ROAD:-../shared/bench/sumo/make_road.py}"
 # shellcheck source=bench/sumo_common.sh
 . bench/sumo_common.sh
 sumo_prelude sumo_lanes "$MAKE_ROAD" MAKE_ROAD make_road.py
+if [ ! -x /usr/bin/time ]; then
+  echo "sumo_lanes: /usr/bin/time is missing (apt-get install -y time): it gives the CPU times; nothing was measured" >&2
+  exit 1
+fi
 
 cargo build --release -q -p stopgo
 tmp="$(mktemp -d)"
