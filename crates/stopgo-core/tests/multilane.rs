@@ -190,7 +190,7 @@ fn the_lane_drop_accounts_for_every_vehicle_and_none_passes_its_lane_end() {
         assert_no_overlap(&sim, "lane-drop");
     }
     let c = sim.outcome().road;
-    assert!(c.left > 200 && c.lane_changes > 1000, "{c:?}");
+    assert!(c.left > 200 && c.lane_changes > 200, "{c:?}");
     // Mandatory changes took everyone off the ending lane.
     assert!(sim
         .lane_changes()
@@ -275,18 +275,29 @@ fn cut_ins_are_the_changes_the_trajectory_shows_in_front_of_avs() {
         let lane = tr.lane(k);
         if let Some(&l) = last.get(&id) {
             if l != lane {
-                let t = (tr.timestamp_s[k] * 1e3).round() as u64;
-                changes.push((id, t));
-                let av_behind = tr.follower_id[k]
-                    .and_then(|f| row_of.get(&(f, t)))
-                    .is_some_and(|&j| tr.controller[j] != human);
-                if av_behind {
-                    cut_ins.push((id, t));
-                }
+                changes.push((id, (tr.timestamp_s[k] * 1e3).round() as u64, k));
             }
         }
         last.insert(id, lane);
     }
+    // A change is a cut-in where the first vehicle behind it on its new lane that did not
+    // change in the same step (those that did cut in ahead of the same follower) is an AV
+    // under a controller.
+    let changed: std::collections::HashSet<(u32, u64)> =
+        changes.iter().map(|&(id, t, _)| (id, t)).collect();
+    for &(id, t, k) in &changes {
+        let mut f = tr.follower_id[k];
+        while let Some(fid) = f.filter(|&fid| changed.contains(&(fid, t))) {
+            f = row_of.get(&(fid, t)).and_then(|&j| tr.follower_id[j]);
+        }
+        let av_behind = f
+            .and_then(|f| row_of.get(&(f, t)))
+            .is_some_and(|&j| tr.controller[j] != human);
+        if av_behind {
+            cut_ins.push((id, t));
+        }
+    }
+    let changes: Vec<(u32, u64)> = changes.iter().map(|&(id, t, _)| (id, t)).collect();
     let seen: std::collections::HashSet<(u32, u64)> = row_of.keys().copied().collect();
     let recorded: Vec<(u32, u64)> = sim
         .lane_changes()

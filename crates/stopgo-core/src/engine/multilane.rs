@@ -83,8 +83,8 @@ impl MultiLane {
         }
     }
 
-    /// The lane a vehicle entering at the road's start takes: of the lanes there, the one
-    /// with the most room behind its last vehicle (the lowest on a tie), with that room and
+    /// The lane a vehicle entering at the road's start takes: of the lanes there that go on
+    /// to the road's end, the one with the most room behind its last vehicle (the lowest on a tie), with that room and
     /// the last vehicle's index.
     pub(in crate::engine) fn entry_lane(
         &self,
@@ -92,8 +92,11 @@ impl MultiLane {
         x_new_m: f64,
     ) -> (usize, f64, Option<usize>) {
         let mut best = (0, f64::NEG_INFINITY, None);
+        // The lanes that go on to the road's end, where there are any (SUMO's departLane
+        // "best"): nobody enters a lane it must leave.
+        let through = self.ends_m.iter().any(|e| e.is_infinite());
         for l in 0..self.orders.lanes() {
-            if self.ends_m[l] <= x_new_m {
+            if self.ends_m[l] <= x_new_m || (through && self.ends_m[l].is_finite()) {
                 continue;
             }
             let (room, last) = match self.orders.order(l).first() {

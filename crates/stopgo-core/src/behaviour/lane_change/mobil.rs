@@ -20,6 +20,9 @@ use serde::{Deserialize, Serialize};
 /// MOBIL.
 pub struct Mobil;
 
+/// The default b_safe of a mandatory change, m/s^2.
+pub const MANDATORY_B_SAFE: f64 = 6.0;
+
 /// MOBIL's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -36,6 +39,10 @@ pub struct MobilParams {
     /// b_safe at rest, m/s^2 (traffic-simulation.de: 17; by default `safe_decel_mps2`, so
     /// b_safe is the same at every speed).
     pub safe_decel_max_mps2: Option<f64>,
+    /// b_safe of a mandatory change (its lane ends ahead), m/s^2: a driver that must leave
+    /// its lane accepts a harder braking of the new follower (traffic-simulation.de gives
+    /// mandatory changes a b_safe of their own).
+    pub mandatory_safe_decel_mps2: f64,
     /// The least bumper-to-bumper gap ahead and behind after a change, m.
     pub min_gap_m: f64,
     /// The least time between two changes of one driver, s.
@@ -46,10 +53,11 @@ impl Default for MobilParams {
     fn default() -> Self {
         MobilParams {
             politeness: 0.1,
-            threshold_mps2: 0.1,
+            threshold_mps2: 0.4,
             bias_right_mps2: 0.05,
             safe_decel_mps2: 4.0,
             safe_decel_max_mps2: None,
+            mandatory_safe_decel_mps2: MANDATORY_B_SAFE,
             min_gap_m: 2.0,
             cooldown_s: 4.0,
         }
@@ -135,6 +143,15 @@ impl LaneChanging for Mobil {
                 ),
             ));
         }
+        if !(p.mandatory_safe_decel_mps2.is_finite() && p.mandatory_safe_decel_mps2 > 0.0) {
+            return Err((
+                "mandatory_safe_decel_mps2",
+                format!(
+                    "must be a finite number above 0, got {}",
+                    p.mandatory_safe_decel_mps2
+                ),
+            ));
+        }
         if let Some(m) = p.safe_decel_max_mps2 {
             if !(m.is_finite() && m >= p.safe_decel_mps2) {
                 return Err((
@@ -180,16 +197,16 @@ mod tests {
     fn the_incentive_is_the_papers_inequality() {
         let p = MobilParams::default();
         let s = situation();
-        // 1.0 + 0.1 * (-1.2 + 0.4) - 0.1 - 0.05 = 0.77
+        // 1.0 + 0.1 * (-1.2 + 0.4) - 0.4 - 0.05 = 0.47
         let adv = p.advantage_mps2(&s);
-        assert!((adv - 0.77).abs() < 1e-12, "{adv}");
+        assert!((adv - 0.47).abs() < 1e-12, "{adv}");
         assert_eq!(Mobil::decide(&p, &s), Some(adv));
         // To the right the bias helps: + 0.1.
         let right = Situation {
             to_right: true,
             ..s
         };
-        assert!((p.advantage_mps2(&right) - 0.87).abs() < 1e-12);
+        assert!((p.advantage_mps2(&right) - 0.57).abs() < 1e-12);
         // A selfish driver with no gain stays.
         let stay = Situation {
             accel_after_mps2: -0.4,
