@@ -321,3 +321,37 @@ fn cut_ins_are_the_changes_the_trajectory_shows_in_front_of_avs() {
     );
     assert_eq!(outcome.road.lane_changes as usize, sim.lane_changes().len());
 }
+
+#[test]
+fn an_on_ramp_feeds_its_lane_and_every_vehicle_is_accounted_for() {
+    let mut sc = Scenario::built_in("on-ramp").unwrap();
+    sc.duration_s = 400.0;
+    let r = sc.on_ramps[0];
+    let (start, end) = (r.at_m, r.at_m + r.length_m);
+    let mut sim = Sim::new(&sc).unwrap();
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        let c = sim.outcome().road;
+        assert_eq!(c.initial + c.entered, c.left + c.on_road, "{c:?}");
+        assert_eq!(c.arrived, c.entered + c.queued, "{c:?}");
+        let lanes = sim.lanes_of().unwrap();
+        for (i, &x) in sim.positions_m().iter().enumerate() {
+            if lanes[i] == r.lane as u8 {
+                assert!(
+                    x >= start && x < end,
+                    "vehicle {} at {x} m on the ramp's lane ({start} to {end} m)",
+                    sim.vehicle_ids()[i]
+                );
+            }
+        }
+        assert_no_overlap(&sim, "on-ramp");
+    }
+    // The ramp's vehicles (300 veh/h) arrive and merge: every change is off the ramp, mandatory.
+    let c = sim.outcome().road;
+    assert!(c.arrived > 200, "{c:?}");
+    let ch = sim.lane_changes();
+    assert!(ch.len() >= 20, "{}", ch.len());
+    assert!(ch
+        .iter()
+        .all(|r| r.from_lane == 0 && r.to_lane == 1 && r.mandatory));
+}

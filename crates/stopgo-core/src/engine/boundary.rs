@@ -42,6 +42,20 @@ pub(in crate::engine) struct Inflow {
     free_speed_mps: f64,
     /// The fuel model of an arriving vehicle (None without fuel).
     fuel: Option<crate::vehicle::fuel::FuelSpec>,
+    /// The on-ramps' arrivals (`[[on_ramps]]`), their ids from the same count.
+    ramps: Vec<RampSource>,
+}
+
+/// One on-ramp's arrivals: its demand, its queue, and where its vehicles enter.
+struct RampSource {
+    demand: Demand,
+    next_level: f64,
+    rng: ChaCha8Rng,
+    queue: VecDeque<Pending>,
+    /// The ramp's lane and the front position of a vehicle entering it (its rear at the
+    /// ramp's start).
+    lane: usize,
+    x_m: f64,
 }
 
 impl Inflow {
@@ -71,7 +85,31 @@ impl Inflow {
             Arrivals::Regular => 0.0,
             Arrivals::Poisson => rng.sample(rand_distr::Exp1),
         };
+        let ramps = sc
+            .on_ramps
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let mut rng = crate::random::stream(sc.seed, crate::random::INFLOW + 1 + k as u64);
+                let next_level = match spec.arrivals {
+                    Arrivals::Regular => 0.0,
+                    Arrivals::Poisson => rng.sample(rand_distr::Exp1),
+                };
+                RampSource {
+                    demand: Demand::new(vec![crate::scenario::inflow::DemandStep {
+                        t_s: 0.0,
+                        veh_per_h: r.demand_veh_per_h,
+                    }]),
+                    next_level,
+                    rng,
+                    queue: VecDeque::new(),
+                    lane: r.lane as usize,
+                    x_m: r.at_m + spec.length_m,
+                }
+            })
+            .collect();
         Ok(Inflow {
+            ramps,
             demand: Demand::new(spec.steps()),
             spec: spec.clone(),
             next_level,
@@ -85,27 +123,73 @@ impl Inflow {
         })
     }
 
-    /// The vehicles that arrive by `t_s`, in order, with the seed's draws.
+    /// The vehicles that arrive by `t_s`, in order, with the seed's draws: at the road's
+    /// start, then at each on-ramp.
     fn arrive(&mut self, t_s: f64, seed: u64, counts: &mut RoadCounts) {
-        let level = self.demand.cumulative(t_s);
-        // Regular arrivals: the first when the demand first turns positive (at level 0).
-        let started = self
-            .demand
-            .first_positive_s()
-            .is_some_and(|t0| t0 <= t_s + 1e-9);
-        while started && self.next_level <= level + 1e-12 {
-            let t_arrive_s = self.demand.time_of(self.next_level).unwrap_or(t_s);
-            let id = self.next_id;
-            self.next_id += 1;
-            let mut r = crate::random::stream(seed, crate::random::ARRIVAL + (id - 1) as u64);
-            let av = self.spec.av_share > 0.0 && r.random::<f64>() < self.spec.av_share;
-            self.queue.push_back(Pending { id, t_arrive_s, av });
-            counts.arrived += 1;
-            self.next_level += match self.spec.arrivals {
-                Arrivals::Regular => 1.0,
-                Arrivals::Poisson => self.rng.sample::<f64, _>(rand_distr::Exp1),
-            };
+        let (arrivals, av_share) = (self.spec.arrivals, self.spec.av_share);
+        let mut next_id = self.next_id;
+        arrive_from(
+            &self.demand,
+            &mut self.next_level,
+            &mut self.rng,
+            &mut self.queue,
+            (arrivals, av_share),
+            &mut next_id,
+            t_s,
+            seed,
+            counts,
+        );
+        for r in &mut self.ramps {
+            arrive_from(
+                &r.demand,
+                &mut r.next_level,
+                &mut r.rng,
+                &mut r.queue,
+                (arrivals, av_share),
+                &mut next_id,
+                t_s,
+                seed,
+                counts,
+            );
         }
+        self.next_id = next_id;
+    }
+
+    /// Vehicles waiting to enter, at the start and at the ramps.
+    fn queued(&self) -> usize {
+        self.queue.len() + self.ramps.iter().map(|r| r.queue.len()).sum::<usize>()
+    }
+}
+
+/// The vehicles of one source (`demand`) that arrive by `t_s` into `queue`, ids from
+/// `next_id`.
+#[allow(clippy::too_many_arguments)]
+fn arrive_from(
+    demand: &Demand,
+    next_level: &mut f64,
+    rng: &mut ChaCha8Rng,
+    queue: &mut VecDeque<Pending>,
+    (arrivals, av_share): (Arrivals, f64),
+    next_id: &mut u32,
+    t_s: f64,
+    seed: u64,
+    counts: &mut RoadCounts,
+) {
+    let level = demand.cumulative(t_s);
+    // Regular arrivals: the first when the demand first turns positive (at level 0).
+    let started = demand.first_positive_s().is_some_and(|t0| t0 <= t_s + 1e-9);
+    while started && *next_level <= level + 1e-12 {
+        let t_arrive_s = demand.time_of(*next_level).unwrap_or(t_s);
+        let id = *next_id;
+        *next_id += 1;
+        let mut r = crate::random::stream(seed, crate::random::ARRIVAL + (id - 1) as u64);
+        let av = av_share > 0.0 && r.random::<f64>() < av_share;
+        queue.push_back(Pending { id, t_arrive_s, av });
+        counts.arrived += 1;
+        *next_level += match arrivals {
+            Arrivals::Regular => 1.0,
+            Arrivals::Poisson => rng.sample::<f64, _>(rand_distr::Exp1),
+        };
     }
 }
 
@@ -164,7 +248,35 @@ impl Sim {
                 }
             }
         }
-        self.counts.queued = inflow.queue.len() as u64;
+        // The on-ramps: the first of each queue enters its lane where there is room.
+        for k in 0..inflow.ramps.len() {
+            let Some(&p) = inflow.ramps[k].queue.front() else {
+                continue;
+            };
+            let Some(ml) = &self.multilane else {
+                break;
+            };
+            let (lane, x_new) = (inflow.ramps[k].lane, inflow.ramps[k].x_m);
+            let (gap, last) = ml.room_on(&self.state, lane, x_new);
+            if gap < inflow.spec.min_gap_m {
+                continue;
+            }
+            let v_lead = last.map_or(0.0, |j| self.state.v_mps[j]);
+            let v_safe = safe_speed_mps(
+                gap,
+                v_lead,
+                self.clock.dt_s,
+                inflow.spec.insertion_decel_mps2,
+                inflow.spec.min_gap_m,
+            );
+            let v = inflow.free_speed_mps.min(v_safe).max(0.0);
+            inflow.ramps[k].queue.pop_front();
+            self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
+            if let Some(ml) = &mut self.multilane {
+                ml.insert_vehicle(lane, &self.state.x_m);
+            }
+        }
+        self.counts.queued = inflow.queued() as u64;
         self.counts.max_queued = self.counts.max_queued.max(self.counts.queued);
         self.inflow = Some(inflow);
     }

@@ -45,6 +45,8 @@ pub(in crate::engine) struct MultiLane {
     /// drivers must leave it.
     ends_m: Vec<f64>,
     merge_zone_m: Vec<f64>,
+    /// Per lane, where it starts, m (0, or an on-ramp's start).
+    starts_m: Vec<f64>,
     /// The changes so far.
     pub(in crate::engine) records: Vec<LaneChangeRecord>,
     /// The step's decisions (scratch): vehicle, target lane, incentive.
@@ -57,11 +59,18 @@ impl MultiLane {
     /// The lanes of `sc` with vehicle `i` on lane `lane_of[i]` at `x_m[i]`.
     pub(in crate::engine) fn new(sc: &Scenario, lane_of: Vec<u8>, x_m: &[f64]) -> MultiLane {
         let lanes = sc.road.lanes() as usize;
-        let ends_m = crate::scenario::multilane::lane_ends_m(lanes, &sc.lane_drops);
+        let ends_m = crate::scenario::multilane::lane_ends_m(lanes, &sc.lane_drops, &sc.on_ramps);
+        let starts_m = crate::scenario::multilane::lane_starts_m(lanes, &sc.on_ramps);
         let mut merge_zone_m = vec![0.0; lanes];
         for d in &sc.lane_drops {
             if let Some(z) = merge_zone_m.get_mut(d.lane as usize) {
                 *z = d.merge_zone_m;
+            }
+        }
+        // An on-ramp's drivers must merge along all of it.
+        for r in &sc.on_ramps {
+            if let Some(z) = merge_zone_m.get_mut(r.lane as usize) {
+                *z = r.length_m;
             }
         }
         let n = lane_of.len();
@@ -76,6 +85,7 @@ impl MultiLane {
             last_change_s: vec![f64::NEG_INFINITY; n],
             v0_mps: vec![f64::NAN; n],
             ends_m,
+            starts_m,
             merge_zone_m,
             records: Vec::new(),
             decisions: Vec::new(),
@@ -113,6 +123,23 @@ impl MultiLane {
         best
     }
 
+    /// Lane `l`'s furthest upstream vehicle, with the room behind it down to `x_new_m`
+    /// (an on-ramp's entrance), m.
+    pub(in crate::engine) fn room_on(
+        &self,
+        st: &VehicleState,
+        l: usize,
+        x_new_m: f64,
+    ) -> (f64, Option<usize>) {
+        match self.orders.order(l).first() {
+            Some(&j) => {
+                let j = j as usize;
+                (st.x_m[j] - st.length_m[j] - x_new_m, Some(j))
+            }
+            None => (f64::INFINITY, None),
+        }
+    }
+
     /// A vehicle entered at index 0 on lane `lane`.
     pub(in crate::engine) fn insert_vehicle(&mut self, lane: usize, positions_m: &[f64]) {
         self.orders.insert_vehicle(0, lane, positions_m);
@@ -139,7 +166,11 @@ impl MultiLane {
         );
         if self.ends_m.iter().any(|e| e.is_finite()) {
             for i in 0..st.len() {
-                let end = self.ends_m[self.orders.lane_of(i)];
+                let l = self.orders.lane_of(i);
+                let end = self.ends_m[l];
+                if end.is_infinite() {
+                    continue;
+                }
                 let to_end = end - st.x_m[i];
                 if to_end < st.gap_m[i] {
                     st.gap_m[i] = to_end;
@@ -199,9 +230,10 @@ impl MultiLane {
     ) -> Option<(Situation, u32)> {
         let x = st.x_m[i];
         let from = self.orders.lane_of(i);
-        // The target lane must go on beyond the vehicle (not into its end zone).
+        // The target lane must be there (an on-ramp's starts at the ramp) and go on beyond
+        // the vehicle (not into its end zone).
         let zone = self.merge_zone_m[to];
-        if self.ends_m[to] - zone <= x {
+        if self.ends_m[to] - zone <= x || self.starts_m[to] > x {
             return None;
         }
         let accel = |j: usize, gap: f64, v: f64, vl: f64| -> f64 {

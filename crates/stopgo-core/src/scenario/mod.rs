@@ -607,6 +607,9 @@ pub struct Scenario {
     /// Lanes that end (`[[lane_drops]]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lane_drops: Vec<multilane::LaneDropSpec>,
+    /// On-ramps: acceleration lanes fed by demands of their own (`[[on_ramps]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub on_ramps: Vec<multilane::OnRampSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -688,6 +691,10 @@ pub const BUILT_INS: &[BuiltIn] = &[
     BuiltIn {
         name: "lane-drop",
         toml: include_str!("../../scenarios/lane-drop.toml"),
+    },
+    BuiltIn {
+        name: "on-ramp",
+        toml: include_str!("../../scenarios/on-ramp.toml"),
     },
 ];
 

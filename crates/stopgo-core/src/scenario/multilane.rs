@@ -25,14 +25,47 @@ fn default_merge_zone_m() -> f64 {
     300.0
 }
 
+/// An on-ramp (`[[on_ramps]]`): an acceleration lane beside the road from `at_m` to
+/// `at_m + length_m`, fed by a demand of its own; its drivers must change onto the road
+/// before it ends (mandatory changes along all of it), where it stops as a wall.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OnRampSpec {
+    /// The acceleration lane (0 the rightmost; the outermost lane), one of `road.lanes`.
+    #[serde(default)]
+    pub lane: i64,
+    /// Where it starts, m from the road's start (its vehicles enter here).
+    pub at_m: f64,
+    /// Its length, m.
+    pub length_m: f64,
+    /// Its demand, veh/h (arrivals as the road's `[inflow]`: regular or Poisson, the same
+    /// vehicles).
+    pub demand_veh_per_h: f64,
+}
+
+/// Where each lane starts, m (0: at the road's start; an on-ramp's lane at the ramp).
+pub fn lane_starts_m(lanes: usize, ramps: &[OnRampSpec]) -> Vec<f64> {
+    let mut starts = vec![0.0; lanes];
+    for r in ramps {
+        if let Some(s) = starts.get_mut(r.lane.max(0) as usize) {
+            *s = r.at_m;
+        }
+    }
+    starts
+}
+
 type FieldError = (String, String);
 
 /// Where each lane ends, m (infinity: it goes on), for a road of `lanes` lanes.
-pub fn lane_ends_m(lanes: usize, drops: &[LaneDropSpec]) -> Vec<f64> {
+pub fn lane_ends_m(lanes: usize, drops: &[LaneDropSpec], ramps: &[OnRampSpec]) -> Vec<f64> {
     let mut ends = vec![f64::INFINITY; lanes];
-    for d in drops {
-        if let Some(e) = ends.get_mut(d.lane.max(0) as usize) {
-            *e = e.min(d.at_m);
+    let all = drops
+        .iter()
+        .map(|d| (d.lane, d.at_m))
+        .chain(ramps.iter().map(|r| (r.lane, r.at_m + r.length_m)));
+    for (lane, at) in all {
+        if let Some(e) = ends.get_mut(lane.max(0) as usize) {
+            *e = e.min(at);
         }
     }
     ends
@@ -128,6 +161,92 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
         }
         open[l] = false;
     }
+    for (k, r) in sc.on_ramps.iter().enumerate() {
+        let f = |name: &str| format!("on_ramps[{k}].{name}");
+        if sc.road.is_ring() {
+            return err(
+                &f("at_m"),
+                "an on-ramp joins an open road (road.kind = \"open\"); a ring has no ramps".into(),
+            );
+        }
+        if lanes < 2 {
+            return err(
+                "road.lanes",
+                format!("an on-ramp is a lane beside the road: give road.lanes of at least 2 (the ramp's lane and the road's), got {lanes}"),
+            );
+        }
+        if !(0..lanes as i64).contains(&r.lane) {
+            return err(
+                &f("lane"),
+                format!(
+                    "lane {} does not exist: the road has {lanes} lanes (0 to {})",
+                    r.lane,
+                    lanes - 1
+                ),
+            );
+        }
+        if r.lane != 0 && r.lane != lanes as i64 - 1 {
+            return err(
+                &f("lane"),
+                format!(
+                    "an on-ramp's lane is an outermost one (0 or {}), got {}",
+                    lanes - 1,
+                    r.lane
+                ),
+            );
+        }
+        if sc.lane_drops.iter().any(|d| d.lane == r.lane)
+            || sc.on_ramps[..k].iter().any(|o| o.lane == r.lane)
+        {
+            return err(
+                &f("lane"),
+                format!("lane {} already ends at another drop or ramp", r.lane),
+            );
+        }
+        if !(r.length_m.is_finite() && r.length_m > 0.0) {
+            return err(
+                &f("length_m"),
+                format!("must be a finite number above 0, got {}", r.length_m),
+            );
+        }
+        if !(r.at_m.is_finite() && r.at_m > 0.0 && r.at_m + r.length_m < length) {
+            return err(
+                &f("at_m"),
+                format!(
+                    "the ramp ({} to {} m) must lie on the road (above 0 and below road.length_m = {} m)",
+                    r.at_m,
+                    r.at_m + r.length_m,
+                    crate::error::show_number(length)
+                ),
+            );
+        }
+        if !(r.demand_veh_per_h.is_finite() && r.demand_veh_per_h >= 0.0) {
+            return err(
+                &f("demand_veh_per_h"),
+                format!(
+                    "must be a finite number at least 0, got {}",
+                    r.demand_veh_per_h
+                ),
+            );
+        }
+        if sc.inflow.is_none() {
+            return err(
+                &f("demand_veh_per_h"),
+                "an on-ramp's vehicles are the road's arrivals: give [inflow] (its vehicles and arrivals)".into(),
+            );
+        }
+        if lane_ends_m(lanes as usize, &sc.lane_drops, &[])
+            .iter()
+            .filter(|e| e.is_infinite())
+            .count()
+            < 2
+        {
+            return err(
+                &f("lane"),
+                "the road needs a lane that goes on beside the ramp".into(),
+            );
+        }
+    }
     if lanes == 1 {
         if let Some(i) = sc
             .vehicles
@@ -201,7 +320,7 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
             }
         }
         if let Some(&i) = on.last() {
-            let end = lane_ends_m(lanes as usize, &sc.lane_drops)[l];
+            let end = lane_ends_m(lanes as usize, &sc.lane_drops, &sc.on_ramps)[l];
             if x[i] >= end {
                 return err(
                     &format!("vehicles.positions_m[{i}]"),
@@ -292,7 +411,7 @@ pub fn start_lanes(sc: &Scenario) -> Result<(Vec<u8>, Vec<f64>), FieldError> {
             "needs start = \"explicit\" (with positions_m and speeds_mps)".into(),
         ));
     }
-    let ends = lane_ends_m(lanes, &sc.lane_drops);
+    let ends = lane_ends_m(lanes, &sc.lane_drops, &sc.on_ramps);
     let through: Vec<usize> = (0..lanes).filter(|&l| ends[l].is_infinite()).collect();
     let k = through.len().max(1);
     let mut lane_of = vec![0u8; n];
