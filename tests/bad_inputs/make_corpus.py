@@ -292,6 +292,8 @@ SCENARIOS.update({
     "lane-change-unknown": OPEN3 + "\n[lane_change]\nkind = \"lc2013\"\n",
     "on-ramp-outside-road": OPEN3 + "\n[[on_ramps]]\nat_m = 1900.0\nlength_m = 300.0\ndemand_veh_per_h = 300.0\n",
     "on-ramp-on-ring": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2") + "\n[[on_ramps]]\nat_m = 100.0\nlength_m = 50.0\ndemand_veh_per_h = 300.0\n",
+    "off-ramp-share-above-one": OPEN3 + "\n[[off_ramps]]\nat_m = 1500.0\nshare = 1.5\n",
+    "off-ramp-share-negative": OPEN3 + "\n[[off_ramps]]\nat_m = 1500.0\nshare = -0.1\n",
     "vehicle-lane-missing": sub(sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2"), "count = 22", "count = 2\nstart = \"explicit\"\nlanes = [0, 3]\npositions_m = [0.0, 100.0]\nspeeds_mps = [0.0, 0.0]"),
 })
 

@@ -51,10 +51,13 @@ fn run_checked(sc: &Scenario) -> stopgo_core::observe::outcome::RoadCounts {
         assert_eq!(c.initial + c.entered, c.left + c.on_road, "{c:?}");
         assert_eq!(c.arrived, c.entered + c.queued, "{c:?}");
         assert_eq!(c.on_road as usize, sim.len(), "{c:?}");
-        // Driving order, positive gaps, every vehicle on the road.
+        // Driving order, positive gaps, every vehicle on the road (on one lane: several
+        // keep their order per lane, tests/multilane.rs).
         let x = sim.positions_m();
-        for i in 1..x.len() {
-            assert!(x[i] - x[i - 1] - sim.lengths_m()[i] > 0.0, "gap at {i}");
+        if !sim.road().is_multilane() {
+            for i in 1..x.len() {
+                assert!(x[i] - x[i - 1] - sim.lengths_m()[i] > 0.0, "gap at {i}");
+            }
         }
         assert!(x.iter().all(|&p| p < 1e9));
         // Arrivals' ids decrease along the driving order (the newest is upstream).
@@ -64,6 +67,7 @@ fn run_checked(sc: &Scenario) -> stopgo_core::observe::outcome::RoadCounts {
             .copied()
             .filter(|&id| id as u64 > c.initial)
             .collect();
+        // (On several lanes entering at ramps too: ids decrease by index, not position.)
         assert!(arrived.windows(2).all(|w| w[0] > w[1]));
     }
     sim.outcome().road
@@ -389,7 +393,7 @@ fn every_open_road_built_in_accounts_for_its_vehicles() {
             assert!(c.max_queued > 0, "{}: {c:?}", b.name);
         }
     }
-    assert_eq!(seen, 6);
+    assert_eq!(seen, 8);
 }
 
 // ------------------------------------------------------------------ speed-limit zones

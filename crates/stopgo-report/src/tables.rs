@@ -696,10 +696,17 @@ pub fn open_road_summary(c: &RoadCounts) -> String {
 /// A road of several lanes' lane changes as `stopgo run` prints them: changes and cut-ins
 /// (changes into the gap of an AV under a controller).
 pub fn lane_change_summary(c: &RoadCounts) -> String {
-    format!(
+    let mut s = format!(
         "lane changes:      {} ({} cut-ins into an AV's gap)\n",
         c.lane_changes, c.cut_ins
-    )
+    );
+    if c.exited + c.missed_exits > 0 {
+        s += &format!(
+            "off-ramps:         {} left by them ({} missed theirs)\n",
+            c.exited, c.missed_exits
+        );
+    }
+    s
 }
 
 /// Each loop detector's mean flow over the run, one line each (`stopgo run`).

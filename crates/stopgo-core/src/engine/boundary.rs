@@ -201,7 +201,12 @@ impl Sim {
         if self.multilane.is_some() {
             // Several lanes: whoever passed the end leaves, wherever its index.
             for i in (0..self.state.len()).rev() {
-                if self.state.x_m[i] >= end {
+                let x = self.state.x_m[i];
+                let exits = match &mut self.multilane {
+                    Some(ml) if x < end => ml.leaves_by_exit(i, x, &mut self.counts),
+                    _ => false,
+                };
+                if x >= end || exits {
                     self.remove_at(i, t);
                 }
             }
@@ -245,6 +250,7 @@ impl Sim {
                 self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
                 if let Some(ml) = &mut self.multilane {
                     ml.insert_vehicle(entry_lane, &self.state.x_m);
+                    ml.assign_exit(p.id, self.seed);
                 }
             }
         }
@@ -274,6 +280,7 @@ impl Sim {
             self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
             if let Some(ml) = &mut self.multilane {
                 ml.insert_vehicle(lane, &self.state.x_m);
+                ml.assign_exit(p.id, self.seed);
             }
         }
         self.counts.queued = inflow.queued() as u64;

@@ -47,6 +47,9 @@ pub(in crate::engine) struct MultiLane {
     merge_zone_m: Vec<f64>,
     /// Per lane, where it starts, m (0, or an on-ramp's start).
     starts_m: Vec<f64>,
+    /// The off-ramps, and per vehicle the one it is bound for (`u8::MAX`: none).
+    exits: Vec<crate::scenario::multilane::OffRampSpec>,
+    exit_of: Vec<u8>,
     /// The changes so far.
     pub(in crate::engine) records: Vec<LaneChangeRecord>,
     /// The step's decisions (scratch): vehicle, target lane, incentive.
@@ -86,6 +89,8 @@ impl MultiLane {
             v0_mps: vec![f64::NAN; n],
             ends_m,
             starts_m,
+            exits: sc.off_ramps.clone(),
+            exit_of: vec![u8::MAX; n],
             merge_zone_m,
             records: Vec::new(),
             decisions: Vec::new(),
@@ -140,11 +145,61 @@ impl MultiLane {
         }
     }
 
+    /// The vehicle that entered at index 0 (id `id`) is bound for an off-ramp with the
+    /// ramps' shares, drawn from its own stream.
+    pub(in crate::engine) fn assign_exit(&mut self, id: u32, seed: u64) {
+        if self.exits.is_empty() {
+            return;
+        }
+        use rand::Rng;
+        let mut r = crate::random::stream(seed, crate::random::OFF_RAMP + (id - 1) as u64);
+        let u: f64 = r.random();
+        let mut acc = 0.0;
+        for (k, e) in self.exits.iter().enumerate() {
+            acc += e.share;
+            if u < acc {
+                self.exit_of[0] = k as u8;
+                return;
+            }
+        }
+    }
+
+    /// The lane vehicle `i` at `x_m` must make for now (its off-ramp within warning), if any.
+    #[inline]
+    fn exit_due(&self, i: usize, x_m: f64) -> Option<usize> {
+        let e = self.exits.get(self.exit_of[i] as usize)?;
+        (x_m >= e.at_m - e.warning_m && x_m < e.at_m).then_some(e.lane as usize)
+    }
+
+    /// Whether vehicle `i` at `x_m` leaves by its off-ramp now (its front past it on its
+    /// lane); one past it on another lane has missed it: it drives on, bound for none.
+    pub(in crate::engine) fn leaves_by_exit(
+        &mut self,
+        i: usize,
+        x_m: f64,
+        counts: &mut RoadCounts,
+    ) -> bool {
+        let Some(e) = self.exits.get(self.exit_of[i] as usize) else {
+            return false;
+        };
+        if x_m < e.at_m {
+            return false;
+        }
+        if self.orders.lane_of(i) == e.lane as usize {
+            counts.exited += 1;
+            return true;
+        }
+        counts.missed_exits += 1;
+        self.exit_of[i] = u8::MAX;
+        false
+    }
+
     /// A vehicle entered at index 0 on lane `lane`.
     pub(in crate::engine) fn insert_vehicle(&mut self, lane: usize, positions_m: &[f64]) {
         self.orders.insert_vehicle(0, lane, positions_m);
         self.last_change_s.insert(0, f64::NEG_INFINITY);
         self.v0_mps.insert(0, f64::NAN);
+        self.exit_of.insert(0, u8::MAX);
     }
 
     /// The vehicle at index `at` left.
@@ -152,6 +207,7 @@ impl MultiLane {
         self.orders.remove_vehicle(at);
         self.last_change_s.remove(at);
         self.v0_mps.remove(at);
+        self.exit_of.remove(at);
     }
 
     /// Sense along the lanes: gaps and leader speeds, a lane's end seen as a stopped
@@ -230,6 +286,13 @@ impl MultiLane {
     ) -> Option<(Situation, u32)> {
         let x = st.x_m[i];
         let from = self.orders.lane_of(i);
+        // Bound for an off-ramp within its warning: only towards its lane, and none on it.
+        let exit = self.exit_due(i, x);
+        if let Some(el) = exit {
+            if from == el || (to > from) != (el > from) {
+                return None;
+            }
+        }
         // The target lane must be there (an on-ramp's starts at the ramp) and go on beyond
         // the vehicle (not into its end zone).
         let zone = self.merge_zone_m[to];
@@ -290,8 +353,8 @@ impl MultiLane {
             }
         });
         let v0 = self.v0_mps[i];
-        let mandatory =
-            self.ends_m[from].is_finite() && self.ends_m[from] - x <= self.merge_zone_m[from];
+        let mandatory = exit.is_some()
+            || self.ends_m[from].is_finite() && self.ends_m[from] - x <= self.merge_zone_m[from];
         Some((
             Situation {
                 v_mps: v,
@@ -598,15 +661,21 @@ kind = "none"
                     None => assert!(s.old_follower.is_none()),
                 }
                 // The decision is the inequality (safety, then incentive).
+                let b = if s.mandatory {
+                    mobil.mandatory_safe_decel_mps2
+                } else {
+                    mobil.safe_decel_mps2
+                };
                 let safe = s.gap_ahead_m >= mobil.min_gap_m
                     && s.gap_behind_m >= mobil.min_gap_m
-                    && s.new_follower
-                        .is_none_or(|f| f.after_mps2 >= -mobil.safe_decel_mps2);
+                    && a_c2 >= -b
+                    && s.new_follower.is_none_or(|f| f.after_mps2 >= -b);
                 let gain =
                     |f: Option<FollowerChange>| f.map_or(0.0, |f| f.after_mps2 - f.before_mps2);
                 let bias = if to < from { 0.05 } else { -0.05 };
-                let adv =
-                    a_c2 - a_c + 0.1 * (gain(s.new_follower) + gain(s.old_follower)) - 0.1 + bias;
+                let adv = a_c2 - a_c + 0.1 * (gain(s.new_follower) + gain(s.old_follower))
+                    - mobil.threshold_mps2
+                    + bias;
                 let want = safe && adv > 0.0;
                 assert_eq!(
                     crate::behaviour::lane_change::LaneChangeSpec::Mobil(mobil)

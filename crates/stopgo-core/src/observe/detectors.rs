@@ -81,6 +81,10 @@ pub struct DetectorRow {
     pub complete: bool,
 }
 
+/// How far inside the road (m, beyond what a frame's travel explains) a vehicle must first
+/// or last be seen to have entered or left there (an on-ramp or off-ramp), not at the road's ends.
+const MID_ROAD_M: f64 = 50.0;
+
 impl DetectorRow {
     /// Column names of a detector file, in order (the fields of this row).
     pub const COLUMNS: [&'static str; 10] = [
@@ -372,10 +376,17 @@ impl<S: DetectorSink> LoopDetectors<S> {
     }
 
     /// Where a vehicle first seen at `b` was a frame interval `dt` before: it entered at
-    /// its first-seen speed since then, its front at the road's start or before it.
+    /// its first-seen speed since then, its front at the road's start or before it (or,
+    /// first seen well inside the road, where it was at that speed).
     fn entered_from(&self, b: Seen, dt: f64) -> Seen {
+        let back = b.x_m - b.v_mps.max(0.0) * dt;
+        // Its rear then well inside the road: it entered there (an on-ramp of a road of
+        // several lanes), not at the start; it crosses nothing behind where it was.
+        if back - b.length_m > MID_ROAD_M {
+            return Seen { x_m: back, ..b };
+        }
         Seen {
-            x_m: (b.x_m - b.v_mps.max(0.0) * dt).min(-1e-6),
+            x_m: back.min(-1e-6),
             ..b
         }
     }
@@ -384,6 +395,16 @@ impl<S: DetectorSink> LoopDetectors<S> {
     /// at its last speed, its front at the end by `t1` at least.
     fn left(&mut self, t0: f64, t1: f64, a: Seen) {
         let end = self.road.length_m();
+        // Too far from the end to have reached it by `t1`: it left there (an off-ramp of a
+        // road of several lanes), going on at its speed until `t1` at most.
+        if end - a.x_m > 2.0 * a.v_mps.max(0.0) * (t1 - t0) + MID_ROAD_M {
+            let b = Seen {
+                x_m: a.x_m + a.v_mps.max(0.0) * (t1 - t0),
+                ..a
+            };
+            self.crossings(t0, t1, a, b);
+            return;
+        }
         let v = a.v_mps.max((end - a.x_m) / (t1 - t0)).max(1e-3);
         let reach = a.x_m + v * (t1 - t0) + a.length_m.max(0.0) + 1.0;
         let t_reach = t0 + (reach - a.x_m) / v;

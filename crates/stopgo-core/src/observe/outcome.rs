@@ -65,6 +65,10 @@ pub struct RoadCounts {
     pub queue_wait_sum_s: f64,
     /// Lane changes so far (on a road of several lanes).
     pub lane_changes: u64,
+    /// Vehicles that left by an off-ramp (counted in `left` too).
+    pub exited: u64,
+    /// Vehicles bound for an off-ramp that passed it on another lane (and drove on).
+    pub missed_exits: u64,
     /// Lane changes into the gap of an AV under a controller (cut-ins).
     pub cut_ins: u64,
 }

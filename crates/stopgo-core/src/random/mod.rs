@@ -28,6 +28,8 @@ pub const MODEL_CHANCE: u64 = 1 << 42;
 pub const ARRIVAL: u64 = 1 << 43;
 /// The inflow's Poisson arrival times (one stream, drawn in arrival order).
 pub const INFLOW: u64 = 1 << 44;
+/// Stream base for the off-ramp each arriving vehicle is bound for (or none), by its id (`+ id - 1`).
+pub const OFF_RAMP: u64 = 1 << 45;
 
 /// The random stream `id` of a run with `seed`.
 pub fn stream(seed: u64, id: u64) -> ChaCha8Rng {

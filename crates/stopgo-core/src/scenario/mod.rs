@@ -610,6 +610,9 @@ pub struct Scenario {
     /// On-ramps: acceleration lanes fed by demands of their own (`[[on_ramps]]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub on_ramps: Vec<multilane::OnRampSpec>,
+    /// Off-ramps: a share of the arrivals leaves at each (`[[off_ramps]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub off_ramps: Vec<multilane::OffRampSpec>,
 }
 
 fn default_seed() -> u64 {
@@ -695,6 +698,10 @@ pub const BUILT_INS: &[BuiltIn] = &[
     BuiltIn {
         name: "on-ramp",
         toml: include_str!("../../scenarios/on-ramp.toml"),
+    },
+    BuiltIn {
+        name: "i24-like",
+        toml: include_str!("../../scenarios/i24-like.toml"),
     },
 ];
 

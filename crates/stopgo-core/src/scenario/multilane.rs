@@ -43,6 +43,28 @@ pub struct OnRampSpec {
     pub demand_veh_per_h: f64,
 }
 
+/// An off-ramp (`[[off_ramps]]`): a share of the arriving vehicles is bound for it; they
+/// make for its lane in the `warning_m` before it (mandatory changes) and leave the road
+/// where their front passes `at_m` on that lane (one that misses it drives on).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OffRampSpec {
+    /// The lane it leaves from (0 the rightmost; the outermost lane there).
+    #[serde(default)]
+    pub lane: i64,
+    /// Where it leaves, m from the road's start.
+    pub at_m: f64,
+    /// The share of the arriving vehicles bound for it, in [0, 1].
+    pub share: f64,
+    /// How far before it its vehicles must make for its lane, m.
+    #[serde(default = "default_warning_m")]
+    pub warning_m: f64,
+}
+
+fn default_warning_m() -> f64 {
+    1000.0
+}
+
 /// Where each lane starts, m (0: at the road's start; an on-ramp's lane at the ramp).
 pub fn lane_starts_m(lanes: usize, ramps: &[OnRampSpec]) -> Vec<f64> {
     let mut starts = vec![0.0; lanes];
@@ -244,6 +266,69 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
             return err(
                 &f("lane"),
                 "the road needs a lane that goes on beside the ramp".into(),
+            );
+        }
+    }
+    let mut share_sum = 0.0;
+    for (k, r) in sc.off_ramps.iter().enumerate() {
+        let f = |name: &str| format!("off_ramps[{k}].{name}");
+        if sc.road.is_ring() {
+            return err(
+                &f("at_m"),
+                "an off-ramp leaves an open road (road.kind = \"open\"); a ring has no ramps"
+                    .into(),
+            );
+        }
+        if !(r.share.is_finite() && (0.0..=1.0).contains(&r.share)) {
+            return err(&f("share"), format!("must be in [0, 1], got {}", r.share));
+        }
+        share_sum += r.share;
+        if share_sum > 1.0 + 1e-12 {
+            return err(
+                &f("share"),
+                format!("the off-ramps' shares add up to {share_sum}, more than 1"),
+            );
+        }
+        if !(0..lanes as i64).contains(&r.lane) {
+            return err(
+                &f("lane"),
+                format!(
+                    "lane {} does not exist: the road has {lanes} lane{} (0 to {})",
+                    r.lane,
+                    if lanes == 1 { "" } else { "s" },
+                    lanes - 1
+                ),
+            );
+        }
+        if !(r.at_m.is_finite() && r.at_m > 0.0 && r.at_m < length) {
+            return err(
+                &f("at_m"),
+                format!(
+                    "must be on the road (above 0 and below road.length_m = {} m), got {}",
+                    crate::error::show_number(length),
+                    r.at_m
+                ),
+            );
+        }
+        if !(r.warning_m.is_finite() && r.warning_m > 0.0) {
+            return err(
+                &f("warning_m"),
+                format!("must be a finite number above 0, got {}", r.warning_m),
+            );
+        }
+        let ends = lane_ends_m(lanes as usize, &sc.lane_drops, &sc.on_ramps);
+        let starts = lane_starts_m(lanes as usize, &sc.on_ramps);
+        let l = r.lane as usize;
+        if ends[l] <= r.at_m || starts[l] > 0.0 {
+            return err(
+                &f("lane"),
+                format!("lane {l} is not there all the way to the off-ramp at {} m (it ends, or is an on-ramp's)", r.at_m),
+            );
+        }
+        if sc.inflow.is_none() {
+            return err(
+                &f("share"),
+                "an off-ramp's vehicles are the road's arrivals: give [inflow]".into(),
             );
         }
     }

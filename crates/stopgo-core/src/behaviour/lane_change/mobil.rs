@@ -3,7 +3,9 @@
 //! traffic-simulation.de (movsim/traffic-simulation-de, js/models.js).
 //!
 //! Safety: both gaps after the change are at least `min_gap_m`, and the new follower's
-//! acceleration after it, a'_n, is at least -b_safe, where
+//! acceleration after it, a'_n, and the driver's own, a'_c, are at least -b_safe (the paper
+//! bounds a'_n; a'_c too keeps a driver from cutting in close behind a much slower leader;
+//! a mandatory change uses `mandatory_safe_decel_mps2` where that is larger), where
 //! b_safe = (v / v0) `safe_decel_mps2` + (1 - v / v0) `safe_decel_max_mps2`
 //! (the two equal by default: a constant b_safe). Incentive (eq. 6 of the paper, with
 //! the keep-right bias Δb on the side it favours):
@@ -76,12 +78,25 @@ impl MobilParams {
         }
     }
 
-    /// MOBIL's safety criterion on `s`.
+    /// The b_safe that applies to `s`, m/s^2: `mandatory_safe_decel_mps2` for a mandatory
+    /// change (at least the discretionary one), the speed-dependent one otherwise.
+    pub fn b_safe(&self, s: &Situation) -> f64 {
+        let b = self.safe_decel_at(s.v_mps, s.v0_mps);
+        if s.mandatory {
+            b.max(self.mandatory_safe_decel_mps2)
+        } else {
+            b
+        }
+    }
+
+    /// MOBIL's safety criterion on `s`, with the driver's own braking behind its new
+    /// leader held to b_safe as well (as movsim and SUMO check the changer's own gap).
     pub fn safe(&self, s: &Situation) -> bool {
+        let b = self.b_safe(s);
         s.gap_ahead_m >= self.min_gap_m
             && s.gap_behind_m >= self.min_gap_m
-            && s.new_follower
-                .is_none_or(|n| n.after_mps2 >= -self.safe_decel_at(s.v_mps, s.v0_mps))
+            && s.accel_after_mps2 >= -b
+            && s.new_follower.is_none_or(|n| n.after_mps2 >= -b)
     }
 
     /// MOBIL's advantage on `s` less its threshold and bias (positive: change).
@@ -254,16 +269,45 @@ mod tests {
             ..s
         };
         assert!(Mobil::decide(&p, &must).is_some());
+        // A mandatory change takes a harder braking of the new follower (6 m/s^2), no more.
+        assert!(Mobil::decide(
+            &p,
+            &Situation {
+                mandatory: true,
+                ..hard
+            }
+        )
+        .is_some());
+        let harder = Situation {
+            new_follower: Some(FollowerChange {
+                before_mps2: 0.0,
+                after_mps2: -6.01,
+            }),
+            mandatory: true,
+            ..s
+        };
+        // Nor its own behind its new leader.
         assert_eq!(
             Mobil::decide(
                 &p,
                 &Situation {
-                    mandatory: true,
-                    ..hard
+                    accel_after_mps2: -6.01,
+                    ..must
                 }
             ),
             None
         );
+        assert_eq!(
+            Mobil::decide(
+                &p,
+                &Situation {
+                    accel_after_mps2: -4.01,
+                    ..s
+                }
+            ),
+            None
+        );
+        assert_eq!(Mobil::decide(&p, &harder), None);
         // Speed-dependent b_safe: 17 at rest, 4 at v0.
         let q = MobilParams {
             safe_decel_max_mps2: Some(17.0),
