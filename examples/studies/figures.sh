@@ -29,3 +29,8 @@ plot sensitivity-pi-gl "PI g_l" events.0.controller.g_lower_m Controlled velocit
 plot sensitivity-pi-gu "PI g_u" events.0.controller.g_upper_m Controlled velocity_std_mps collisions
 plot sensitivity-pi-vcatch "PI v_catch" events.0.controller.v_catch_mps Controlled velocity_std_mps mean_velocity_mps collisions
 plot sensitivity-pi-window "PI window" events.0.controller.window_s Controlled velocity_std_mps collisions
+for lanes in 2 3; do
+  plot multilane-penetration-fs-${lanes}lane "multilane-penetration-fs-${lanes}lane" av_share Controlled velocity_std_mps fuel_l_per_100km braking_events_per_veh_km throughput_veh_per_h cut_ins
+  plot multilane-penetration-pi-${lanes}lane "multilane-penetration-pi-${lanes}lane" av_share Controlled velocity_std_mps throughput_veh_per_h cut_ins
+  plot multilane-fs-gap-${lanes}lane "multilane-fs-gap-${lanes}lane" events.0.controller.dx0_m.1 Controlled velocity_std_mps throughput_veh_per_h cut_ins collisions
+done

@@ -10,7 +10,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// The columns of every sweep file after `run, seed` and the swept parameters.
-const METRIC_COLUMNS: [&str; 10] = [
+const METRIC_COLUMNS: [&str; 12] = [
     "interval",
     "start_s",
     "end_s",
@@ -21,6 +21,8 @@ const METRIC_COLUMNS: [&str; 10] = [
     "throughput_veh_per_h",
     "onset_s",
     "collisions",
+    "lane_changes",
+    "cut_ins",
 ];
 
 fn studies_dir() -> PathBuf {

@@ -476,10 +476,7 @@ pub fn sweep_stats(t: &SweepTable, q: &SweepQuery) -> Result<SeedStats, QueryErr
         let Some(xv) = x_of(r) else {
             continue;
         };
-        let yv = match r.metrics.get(yi) {
-            Some(v) => *v,
-            None => r.collisions as f64,
-        };
+        let yv = r.metric(yi);
         let g: Vec<String> = others.iter().flat_map(|b| block_text(b, r)).collect();
         match groups.iter_mut().find(|(k, _)| *k == g) {
             Some((_, xy)) => xy.push((xv, yv)),
@@ -607,6 +604,8 @@ mod tests {
                     interval: interval.into(),
                     metrics: [0.0, 1.0, 5.0, std, f64::NAN, 2.0, 1600.0, f64::NAN],
                     collisions: run % 2,
+                    lane_changes: 0,
+                    cut_ins: 0,
                 })
                 .collect(),
         }
@@ -814,6 +813,8 @@ mod tests {
                             f64::NAN,
                         ],
                         collisions: 0,
+                        lane_changes: 0,
+                        cut_ins: 0,
                     }
                 })
                 .collect(),

@@ -12,6 +12,7 @@ use crate::analysis::metrics::{
 use crate::analysis::online::OnlineMetrics;
 use crate::analysis::panel::Panel;
 pub use crate::analysis::summary::Summary;
+use crate::engine::multilane::LaneChangeRecord;
 use crate::engine::StageTimings;
 use crate::error::Result;
 use crate::observe::{Observer, TrajectoryRecorder};
@@ -67,6 +68,8 @@ pub struct OnlineRun {
     pub outcome: RunOutcome,
     /// Wall time per engine stage, when asked for.
     pub timings: Option<StageTimings>,
+    /// The run's lane changes, in order (none on a road of one lane).
+    pub lane_changes: Vec<LaneChangeRecord>,
 }
 
 /// Runs a scenario with the online metrics and `extra_observers` (file writers,
@@ -133,6 +136,7 @@ pub fn simulate_online_with(
         summary: online.summary(),
         outcome,
         timings: timings.then(|| sim.timings().clone()),
+        lane_changes: sim.lane_changes().to_vec(),
     })
 }
 
@@ -269,6 +273,42 @@ pub struct SeedResult {
     pub analysis: Analysis,
     /// Number of collisions in the run.
     pub collisions: usize,
+    /// Lane changes and cut-ins in each of the analysis's intervals ([`LaneCounts::per_interval`]).
+    pub lane_counts: Vec<LaneCounts>,
+}
+
+/// Lane changes in one interval of a run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LaneCounts {
+    /// Lane changes (discretionary and mandatory).
+    pub lane_changes: u64,
+    /// Of them, changes into the gap of an AV under a controller.
+    pub cut_ins: u64,
+}
+
+impl LaneCounts {
+    /// The lane changes of `records` counted per interval: a change at `t_s` belongs to
+    /// the interval with `start_s <= t_s < end_s` (the last interval also takes its end).
+    pub fn per_interval(
+        records: &[LaneChangeRecord],
+        intervals: &[crate::analysis::metrics::IntervalMetrics],
+    ) -> Vec<LaneCounts> {
+        let last = intervals.len().saturating_sub(1);
+        intervals
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let inside =
+                    |t: f64| t >= m.start_s && (t < m.end_s || (k == last && t <= m.end_s));
+                let mut c = LaneCounts::default();
+                for r in records.iter().filter(|r| inside(r.t_s)) {
+                    c.lane_changes += 1;
+                    c.cut_ins += u64::from(r.cut_in);
+                }
+                c
+            })
+            .collect()
+    }
 }
 
 /// Runs `sc` with `seed` and analyses it: a pure function of (scenario, seed, options),
@@ -277,10 +317,14 @@ pub fn run_seed(sc: &Scenario, seed: u64, opts: &AnalyzeOptions) -> Result<SeedR
     let mut sc = sc.clone();
     sc.seed = seed;
     let OnlineRun {
-        analysis, outcome, ..
+        analysis,
+        outcome,
+        lane_changes,
+        ..
     } = simulate_online(&sc, opts, &mut [], false, &mut |_| {})?;
     Ok(SeedResult {
         seed,
+        lane_counts: LaneCounts::per_interval(&lane_changes, &analysis.intervals),
         analysis,
         collisions: outcome.collisions.len(),
     })
@@ -625,6 +669,38 @@ mod tests {
         assert!((m[0].velocity_std_mps.sd - 0.5f64.sqrt()).abs() < 1e-12);
         assert!(m[1].velocity_std_mps.sd.is_nan(), "one seed: no spread");
         assert!(m[0].fuel_l_per_100km.mean.is_nan(), "no finite value");
+    }
+
+    #[test]
+    fn lane_changes_are_counted_in_the_interval_of_their_time() {
+        let rec = |t_s: f64, cut_in: bool| LaneChangeRecord {
+            t_s,
+            vehicle_id: 1,
+            from_lane: 0,
+            to_lane: 1,
+            new_follower_id: Some(2),
+            cut_in,
+            follower_gap_before_m: 10.0,
+            follower_gap_after_m: 4.0,
+            mandatory: false,
+        };
+        let rows = [row("A", 0.0, 1.0), row("B", 1.0, 1.0), row("C", 2.0, 1.0)];
+        let recs = [
+            rec(0.0, false),
+            rec(0.5, true),
+            rec(1.0, true),
+            rec(2.5, false),
+            rec(3.0, true),
+            rec(3.5, true),
+        ];
+        let c = LaneCounts::per_interval(&recs, &rows);
+        let got: Vec<(u64, u64)> = c.iter().map(|c| (c.lane_changes, c.cut_ins)).collect();
+        // [0, 1), [1, 2), [2, 3]: a change at a start goes to that interval, the last
+        // interval keeps its end, and one after the end is in none.
+        assert_eq!(got, vec![(2, 1), (1, 1), (2, 1)]);
+        assert!(LaneCounts::per_interval(&[], &rows)
+            .iter()
+            .all(|c| *c == LaneCounts::default()));
     }
 
     #[test]

@@ -23,6 +23,10 @@ struct Record {
     collisions: u64,
     onset: Option<u64>,
     intervals: Vec<(String, [u64; 7])>,
+    /// Lane changes and cut-ins per interval (absent in journals of one-lane runs
+    /// written before the field existed).
+    #[serde(default)]
+    lanes: Vec<(u64, u64)>,
 }
 
 impl Record {
@@ -51,6 +55,11 @@ impl Record {
                     )
                 })
                 .collect(),
+            lanes: r
+                .lane_counts
+                .iter()
+                .map(|c| (c.lane_changes, c.cut_ins))
+                .collect(),
         }
     }
 
@@ -75,6 +84,14 @@ impl Record {
                         braking_events_per_veh_km: x[5],
                         throughput_veh_per_h: x[6],
                     }
+                })
+                .collect(),
+            lane_counts: self
+                .lanes
+                .into_iter()
+                .map(|(lane_changes, cut_ins)| stopgo_core::study::LaneCounts {
+                    lane_changes,
+                    cut_ins,
                 })
                 .collect(),
         }
@@ -229,11 +246,16 @@ mod tests {
                 braking_events_per_veh_km: 1e-300,
                 throughput_veh_per_h: f64::INFINITY,
             }],
+            lane_counts: vec![stopgo_core::study::LaneCounts {
+                lane_changes: run,
+                cut_ins: 1,
+            }],
         }
     }
 
     fn same(a: &RunResult, b: &RunResult) -> bool {
         Record::of(a).intervals == Record::of(b).intervals
+            && a.lane_counts == b.lane_counts
             && a.run == b.run
             && a.onset_s == b.onset_s
     }

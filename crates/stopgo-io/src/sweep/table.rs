@@ -32,6 +32,24 @@ pub struct SweepRow {
     pub metrics: [f64; 8],
     /// Collisions in the run.
     pub collisions: u64,
+    /// Lane changes in the interval (0 on a road of one lane, and in files written
+    /// before the column existed).
+    pub lane_changes: u64,
+    /// Of them, changes into the gap of an AV under a controller.
+    pub cut_ins: u64,
+}
+
+impl SweepRow {
+    /// The value of metric column `k` of [`METRIC_COLUMNS`] (counts as numbers).
+    pub fn metric(&self, k: usize) -> f64 {
+        match k {
+            0..=7 => self.metrics[k],
+            8 => self.collisions as f64,
+            9 => self.lane_changes as f64,
+            10 => self.cut_ins as f64,
+            _ => f64::NAN,
+        }
+    }
 }
 
 /// A sweep's rows with their parameter columns.
@@ -50,7 +68,8 @@ impl SweepTable {
         for r in results {
             let (point, _) = sweep.point_and_seed(r.run);
             let cells = sweep.cells(point);
-            for m in &r.intervals {
+            for (k, m) in r.intervals.iter().enumerate() {
+                let lanes = r.lane_counts.get(k).copied().unwrap_or_default();
                 rows.push(SweepRow {
                     run: r.run,
                     seed: r.seed,
@@ -67,6 +86,8 @@ impl SweepTable {
                         r.onset_s.unwrap_or(f64::NAN),
                     ],
                     collisions: r.collisions,
+                    lane_changes: lanes.lane_changes,
+                    cut_ins: lanes.cut_ins,
                 });
             }
         }
@@ -193,10 +214,21 @@ impl SweepTable {
                     .map(|r| (!r.metrics[k].is_nan()).then_some(r.metrics[k])),
             )));
         }
-        fields.push(Field::new("collisions", DataType::UInt64, false));
-        cols.push(Arc::new(UInt64Array::from_iter_values(
-            self.rows.iter().map(|r| r.collisions),
-        )));
+        let counts: [(&str, Vec<u64>); 3] = [
+            (
+                "collisions",
+                self.rows.iter().map(|r| r.collisions).collect(),
+            ),
+            (
+                "lane_changes",
+                self.rows.iter().map(|r| r.lane_changes).collect(),
+            ),
+            ("cut_ins", self.rows.iter().map(|r| r.cut_ins).collect()),
+        ];
+        for (name, values) in counts {
+            fields.push(Field::new(name, DataType::UInt64, false));
+            cols.push(Arc::new(UInt64Array::from(values)));
+        }
         RecordBatch::try_new(Arc::new(Schema::new(fields)), cols).map_err(|e| e.to_string())
     }
 
@@ -301,22 +333,32 @@ fn cells(r: &SweepRow) -> Vec<String> {
         }
     }));
     c.push(r.collisions.to_string());
+    c.push(r.lane_changes.to_string());
+    c.push(r.cut_ins.to_string());
     c
 }
 
-/// The layout of a sweep file's header: the parameter names between `seed` and `interval`.
-fn params_of(path: &Path, header: &[String]) -> Result<Vec<String>> {
+/// The metric columns of files written before `lane_changes` and `cut_ins` existed
+/// (read with both as 0).
+const LEGACY_METRICS: usize = 9;
+
+/// The layout of a sweep file's header: the parameter names between `seed` and
+/// `interval`, and whether it has the lane-change columns (files written before
+/// them end at `collisions`).
+fn params_of(path: &Path, header: &[String]) -> Result<(Vec<String>, bool)> {
     let n = header.len();
-    let fixed = 2 + 1 + METRIC_COLUMNS.len();
-    let ok = n >= fixed
-        && header[0] == "run"
-        && header[1] == "seed"
-        && header[n - METRIC_COLUMNS.len() - 1] == "interval"
-        && header[n - METRIC_COLUMNS.len()..]
-            .iter()
-            .zip(METRIC_COLUMNS)
-            .all(|(a, b)| a == b);
-    if !ok {
+    let fits = |m: usize| {
+        n >= 3 + m
+            && header[0] == "run"
+            && header[1] == "seed"
+            && header[n - m - 1] == "interval"
+            && header[n - m..]
+                .iter()
+                .zip(&METRIC_COLUMNS[..m])
+                .all(|(a, b)| a == b)
+    };
+    let lanes = fits(METRIC_COLUMNS.len());
+    if !lanes && !fits(LEGACY_METRICS) {
         return Err(IoError::at(
             path,
             format!(
@@ -325,7 +367,12 @@ fn params_of(path: &Path, header: &[String]) -> Result<Vec<String>> {
             ),
         ));
     }
-    Ok(header[2..n - METRIC_COLUMNS.len() - 1].to_vec())
+    let m = if lanes {
+        METRIC_COLUMNS.len()
+    } else {
+        LEGACY_METRICS
+    };
+    Ok((header[2..n - m - 1].to_vec(), lanes))
 }
 
 fn read_csv(path: &Path) -> Result<SweepTable> {
@@ -340,8 +387,9 @@ fn read_csv_from<R: std::io::Read>(mut rd: csv::Reader<R>, path: &Path) -> Resul
         .iter()
         .map(String::from)
         .collect();
-    let names = params_of(path, &header)?;
+    let (names, lanes) = params_of(path, &header)?;
     let np = names.len();
+    let collisions_at = 2 + np + 1 + 8;
     let mut rows = Vec::new();
     for (i, rec) in rd.records().enumerate() {
         let line = i + 2;
@@ -380,7 +428,17 @@ fn read_csv_from<R: std::io::Read>(mut rd: csv::Reader<R>, path: &Path) -> Resul
                 .collect(),
             interval: rec[2 + np].to_string(),
             metrics,
-            collisions: whole(header.len() - 1, "collisions")?,
+            collisions: whole(collisions_at, "collisions")?,
+            lane_changes: if lanes {
+                whole(collisions_at + 1, "lane_changes")?
+            } else {
+                0
+            },
+            cut_ins: if lanes {
+                whole(collisions_at + 2, "cut_ins")?
+            } else {
+                0
+            },
         });
     }
     Ok(SweepTable {
@@ -405,8 +463,9 @@ fn read_parquet(path: &Path) -> Result<SweepTable> {
         .build()
         .map_err(|e| bad(format!("not a Parquet file: {e}")))?;
     let header: Vec<String> = schema.fields().iter().map(|f| f.name().clone()).collect();
-    let names = params_of(path, &header)?;
+    let (names, lanes) = params_of(path, &header)?;
     let np = names.len();
+    let collisions_at = 2 + np + 1 + 8;
     let mut params: Vec<Param> = Vec::new();
     for (k, name) in names.iter().enumerate() {
         let kind = match schema.field(2 + k).data_type() {
@@ -448,7 +507,12 @@ fn read_parquet(path: &Path) -> Result<SweepTable> {
         let metrics: Vec<&Float64Array> = (0..8)
             .map(|k| f64s(2 + np + 1 + k))
             .collect::<Result<_>>()?;
-        let collisions = u64s(header.len() - 1)?;
+        let collisions = u64s(collisions_at)?;
+        let lane_cols = if lanes {
+            Some((u64s(collisions_at + 1)?, u64s(collisions_at + 2)?))
+        } else {
+            None
+        };
         for i in 0..b.num_rows() {
             let mut cells = Vec::with_capacity(np);
             for (k, p) in params.iter().enumerate() {
@@ -498,6 +562,8 @@ fn read_parquet(path: &Path) -> Result<SweepTable> {
                 interval: interval.value(i).to_string(),
                 metrics: m,
                 collisions: collisions.value(i),
+                lane_changes: lane_cols.map_or(0, |(l, _)| l.value(i)),
+                cut_ins: lane_cols.map_or(0, |(_, c)| c.value(i)),
             });
         }
     }

@@ -75,7 +75,7 @@ fn rows_are_tidy_and_read_back_as_written() {
     let header = text.lines().next().unwrap();
     assert_eq!(
         header,
-        "run,seed,noise.sigma_mps2,human.model.vm_mps,description,interval,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h,onset_s,collisions"
+        "run,seed,noise.sigma_mps2,human.model.vm_mps,description,interval,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h,onset_s,collisions,lane_changes,cut_ins"
     );
     let t = SweepTable::read(&out).unwrap();
     assert_eq!(t.rows.len(), rep.rows);
@@ -252,4 +252,32 @@ fn in_memory_shards_merge_to_the_file() {
     let (t, runs) = merge_tables(shards, Some(&sw)).unwrap();
     assert_eq!(runs, 24);
     assert_eq!(t.to_csv().as_bytes(), std::fs::read(&out).unwrap());
+}
+
+#[test]
+fn files_without_the_lane_change_columns_read_with_zeros() {
+    let legacy = "run,seed,x,interval,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h,onset_s,collisions\n\
+                  0,1,2.0,Waves,0.0,60.0,6.0,1.5,,1.0,2000.0,,3\n";
+    let t = SweepTable::from_csv(legacy, "old.csv").unwrap();
+    assert_eq!(t.rows.len(), 1);
+    let r = &t.rows[0];
+    assert_eq!((r.collisions, r.lane_changes, r.cut_ins), (3, 0, 0));
+    assert_eq!(r.metric(3), 1.5);
+    assert_eq!(r.metric(8), 3.0);
+    assert_eq!(r.metric(9), 0.0);
+    // Written again, it has the columns.
+    assert!(t
+        .to_csv()
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with("collisions,lane_changes,cut_ins"));
+    let now = "run,seed,x,interval,start_s,end_s,mean_velocity_mps,velocity_std_mps,fuel_l_per_100km,braking_events_per_veh_km,throughput_veh_per_h,onset_s,collisions,lane_changes,cut_ins\n\
+               0,1,2.0,Waves,0.0,60.0,6.0,1.5,,1.0,2000.0,,3,7,2\n";
+    let t = SweepTable::from_csv(now, "new.csv").unwrap();
+    assert_eq!((t.rows[0].lane_changes, t.rows[0].cut_ins), (7, 2));
+    assert_eq!(t.rows[0].metric(10), 2.0);
+    assert_eq!(t.to_csv(), now);
+    let bad = now.replace("cut_ins", "cutins");
+    assert!(SweepTable::from_csv(&bad, "bad.csv").is_err());
 }

@@ -16,7 +16,9 @@
 //! An expression is numbers, dotted paths into the point's scenario (as
 //! `stopgo sweep show --run K` prints it) that hold numbers, `+ - * /`,
 //! unary minus and parentheses; `groups.NAME.size` (or `groups.K.size`) is
-//! the number of vehicles in that `[[groups]]` entry.
+//! the number of vehicles in that `[[groups]]` entry, and `avs.count` the number
+//! of vehicles some event puts under a controller (the run's AVs: 0 where every
+//! event returns vehicles to `human = true`).
 
 use crate::scenario::Scenario;
 use toml::Value;
@@ -263,6 +265,9 @@ impl Expr {
 /// The number at a dotted path (`groups.NAME.size`: the group's size).
 fn lookup(path: &str, value: &Value, sc: &Scenario) -> Result<f64, String> {
     let keys: Vec<&str> = path.split('.').collect();
+    if keys == ["avs", "count"] {
+        return Ok(sc.av_ids().len() as f64);
+    }
     if let ["groups", g, "size"] = keys.as_slice() {
         let name = match g.parse::<usize>() {
             Ok(k) => sc.groups.get(k).map(|x| x.name.clone()).ok_or_else(|| {
@@ -416,9 +421,28 @@ mod tests {
         assert_eq!(eval("groups.avs.size").unwrap(), 2.0);
         assert_eq!(eval("groups.0.size").unwrap(), 2.0);
         assert_eq!(eval("groups.0.every").unwrap(), 11.0);
+        assert_eq!(eval("avs.count").unwrap(), 0.0, "no event, no AV");
         let share = eval("100 * groups.avs.size / vehicles.count").unwrap();
         assert!((share - 100.0 * 2.0 / 22.0).abs() < 1e-12);
         assert_eq!(Expr::parse("a.b * (c - 1)").unwrap().paths(), ["a.b", "c"]);
+    }
+
+    #[test]
+    fn avs_count_counts_the_vehicles_events_put_under_a_controller() {
+        let (mut sc, _) = sc();
+        let ev = |extra: &str| -> crate::scenario::EventSpec {
+            toml::from_str(&format!("t_s = 10.0\ngroup = \"avs\"\n{extra}")).unwrap()
+        };
+        sc.events.push(ev(
+            "u_mps = 6.5\ncontroller = { kind = \"follower-stopper\" }",
+        ));
+        sc.events.push(ev("human = true"));
+        let v = Value::try_from(&sc).unwrap();
+        let n = Expr::parse("100 * avs.count / vehicles.count").unwrap();
+        assert!((n.eval(&v, &sc).unwrap() - 100.0 * 2.0 / 22.0).abs() < 1e-12);
+        sc.events.remove(0);
+        let v = Value::try_from(&sc).unwrap();
+        assert_eq!(n.eval(&v, &sc).unwrap(), 0.0, "a human event makes no AV");
     }
 
     #[test]

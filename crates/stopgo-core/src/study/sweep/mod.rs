@@ -33,7 +33,7 @@ pub use axes::{DerivedAxis, Expr, Op};
 pub use values::MAX_VALUES;
 
 /// The metric columns of a sweep's rows after the parameters and the interval label, in order.
-pub const METRIC_COLUMNS: [&str; 9] = [
+pub const METRIC_COLUMNS: [&str; 11] = [
     "start_s",
     "end_s",
     "mean_velocity_mps",
@@ -43,6 +43,8 @@ pub const METRIC_COLUMNS: [&str; 9] = [
     "throughput_veh_per_h",
     "onset_s",
     "collisions",
+    "lane_changes",
+    "cut_ins",
 ];
 
 /// Most runs (points × seeds) one sweep may have.
@@ -177,6 +179,9 @@ pub struct RunResult {
     pub onset_s: Option<f64>,
     /// The metrics of each interval, in time order.
     pub intervals: Vec<IntervalMetrics>,
+    /// The lane changes and cut-ins of each interval, in the order of `intervals`
+    /// (zeros on a road of one lane).
+    pub lane_counts: Vec<crate::study::LaneCounts>,
 }
 
 /// The keys a spec may have.
@@ -519,6 +524,7 @@ impl Sweep {
             collisions: r.collisions as u64,
             onset_s: r.analysis.onset_s,
             intervals: r.analysis.intervals,
+            lane_counts: r.lane_counts,
         })
     }
 
