@@ -4,6 +4,7 @@
 
 pub mod analyze;
 pub mod calibrate;
+pub mod capacity_drop;
 pub mod control;
 pub mod platoon_growth;
 pub mod plot;

@@ -1,7 +1,9 @@
 //! `stopgo study`: a scenario over many seeds in parallel, the intervals as
 //! mean ± sd over the seeds; with `--plots`, one figure per metric. `stopgo study
 //! platoon-growth`: a built-in study, the speed std along a platoon behind a leader at
-//! constant speed, per model (the work in `stopgo_core::study::platoon_growth`).
+//! constant speed, per model (the work in `stopgo_core::study::platoon_growth`); `stopgo
+//! study capacity-drop`: the queue discharge rate at a bottleneck against the pre-queue
+//! maximum flow (`stopgo_core::study::capacity_drop`).
 
 use super::OutFormat;
 use crate::progress;
@@ -52,16 +54,22 @@ enum BuiltInStudy {
     /// each follower's speed std against its position, per model, over seeds
     /// (docs/models.md, "Oscillation growth along a platoon").
     PlatoonGrowth(super::platoon_growth::Args),
+    /// The capacity drop at a bottleneck from a scenario's loop detectors: the queue
+    /// discharge rate downstream against the pre-queue maximum flow, per seed
+    /// (docs/studies.md, "Capacity drop").
+    CapacityDrop(super::capacity_drop::Args),
 }
 
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
-    if let Some(BuiltInStudy::PlatoonGrowth(p)) = a.built_in {
-        return super::platoon_growth::run(p);
+    match a.built_in {
+        Some(BuiltInStudy::PlatoonGrowth(p)) => return super::platoon_growth::run(p),
+        Some(BuiltInStudy::CapacityDrop(c)) => return super::capacity_drop::run(c),
+        None => {}
     }
-    let scenario = a
-        .scenario
-        .ok_or_else(|| anyhow!("give a scenario (or a built-in study: platoon-growth)"))?;
+    let scenario = a.scenario.ok_or_else(|| {
+        anyhow!("give a scenario (or a built-in study: platoon-growth, capacity-drop)")
+    })?;
     if a.seeds == 0 {
         bail!("--seeds must be at least 1");
     }

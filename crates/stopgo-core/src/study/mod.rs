@@ -1,6 +1,7 @@
 //! Runs and analyses of scenarios: the building blocks of the CLI's `run`,
 //! `report` and of parallel seed studies.
 
+pub mod capacity_drop;
 pub mod platoon_growth;
 pub mod soak;
 pub mod sweep;
