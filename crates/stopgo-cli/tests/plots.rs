@@ -1629,3 +1629,107 @@ fn plot_sweep_spec_and_label_errors_are_one_line_naming_the_option() {
         &["--x-label is for --kind sweep"],
     );
 }
+
+/// A run of a built-in of several lanes, as CSV: `name` for `secs` s.
+fn lanes_run(dir: &Path, name: &str, secs: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.csv"));
+    ok(&[
+        "run",
+        name,
+        "--duration",
+        secs,
+        "--out",
+        p.to_str().unwrap(),
+    ]);
+    p
+}
+
+/// The `r` of every circle in an SVG.
+fn circle_radii(svg: &str) -> Vec<String> {
+    svg.match_indices("<circle ")
+        .filter_map(|(i, _)| {
+            let tail = &svg[i..];
+            let r = tail.find(" r=\"")? + 4;
+            Some(tail[r..r + tail[r..].find('"')?].to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn spacetime_draws_one_panel_per_lane_with_the_lane_changes_marked() {
+    let dir = tempfile::tempdir().unwrap();
+    // lane-drop: three lanes, the leftmost ending at 8 km; by 400 s the first vehicles
+    // have reached the drop and merged.
+    let traj = lanes_run(dir.path(), "lane-drop", "400");
+    let out = dir.path().join("st");
+    let t = traj.to_str().unwrap();
+    ok(&[
+        "plot",
+        t,
+        "--kind",
+        "spacetime",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let img = png(&out.join("spacetime.png"));
+    assert_eq!((img.width, img.height), (1200, 600 + 2 * 330));
+    let svg = std::fs::read_to_string(out.join("spacetime.svg")).unwrap();
+    let labels: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.2).collect();
+    for k in 0..3 {
+        assert!(
+            labels
+                .iter()
+                .any(|l| l == &format!("Lane {k}: position (m)")),
+            "{labels:?}"
+        );
+    }
+    // Beside the legend's two dots, marks of lane changes: filled (r 2) into a lane,
+    // hollow (r 3) out of it, as many of each.
+    let r = circle_radii(&svg);
+    let into = r.iter().filter(|r| *r == "2").count();
+    let out_of = r.iter().filter(|r| *r == "3").count();
+    assert!(into > 0 && into == out_of, "{into} into, {out_of} out of");
+    // --lane draws one lane, at the one-lane size.
+    let one = dir.path().join("one");
+    ok(&[
+        "plot",
+        t,
+        "--kind",
+        "spacetime",
+        "--lane",
+        "2",
+        "--out",
+        one.to_str().unwrap(),
+    ]);
+    let img = png(&one.join("spacetime.png"));
+    assert_eq!((img.width, img.height), (1200, 600));
+    let svg = std::fs::read_to_string(one.join("spacetime.svg")).unwrap();
+    assert!(svg.contains("Lane 2: position (m)") && !svg.contains("Lane 1: position"));
+    fails_with(
+        &["plot", t, "--lane", "7", "--out", one.to_str().unwrap()],
+        &["--lane 7", "no row in lane 7", "0, 1, 2"],
+    );
+    // A one-lane run draws one panel, as before.
+    let a = experiment_a_run(dir.path());
+    ok(&[
+        "plot",
+        a.to_str().unwrap(),
+        "--kind",
+        "spacetime",
+        "--out",
+        one.to_str().unwrap(),
+    ]);
+    let svg = std::fs::read_to_string(one.join("spacetime.svg")).unwrap();
+    assert!(!svg.contains("Lane 0") && circle_radii(&svg).is_empty());
+    // ring-2lane: two panels, the ring's positions.
+    let ring = lanes_run(dir.path(), "ring-2lane", "60");
+    ok(&[
+        "plot",
+        ring.to_str().unwrap(),
+        "--kind",
+        "spacetime",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(png(&out.join("spacetime.png")).height, 600 + 330);
+}

@@ -514,8 +514,8 @@ impl MultiAgentCore {
             })?;
             check(n >= 2, || format!("vehicles must be at least 2, got {n}"))?;
             let per = base.road.length_m() / base.vehicles.count.max(1) as f64;
-            base.road = stopgo_core::network::Road::ring(per * n as f64)
-                .with_lanes(base.road.lanes());
+            base.road =
+                stopgo_core::network::Road::ring(per * n as f64).with_lanes(base.road.lanes());
             base.vehicles.count = n;
         }
         if let Some(s) = step_s {

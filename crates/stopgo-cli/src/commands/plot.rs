@@ -65,6 +65,10 @@ pub struct Args {
     /// open road); the space-time diagram's position axis is the window.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     positions_m: Option<Vec<f64>>,
+    /// The space-time diagram of this lane only (0 the rightmost). Without it, a
+    /// trajectory of several lanes side by side draws one panel per lane.
+    #[arg(long)]
+    lane: Option<u16>,
 }
 
 /// The first of `flags` given.
@@ -98,6 +102,7 @@ fn trajectory_option(a: &Args) -> Option<&'static str> {
         ("--fs-d-mps2", a.fs_d_mps2.is_some()),
         ("--u-mps", a.u_mps.is_some()),
         ("--positions-m", a.positions_m.is_some()),
+        ("--lane", a.lane.is_some()),
     ])
 }
 
@@ -188,6 +193,14 @@ fn follower_stopper(base: FollowerStopperParams, a: &Args) -> Result<FollowerSto
     })
 }
 
+/// The trajectory file's name, for errors.
+fn tr_name(a: &Args) -> String {
+    a.traj
+        .as_deref()
+        .map(|t| t.display().to_string())
+        .unwrap_or_default()
+}
+
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     figures::check_scale(a.scale)?;
@@ -212,6 +225,9 @@ pub fn run(a: Args) -> Result<()> {
     let fs = follower_stopper(base_fs, &a)?;
     let u = a.u_mps.or(sc_u).unwrap_or(figures::DEFAULT_REGIONS_U_MPS);
     let window = positions_window(a.positions_m.as_deref())?;
+    if a.lane.is_some() && a.traj.is_none() {
+        bail!("plot: --lane is for the space-time diagram of a trajectory file");
+    }
     if window.is_some() && a.traj.is_none() {
         bail!("plot: --positions-m is for the figures of a trajectory file");
     }
@@ -252,6 +268,23 @@ pub fn run(a: Args) -> Result<()> {
             input.av_path = figures::av_regions_path(tr, &p.panel);
             input.av_series = figures::av_series(tr);
             input.position_window_m = window;
+            let lanes = p.panel.lanes_of(tr);
+            if let Some(k) = a.lane {
+                if !lanes.lanes.contains(&k) {
+                    bail!(
+                        "--lane {k}: {} has no row in lane {k} (its lanes: {})",
+                        tr_name(&a),
+                        lanes
+                            .lanes
+                            .iter()
+                            .map(|l| l.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    );
+                }
+            }
+            input.lanes = Some(lanes);
+            input.lane = a.lane;
             input
         }
         None => FigureInput::regions_only(fs, u),

@@ -282,6 +282,140 @@ impl Panel {
     }
 }
 
+/// No lane: the vehicle has no sample at that time ([`PanelLanes::lane`]).
+pub const NO_LANE: u16 = u16::MAX;
+
+/// Each vehicle's lane at each sample of a [`Panel`], from the trajectory's `lane`
+/// column ([`Panel::lanes_of`]): the per-lane pictures (space-time diagrams per lane,
+/// lane changes) filter the panel's series by it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelLanes {
+    /// The lanes the trajectory names, ascending.
+    pub lanes: Vec<u16>,
+    /// Lane per vehicle and time, as the panel's series ([`NO_LANE`] without a sample).
+    pub lane: Vec<Vec<u16>>,
+    /// Whether the lanes lie side by side: two lanes hold vehicles over overlapping
+    /// stretches of the road. A `[[lanes]]` chain's lanes follow one
+    /// another along the road instead (each holds its own stretch), and a vehicle
+    /// driving from one into the next changes no lane side by side.
+    pub side_by_side: bool,
+}
+
+/// A vehicle's move to another lane between two samples of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PanelLaneChange {
+    /// The vehicle's index in the panel.
+    pub vehicle: usize,
+    /// The time index of the first sample in the new lane.
+    pub index: usize,
+    /// The lane it left.
+    pub from: u16,
+    /// The lane it took.
+    pub to: u16,
+}
+
+impl PanelLanes {
+    /// Whether there are several lanes side by side (one picture per lane).
+    pub fn several(&self) -> bool {
+        self.side_by_side && self.lanes.len() > 1
+    }
+
+    /// The lane changes: each vehicle's lane differs between consecutive samples of it
+    /// (a gap without samples between them included), in vehicle then time order.
+    /// None on lanes that are not side by side.
+    pub fn changes(&self) -> Vec<PanelLaneChange> {
+        let mut out = Vec::new();
+        if !self.side_by_side {
+            return out;
+        }
+        for (vehicle, row) in self.lane.iter().enumerate() {
+            let mut prev = NO_LANE;
+            for (index, &l) in row.iter().enumerate() {
+                if l == NO_LANE {
+                    continue;
+                }
+                if prev != NO_LANE && l != prev {
+                    out.push(PanelLaneChange {
+                        vehicle,
+                        index,
+                        from: prev,
+                        to: l,
+                    });
+                }
+                prev = l;
+            }
+        }
+        out
+    }
+
+    /// Vehicle `vi`'s series `y` with the samples outside `lane` NaN.
+    pub fn only(&self, vi: usize, lane: u16, y: &[f64]) -> Vec<f64> {
+        y.iter()
+            .zip(&self.lane[vi])
+            .map(|(&y, &l)| if l == lane { y } else { f64::NAN })
+            .collect()
+    }
+}
+
+impl Panel {
+    /// Each vehicle's lane at each of this panel's samples, from `tr`, the trajectory
+    /// the panel was aligned from (rows of vehicles or times not in the panel are
+    /// skipped).
+    pub fn lanes_of(&self, tr: &Trajectory) -> PanelLanes {
+        let key = |t: f64| (t * 1e6).round() as i64;
+        let tindex: HashMap<i64, usize> = self
+            .times_s
+            .iter()
+            .enumerate()
+            .map(|(j, &t)| (key(t), j))
+            .collect();
+        let vindex: HashMap<u32, usize> = self
+            .ids
+            .iter()
+            .enumerate()
+            .map(|(i, &id)| (id, i))
+            .collect();
+        let mut lane = vec![vec![NO_LANE; self.times_s.len()]; self.ids.len()];
+        let mut lanes = Vec::new();
+        for k in 0..tr.len() {
+            let (Some(&vi), Some(&ti)) = (
+                vindex.get(&tr.veh_id[k]),
+                tindex.get(&key(tr.timestamp_s[k])),
+            ) else {
+                continue;
+            };
+            let l = tr.lane(k);
+            lane[vi][ti] = l;
+            if !lanes.contains(&l) {
+                lanes.push(l);
+            }
+        }
+        lanes.sort_unstable();
+        let side_by_side = lanes.len() > 1 && self.lanes_overlap(&lane, &lanes);
+        PanelLanes {
+            lanes,
+            lane,
+            side_by_side,
+        }
+    }
+
+    /// Whether two lanes hold vehicles over overlapping stretches of the road (each
+    /// lane's stretch from its least to its greatest position over the whole run).
+    fn lanes_overlap(&self, lane: &[Vec<u16>], lanes: &[u16]) -> bool {
+        let mut span = vec![(f64::INFINITY, f64::NEG_INFINITY); lanes.len()];
+        for (row, xs) in lane.iter().zip(&self.position_m) {
+            for (&l, &x) in row.iter().zip(xs) {
+                if let (Some(s), true) = (lanes.iter().position(|&y| y == l), x.is_finite()) {
+                    span[s] = (span[s].0.min(x), span[s].1.max(x));
+                }
+            }
+        }
+        (0..span.len()).any(|a| {
+            (a + 1..span.len()).any(|b| span[a].0.max(span[b].0) < span[a].1.min(span[b].1))
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -335,5 +469,56 @@ mod tests {
             e.starts_with("once.csv: no usable speed: column `cam_velocity`"),
             "{e}"
         );
+    }
+
+    /// Two vehicles over 10 samples at 6 m/s: `lane(k, i)` and `pos(k, i)` at sample
+    /// k of vehicle i.
+    fn in_lanes(lane: impl Fn(usize, u32) -> u16, pos: impl Fn(usize, u32) -> f64) -> Trajectory {
+        let base = without_velocities(&pos);
+        let mut tr = Trajectory::new("t", Some(260.0));
+        for k in 0..base.len() {
+            let r = base.row(k);
+            let (s, i) = (k / 2, r.veh_id - 1);
+            let r = Row {
+                velocity_mps: 6.0,
+                position_m: pos(s, i),
+                ..r
+            };
+            tr.push_in_lane(&r, lane(s, i));
+        }
+        tr
+    }
+
+    #[test]
+    fn lanes_side_by_side_and_their_changes() {
+        // Two vehicles side by side; the second moves to lane 0 at sample 6.
+        let tr = in_lanes(
+            |k, i| if i == 1 && k < 6 { 1 } else { 0 },
+            |k, i| 10.0 + 20.0 * i as f64 + 0.6 * k as f64,
+        );
+        let p = Panel::from_trajectory(&tr, "t", None).unwrap();
+        let l = p.lanes_of(&tr);
+        assert_eq!(l.lanes, vec![0, 1]);
+        assert!(l.several());
+        assert_eq!(
+            l.changes(),
+            vec![PanelLaneChange {
+                vehicle: 1,
+                index: 6,
+                from: 1,
+                to: 0
+            }]
+        );
+        let only = l.only(1, 1, &p.position_m[1]);
+        assert!(only[..6].iter().all(|x| x.is_finite()) && only[6..].iter().all(|x| x.is_nan()));
+        // A chain's lanes hold stretches of their own: not side by side, no change.
+        let chain = in_lanes(
+            |k, i| u16::from(10.0 + 120.0 * i as f64 + 0.6 * k as f64 >= 130.0),
+            |k, i| 10.0 + 120.0 * i as f64 + 0.6 * k as f64,
+        );
+        let p = Panel::from_trajectory(&chain, "t", None).unwrap();
+        let l = p.lanes_of(&chain);
+        assert_eq!(l.lanes, vec![0, 1]);
+        assert!(!l.several() && l.changes().is_empty());
     }
 }

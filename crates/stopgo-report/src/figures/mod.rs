@@ -271,6 +271,11 @@ pub struct FigureInput<'a> {
     /// The space-time diagram's position axis, from and to in m (`stopgo plot --positions-m`,
     /// a stretch of a long road); None: from 0 to the ring's length or the furthest position.
     pub position_window_m: Option<(f64, f64)>,
+    /// Each vehicle's lane at each sample ([`Panel::lanes_of`]): the space-time diagram
+    /// draws one panel per lane where there are several side by side, lane changes marked.
+    pub lanes: Option<stopgo_core::analysis::panel::PanelLanes>,
+    /// The one lane the space-time diagram draws (`stopgo plot --lane`); None: every lane.
+    pub lane: Option<u16>,
 }
 
 impl<'a> FigureInput<'a> {
@@ -289,6 +294,8 @@ impl<'a> FigureInput<'a> {
             av_path: vec![],
             av_series: None,
             position_window_m: None,
+            lanes: None,
+            lane: None,
         }
     }
 
@@ -378,7 +385,10 @@ impl Drawing for RunFigure<'_, '_> {
         self.kind.name().into()
     }
     fn size_px(&self) -> (u32, u32) {
-        self.kind.size_px()
+        match self.kind {
+            FigureKind::Spacetime => spacetime::size_px(self.input),
+            _ => self.kind.size_px(),
+        }
     }
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let input = self.input;
@@ -669,6 +679,8 @@ pub(crate) enum Swatch {
     Bar(RGBColor),
     /// A short vertical mark.
     Tick(RGBColor),
+    /// A circle, filled or hollow (a mark at a point).
+    Dot(RGBColor, bool),
 }
 
 /// Two areas a drawing area is split into.
@@ -718,6 +730,15 @@ pub(crate) fn legend_row<DB: DrawingBackend>(
             Swatch::Tick(c) => strip.draw(&PathElement::new(
                 vec![(x + 12, y - 9), (x + 12, y + 9)],
                 c.stroke_width(2),
+            ))?,
+            Swatch::Dot(c, filled) => strip.draw(&Circle::new(
+                (x + 12, y),
+                5,
+                if filled {
+                    c.filled()
+                } else {
+                    c.stroke_width(2)
+                },
             ))?,
         }
         let style = anchored(15.0, HPos::Left, VPos::Center);
@@ -915,6 +936,8 @@ impl<'a> FigureInput<'a> {
             av_path: vec![],
             av_series: None,
             position_window_m: None,
+            lanes: None,
+            lane: None,
         }
     }
 }
