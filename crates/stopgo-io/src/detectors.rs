@@ -4,7 +4,10 @@
 //! The columns are [`DetectorRow::COLUMNS`]: `detector, position_m, period_start_s,
 //! period_end_s, count, flow_veh_per_h, time_mean_speed_mps, space_mean_speed_mps,
 //! occupancy, complete`. A speed without a crossing is empty (Parquet: null); `complete`
-//! is `false` on the run's last, partial period only.
+//! is `false` on the run's last, partial period only. A road of several lanes side by
+//! side adds a last column, `lane` ([`DetectorRow::LANE_COLUMN`]): the row's lane, empty
+//! (Parquet: null) for the all-lanes row; a file of a one-lane road has no such column,
+//! byte for byte the file it was before lanes.
 
 use crate::{format_of, Format, IoError, PendingFile, Result};
 use arrow_array::{
@@ -25,9 +28,37 @@ use stopgo_core::StopgoError;
 /// Rows a Parquet detector file buffers before it writes them as one row group.
 const GROUP_ROWS: usize = 4096;
 
+/// The open file; the header (CSV) or the schema (Parquet) is written with the first
+/// rows (or at the end), when the sink knows whether the file has the `lane` column
+/// ([`DetectorSink::lanes`]). The CSV's flag: whether its header is written.
 enum Out {
-    Csv(Box<csv::Writer<BufWriter<File>>>),
-    Parquet(Box<ArrowWriter<File>>, Vec<DetectorRow>),
+    Csv(Box<csv::Writer<BufWriter<File>>>, bool),
+    Parquet(ParquetOut, Vec<DetectorRow>),
+}
+
+/// A Parquet file before its first row group (the file) and after (its writer).
+enum ParquetOut {
+    Waiting(File),
+    Writing(Box<ArrowWriter<File>>),
+}
+
+impl ParquetOut {
+    /// The writer, created with the schema of `rows` where it is still waiting.
+    fn writer(&mut self, lanes: bool) -> std::result::Result<&mut ArrowWriter<File>, String> {
+        if let ParquetOut::Waiting(f) = self {
+            let f = f.try_clone().map_err(|e| e.to_string())?;
+            let props = WriterProperties::builder()
+                .set_compression(Compression::SNAPPY)
+                .build();
+            let w =
+                ArrowWriter::try_new(f, schema(lanes), Some(props)).map_err(|e| e.to_string())?;
+            *self = ParquetOut::Writing(Box::new(w));
+        }
+        match self {
+            ParquetOut::Writing(w) => Ok(w),
+            ParquetOut::Waiting(_) => unreachable!(),
+        }
+    }
 }
 
 /// Writes detector rows as periods close, CSV or Parquet by the extension, to a
@@ -55,12 +86,14 @@ pub struct DetectorWriter {
     path: PathBuf,
     rows: u64,
     out: Option<Out>,
+    /// Whether the file has the `lane` column (a road of several lanes).
+    lanes: bool,
     /// Dropped after `out`, removing the temporary file unless committed.
     pending: Option<PendingFile>,
 }
 
-fn schema() -> Arc<Schema> {
-    let fields: Vec<Field> = DetectorRow::COLUMNS
+fn schema(lanes: bool) -> Arc<Schema> {
+    let mut fields: Vec<Field> = DetectorRow::COLUMNS
         .iter()
         .map(|&name| {
             let (ty, nullable) = match name {
@@ -73,10 +106,13 @@ fn schema() -> Arc<Schema> {
             Field::new(name, ty, nullable)
         })
         .collect();
+    if lanes {
+        fields.push(Field::new(DetectorRow::LANE_COLUMN, DataType::UInt32, true));
+    }
     Arc::new(Schema::new(fields))
 }
 
-fn batch(rows: &[DetectorRow]) -> std::result::Result<RecordBatch, String> {
+fn batch(rows: &[DetectorRow], lanes: bool) -> std::result::Result<RecordBatch, String> {
     let f = |g: fn(&DetectorRow) -> f64| {
         Arc::new(Float64Array::from_iter_values(rows.iter().map(g))) as ArrayRef
     };
@@ -86,7 +122,7 @@ fn batch(rows: &[DetectorRow]) -> std::result::Result<RecordBatch, String> {
             (!x.is_nan()).then_some(x)
         }))) as ArrayRef
     };
-    let cols: Vec<ArrayRef> = vec![
+    let mut cols: Vec<ArrayRef> = vec![
         Arc::new(UInt32Array::from_iter_values(
             rows.iter().map(|r| r.detector as u32),
         )),
@@ -102,7 +138,24 @@ fn batch(rows: &[DetectorRow]) -> std::result::Result<RecordBatch, String> {
             rows.iter().map(|r| r.complete).collect::<Vec<_>>(),
         )),
     ];
-    RecordBatch::try_new(schema(), cols).map_err(|e| e.to_string())
+    if lanes {
+        cols.push(Arc::new(UInt32Array::from_iter(
+            rows.iter().map(|r| r.lane.map(u32::from)),
+        )));
+    }
+    RecordBatch::try_new(schema(lanes), cols).map_err(|e| e.to_string())
+}
+
+/// The CSV header: [`DetectorRow::COLUMNS`], then `lane` on a road of several lanes.
+fn write_header(
+    w: &mut csv::Writer<BufWriter<File>>,
+    lanes: bool,
+) -> std::result::Result<(), String> {
+    let mut h: Vec<&str> = DetectorRow::COLUMNS.to_vec();
+    if lanes {
+        h.push(DetectorRow::LANE_COLUMN);
+    }
+    w.write_record(h).map_err(|e| e.to_string())
 }
 
 /// A number as the trajectory files write it; empty for NaN.
@@ -123,26 +176,14 @@ impl DetectorWriter {
         let format = format_of(path)?;
         let (pending, f) = PendingFile::create(path)?;
         let out = match format {
-            Format::Csv => {
-                let mut w = csv::Writer::from_writer(BufWriter::new(f));
-                w.write_record(DetectorRow::COLUMNS)
-                    .map(|()| Out::Csv(Box::new(w)))
-                    .map_err(|e| e.to_string())
-            }
-            Format::Parquet => {
-                let props = WriterProperties::builder()
-                    .set_compression(Compression::SNAPPY)
-                    .build();
-                ArrowWriter::try_new(f, schema(), Some(props))
-                    .map(|w| Out::Parquet(Box::new(w), Vec::new()))
-                    .map_err(|e| e.to_string())
-            }
-        }
-        .map_err(|e| IoError::at(path, format!("cannot write: {e}")))?;
+            Format::Csv => Out::Csv(Box::new(csv::Writer::from_writer(BufWriter::new(f))), false),
+            Format::Parquet => Out::Parquet(ParquetOut::Waiting(f), Vec::new()),
+        };
         Ok(Self {
             path: path.to_path_buf(),
             rows: 0,
             out: Some(out),
+            lanes: false,
             pending: Some(pending),
         })
     }
@@ -164,8 +205,13 @@ impl DetectorWriter {
     fn write(&mut self, r: &DetectorRow) -> std::result::Result<(), String> {
         match self.out.as_mut() {
             None => Err("the file is closed".into()),
-            Some(Out::Csv(w)) => w
-                .write_record([
+            Some(Out::Csv(w, header)) => {
+                let lanes = self.lanes;
+                if !*header {
+                    write_header(w, lanes)?;
+                    *header = true;
+                }
+                let mut rec = vec![
                     r.detector.to_string(),
                     cell(r.position_m),
                     cell(r.period_start_s),
@@ -176,12 +222,17 @@ impl DetectorWriter {
                     cell(r.space_mean_speed_mps),
                     cell(r.occupancy),
                     r.complete.to_string(),
-                ])
-                .map_err(|e| e.to_string()),
+                ];
+                if lanes {
+                    rec.push(r.lane.map(|l| l.to_string()).unwrap_or_default());
+                }
+                w.write_record(rec).map_err(|e| e.to_string())
+            }
             Some(Out::Parquet(w, group)) => {
                 group.push(*r);
                 if group.len() >= GROUP_ROWS {
-                    let b = batch(group)?;
+                    let b = batch(group, self.lanes)?;
+                    let w = w.writer(self.lanes)?;
                     group.clear();
                     w.write(&b).map_err(|e| e.to_string())?;
                     w.flush().map_err(|e| e.to_string())?;
@@ -196,16 +247,25 @@ impl DetectorWriter {
             return Err("the file is closed".into());
         };
         let f = match out {
-            Out::Csv(w) => w
-                .into_inner()
-                .map_err(|e| e.into_error().to_string())?
-                .into_inner()
-                .map_err(|e| e.into_error().to_string())?,
-            Out::Parquet(mut w, group) => {
-                if !group.is_empty() {
-                    w.write(&batch(&group)?).map_err(|e| e.to_string())?;
+            Out::Csv(mut w, header) => {
+                if !header {
+                    write_header(&mut w, self.lanes)?;
                 }
-                w.into_inner().map_err(|e| e.to_string())?
+                w.into_inner()
+                    .map_err(|e| e.into_error().to_string())?
+                    .into_inner()
+                    .map_err(|e| e.into_error().to_string())?
+            }
+            Out::Parquet(mut w, group) => {
+                let b = batch(&group, self.lanes)?;
+                let writer = w.writer(self.lanes)?;
+                if !group.is_empty() {
+                    writer.write(&b).map_err(|e| e.to_string())?;
+                }
+                match w {
+                    ParquetOut::Writing(w) => w.into_inner().map_err(|e| e.to_string())?,
+                    ParquetOut::Waiting(_) => unreachable!(),
+                }
             }
         };
         pending.commit(f).map_err(|e| match e {
@@ -215,6 +275,14 @@ impl DetectorWriter {
 }
 
 impl DetectorSink for DetectorWriter {
+    fn lanes(&mut self, several: bool) -> stopgo_core::Result<()> {
+        if self.rows > 0 {
+            return Err(self.error("told of the road's lanes after its first row"));
+        }
+        self.lanes = several;
+        Ok(())
+    }
+
     fn row(&mut self, row: &DetectorRow) -> stopgo_core::Result<()> {
         if let Err(e) = self.write(row) {
             self.out = None;
@@ -264,6 +332,9 @@ fn read_csv(path: &Path) -> Result<Vec<DetectorRow>> {
             .position(|h| h.trim() == *name)
             .ok_or_else(|| IoError::at(path, format!("missing column `{name}`")))?;
     }
+    let lane_idx = headers
+        .iter()
+        .position(|h| h.trim() == DetectorRow::LANE_COLUMN);
     let mut out = Vec::new();
     for (n, rec) in rd.records().enumerate() {
         let line = n + 2;
@@ -291,6 +362,15 @@ fn read_csv(path: &Path) -> Result<Vec<DetectorRow>> {
             space_mean_speed_mps: num(7)?,
             occupancy: num(8)?,
             complete: get(9).parse().map_err(|_| bad(9))?,
+            lane: match lane_idx.map(|k| rec.get(k).unwrap_or("").trim()) {
+                None | Some("") => None,
+                Some(l) => Some(l.parse().map_err(|_| {
+                    IoError::at(
+                        path,
+                        format!("line {line}, column `lane`: `{l}` is not a lane"),
+                    )
+                })?),
+            },
         });
     }
     Ok(out)
@@ -335,6 +415,18 @@ fn read_parquet(path: &Path) -> Result<Vec<DetectorRow>> {
             .as_any()
             .downcast_ref::<BooleanArray>()
             .ok_or_else(|| wrong("complete"))?;
+        let lane = match b.column_by_name(DetectorRow::LANE_COLUMN) {
+            Some(c) => {
+                let a = c
+                    .as_any()
+                    .downcast_ref::<UInt32Array>()
+                    .ok_or_else(|| wrong(DetectorRow::LANE_COLUMN))?;
+                (0..a.len())
+                    .map(|i| (!a.is_null(i)).then(|| a.value(i) as u16))
+                    .collect()
+            }
+            None => vec![None; b.num_rows()],
+        };
         let (pos, a, e, q, vt, vs, occ) = (
             f64s("position_m")?,
             f64s("period_start_s")?,
@@ -356,6 +448,7 @@ fn read_parquet(path: &Path) -> Result<Vec<DetectorRow>> {
                 space_mean_speed_mps: vs[i],
                 occupancy: occ[i],
                 complete: complete.value(i),
+                lane: lane[i],
             });
         }
     }
@@ -379,6 +472,7 @@ mod tests {
                 space_mean_speed_mps: if k == 0 { f64::NAN } else { 7.0 },
                 occupancy: 0.125,
                 complete: k != 2,
+                lane: None,
             })
             .collect()
     }
@@ -417,5 +511,44 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(left.len(), 2, "{left:?}");
+    }
+
+    #[test]
+    fn the_lane_column_is_written_on_several_lanes_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let with_lanes: Vec<DetectorRow> = rows()
+            .into_iter()
+            .enumerate()
+            .map(|(k, r)| DetectorRow {
+                lane: k.checked_sub(1).map(|l| l as u16),
+                ..r
+            })
+            .collect();
+        for name in ["l.csv", "l.parquet"] {
+            let p = dir.path().join(name);
+            let mut w = DetectorWriter::create(&p).unwrap();
+            w.lanes(true).unwrap();
+            for r in &with_lanes {
+                w.row(r).unwrap();
+            }
+            w.finish().unwrap();
+            let back = read_detectors(&p).unwrap();
+            let lanes: Vec<_> = back.iter().map(|r| r.lane).collect();
+            assert_eq!(lanes, vec![None, Some(0), Some(1)], "{name}");
+        }
+        let csv = std::fs::read_to_string(dir.path().join("l.csv")).unwrap();
+        let mut lines = csv.lines();
+        assert!(lines.next().unwrap().ends_with(",complete,lane"));
+        assert!(lines.next().unwrap().ends_with(",true,"));
+        assert!(lines.next().unwrap().ends_with(",true,0"));
+        // One lane: the header of before, also for a file without rows.
+        let p = dir.path().join("empty.csv");
+        let mut w = DetectorWriter::create(&p).unwrap();
+        w.lanes(false).unwrap();
+        w.finish().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&p).unwrap(),
+            format!("{}\n", DetectorRow::COLUMNS.join(","))
+        );
     }
 }

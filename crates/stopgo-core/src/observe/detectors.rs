@@ -43,6 +43,16 @@
 //! are counted at the times that speed gives, in whatever period those fall. So a
 //! detector at 0 counts the vehicles that entered, one at the end those that left.
 //!
+//! **Lanes.** On a road of several lanes side by side each detector is a loop across
+//! every lane, and its rows come per period as the all-lanes row (`lane` None, the
+//! numbers above over every lane) followed by one row per lane (`lane` Some(k), 0 the
+//! rightmost, the same numbers over that lane's vehicles: its counts add up to the
+//! all-lanes count; the all-lanes occupancy is the mean of the lanes', a lane that ended
+//! upstream counting as empty). A crossing is in the lane the vehicle is in at the frame after it.
+//! A vehicle that changes lanes while its body covers a detector takes its cover along:
+//! from the earlier frame on it covers the point in its new lane. On a one-lane road
+//! there are only the all-lanes rows, as before lanes existed.
+//!
 //! **Periods.** Rows are handed to the sink as each period closes: when a frame at or
 //! after its end arrives. The period in progress at the run's last frame is handed out
 //! too, ending at that frame, with `complete = false` (its flow is over its own,
@@ -79,6 +89,9 @@ pub struct DetectorRow {
     pub occupancy: f64,
     /// False for the run's last period when the run ended before its end.
     pub complete: bool,
+    /// The lane this row is of (0 the rightmost), on a road of several lanes side by
+    /// side; None: every lane (the only rows of a one-lane road).
+    pub lane: Option<u16>,
 }
 
 impl DetectorRow {
@@ -95,11 +108,23 @@ impl DetectorRow {
         "occupancy",
         "complete",
     ];
+
+    /// The column a detector file of a road of several lanes has after
+    /// [`DetectorRow::COLUMNS`]: the row's lane, empty for the all-lanes row.
+    pub const LANE_COLUMN: &'static str = "lane";
 }
 
 /// Where the rows go as periods close.
 pub trait DetectorSink {
-    /// Takes one row (rows come period by period, detectors in order within a period).
+    /// Told once when the run starts, before any row: whether the road has several
+    /// lanes side by side, so that rows of single lanes follow (a file writes its `lane`
+    /// column then).
+    fn lanes(&mut self, several: bool) -> Result<()> {
+        let _ = several;
+        Ok(())
+    }
+    /// Takes one row (rows come period by period, detectors in order within a period;
+    /// on several lanes each detector's all-lanes row, then its lanes' in order).
     fn row(&mut self, row: &DetectorRow) -> Result<()>;
     /// Called once after the run's last row (a file sink commits its file here).
     fn finish(&mut self) -> Result<()> {
@@ -124,6 +149,9 @@ impl DetectorSink for () {
 
 /// A sink or none (the rows discarded).
 impl<S: DetectorSink> DetectorSink for Option<S> {
+    fn lanes(&mut self, several: bool) -> Result<()> {
+        self.as_mut().map_or(Ok(()), |s| s.lanes(several))
+    }
     fn row(&mut self, row: &DetectorRow) -> Result<()> {
         self.as_mut().map_or(Ok(()), |s| s.row(row))
     }
@@ -133,6 +161,9 @@ impl<S: DetectorSink> DetectorSink for Option<S> {
 }
 
 impl<S: DetectorSink + ?Sized> DetectorSink for &mut S {
+    fn lanes(&mut self, several: bool) -> Result<()> {
+        (**self).lanes(several)
+    }
     fn row(&mut self, row: &DetectorRow) -> Result<()> {
         (**self).row(row)
     }
@@ -170,6 +201,9 @@ enum Kind {
     Front(f64),
     /// A rear crossing (the cover ends).
     Rear,
+    /// A lane change of a vehicle covering the point: its cover moves from this lane to
+    /// the event's lane (the all-lanes cover is unchanged).
+    Moved(u8),
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -177,6 +211,8 @@ struct Event {
     t_s: f64,
     detector: usize,
     kind: Kind,
+    /// The vehicle's lane (0 on a one-lane road).
+    lane: u8,
 }
 
 /// One detector's accumulator for the period in progress.
@@ -199,6 +235,7 @@ struct Seen {
     x_m: f64,
     v_mps: f64,
     length_m: f64,
+    lane: u8,
 }
 
 /// Loop detectors as an observer: rows go to `sink` as each period closes.
@@ -234,8 +271,13 @@ pub struct LoopDetectors<S: DetectorSink> {
     prev_x: Vec<f64>,
     prev_v: Vec<f64>,
     prev_len: Vec<f64>,
+    prev_lane: Vec<u8>,
     by_id: HashMap<u32, usize>,
+    /// One accumulator per detector and slot: slot 0 every lane, slot `1 + k` lane `k`
+    /// (only slot 0 on a one-lane road); detector `d`'s slot `s` at `d * slots + s`.
     acc: Vec<Acc>,
+    /// Accumulators per detector: 1, or 1 + the road's lanes side by side.
+    slots: usize,
     /// Events not yet in a closed period, in no order.
     pending: Vec<Event>,
     totals: Vec<DetectorTotals>,
@@ -266,8 +308,10 @@ impl<S: DetectorSink> LoopDetectors<S> {
             prev_x: Vec::new(),
             prev_v: Vec::new(),
             prev_len: Vec::new(),
+            prev_lane: Vec::new(),
             by_id: HashMap::new(),
             acc: vec![Acc::default(); n],
+            slots: 1,
             pending: Vec::new(),
             totals: spec
                 .positions_m
@@ -368,6 +412,7 @@ impl<S: DetectorSink> LoopDetectors<S> {
             x_m: self.prev_x[k],
             v_mps: self.prev_v[k],
             length_m: self.prev_len[k],
+            lane: self.prev_lane[k],
         }
     }
 
@@ -407,6 +452,20 @@ impl<S: DetectorSink> LoopDetectors<S> {
         let mean_v = dx / dt;
         let road = self.road;
         let (ra, rb) = (a.x_m - a.length_m, b.x_m - b.length_m);
+        let lane = b.lane;
+        if a.lane != lane && self.slots > 1 {
+            // A lane change: what the vehicle covered at t0 it covers in its new lane.
+            for d in 0..self.positions_m.len() {
+                if self.covers(d, ra, a.x_m) {
+                    self.pending.push(Event {
+                        t_s: t0,
+                        detector: d,
+                        kind: Kind::Moved(a.lane),
+                        lane,
+                    });
+                }
+            }
+        }
         for (d, &p) in self.positions_m.iter().enumerate() {
             let pending = &mut self.pending;
             Self::points(road, p, a.x_m, b.x_m, |q| {
@@ -417,6 +476,7 @@ impl<S: DetectorSink> LoopDetectors<S> {
                     t_s: t0 + s * dt,
                     detector: d,
                     kind: Kind::Front(v),
+                    lane,
                 });
             });
             if rb > ra {
@@ -426,6 +486,7 @@ impl<S: DetectorSink> LoopDetectors<S> {
                         t_s: t0 + s * dt,
                         detector: d,
                         kind: Kind::Rear,
+                        lane,
                     });
                 });
             }
@@ -457,18 +518,35 @@ impl<S: DetectorSink> LoopDetectors<S> {
                     continue; // after the last frame: dropped
                 }
                 let t = e.t_s.max(a);
-                let acc = &mut self.acc[e.detector];
+                let base = e.detector * self.slots;
+                let lane_slot = (self.slots > 1).then(|| base + 1 + e.lane as usize);
                 match e.kind {
-                    Kind::Front(v) => {
-                        acc.count += 1;
-                        acc.speed_sum += v;
-                        acc.inv_speed_sum += 1.0 / v;
-                        acc.events_cover_s += b - t;
-                        acc.covering_now += 1;
+                    Kind::Moved(from) => {
+                        if let Some(to) = lane_slot {
+                            let from = base + 1 + from as usize;
+                            self.acc[from].events_cover_s -= b - t;
+                            self.acc[from].covering_now -= 1;
+                            self.acc[to].events_cover_s += b - t;
+                            self.acc[to].covering_now += 1;
+                        }
                     }
-                    Kind::Rear => {
-                        acc.events_cover_s -= b - t;
-                        acc.covering_now -= 1;
+                    kind => {
+                        for slot in std::iter::once(base).chain(lane_slot) {
+                            let acc = &mut self.acc[slot];
+                            match kind {
+                                Kind::Front(v) => {
+                                    acc.count += 1;
+                                    acc.speed_sum += v;
+                                    acc.inv_speed_sum += 1.0 / v;
+                                    acc.events_cover_s += b - t;
+                                    acc.covering_now += 1;
+                                }
+                                _ => {
+                                    acc.events_cover_s -= b - t;
+                                    acc.covering_now -= 1;
+                                }
+                            }
+                        }
                     }
                 }
             } else {
@@ -477,43 +555,56 @@ impl<S: DetectorSink> LoopDetectors<S> {
         }
         let len = b - a;
         for d in 0..self.positions_m.len() {
-            let acc = self.acc[d];
-            let cover_s = acc.covering_start.max(0) as f64 * len + acc.events_cover_s;
-            let n = acc.count as f64;
-            let row = DetectorRow {
-                detector: d,
-                position_m: self.positions_m[d],
-                period_start_s: a,
-                period_end_s: b,
-                count: acc.count,
-                flow_veh_per_h: if len > 0.0 { n / len * 3600.0 } else { 0.0 },
-                time_mean_speed_mps: if acc.count > 0 {
-                    acc.speed_sum / n
+            for slot in 0..self.slots {
+                let k = d * self.slots + slot;
+                let lanes_over = if slot == 0 && self.slots > 1 {
+                    (self.slots - 1) as f64
                 } else {
-                    f64::NAN
-                },
-                space_mean_speed_mps: if acc.count > 0 {
-                    n / acc.inv_speed_sum
-                } else {
-                    f64::NAN
-                },
-                occupancy: if len > 0.0 {
-                    (cover_s / len).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                },
-                complete,
-            };
-            self.totals[d].count += acc.count;
-            self.totals[d].observed_s += len;
-            self.sink.row(&row)?;
-            // The next period starts with the cover this one ended with.
-            let covering = acc.covering_now.max(0);
-            self.acc[d] = Acc {
-                covering_start: covering,
-                covering_now: covering,
-                ..Acc::default()
-            };
+                    1.0
+                };
+                let acc = self.acc[k];
+                let cover_s = acc.covering_start.max(0) as f64 * len + acc.events_cover_s;
+                let n = acc.count as f64;
+                let row = DetectorRow {
+                    detector: d,
+                    position_m: self.positions_m[d],
+                    period_start_s: a,
+                    period_end_s: b,
+                    count: acc.count,
+                    flow_veh_per_h: if len > 0.0 { n / len * 3600.0 } else { 0.0 },
+                    time_mean_speed_mps: if acc.count > 0 {
+                        acc.speed_sum / n
+                    } else {
+                        f64::NAN
+                    },
+                    space_mean_speed_mps: if acc.count > 0 {
+                        n / acc.inv_speed_sum
+                    } else {
+                        f64::NAN
+                    },
+                    // Every lane's row: the mean over the road's lanes (`covered`
+                    // counts a vehicle in each lane it covers the point in).
+                    occupancy: if len > 0.0 {
+                        (cover_s / (len * lanes_over)).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    },
+                    complete,
+                    lane: slot.checked_sub(1).map(|l| l as u16),
+                };
+                if slot == 0 {
+                    self.totals[d].count += acc.count;
+                    self.totals[d].observed_s += len;
+                }
+                self.sink.row(&row)?;
+                // The next period starts with the cover this one ended with.
+                let covering = acc.covering_now.max(0);
+                self.acc[k] = Acc {
+                    covering_start: covering,
+                    covering_now: covering,
+                    ..Acc::default()
+                };
+            }
         }
         Ok(())
     }
@@ -528,7 +619,10 @@ impl<S: DetectorSink> Observer for LoopDetectors<S> {
         spec.validate(info.road.length_m(), info.road.is_ring(), 0.0)
             .map_err(|(f, m)| StopgoError::Invalid(format!("{f}: {m}")))?;
         self.road = info.road;
-        Ok(())
+        let lanes = info.road.lanes().max(1) as usize;
+        self.slots = if lanes > 1 { 1 + lanes } else { 1 };
+        self.acc = vec![Acc::default(); self.positions_m.len() * self.slots];
+        self.sink.lanes(lanes > 1)
     }
 
     fn observe(&mut self, f: &Frame) -> Result<()> {
@@ -542,8 +636,12 @@ impl<S: DetectorSink> Observer for LoopDetectors<S> {
                 let (x, l) = (f.distance_m[i], f.lengths_m[i]);
                 for d in 0..self.positions_m.len() {
                     if self.covers(d, x - l, x) {
-                        self.acc[d].covering_start += 1;
-                        self.acc[d].covering_now += 1;
+                        let base = d * self.slots;
+                        let lane_slot = (self.slots > 1).then(|| base + 1 + f.lane_of(i) as usize);
+                        for slot in std::iter::once(base).chain(lane_slot) {
+                            self.acc[slot].covering_start += 1;
+                            self.acc[slot].covering_now += 1;
+                        }
                     }
                 }
             }
@@ -553,6 +651,7 @@ impl<S: DetectorSink> Observer for LoopDetectors<S> {
                 x_m: f.distance_m[i],
                 v_mps: f.speed_mps[i],
                 length_m: f.lengths_m[i],
+                lane: f.lane_of(i),
             };
             // The vehicles entered at the start, the rest matched by position (an open
             // road's frames, [`crate::observe::entered_at_start`]), or None: by id.
@@ -636,6 +735,11 @@ impl<S: DetectorSink> Observer for LoopDetectors<S> {
             col.clear();
             col.extend_from_slice(&now[..f.len()]);
         }
+        self.prev_lane.clear();
+        match &f.lanes {
+            Some(l) => self.prev_lane.extend_from_slice(&l.lane[..f.len()]),
+            None => self.prev_lane.resize(f.len(), 0),
+        }
         if f.last {
             let a = self.period_start(self.period);
             let tol = 1e-9 * self.period_s.max(1.0);
@@ -654,5 +758,69 @@ impl<S: DetectorSink> Observer for LoopDetectors<S> {
             self.sink.finish()?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Scenario, Sim};
+
+    /// The rows of `name` run for `secs` s with detectors at `positions_m`.
+    fn rows_of(name: &str, secs: f64, positions_m: Vec<f64>, period_s: f64) -> Vec<DetectorRow> {
+        let mut sc = Scenario::built_in(name).unwrap();
+        sc.duration_s = secs;
+        let spec = DetectorsSpec {
+            positions_m,
+            period_s,
+        };
+        let mut det = LoopDetectors::new(&spec, Vec::<DetectorRow>::new()).unwrap();
+        Sim::new(&sc)
+            .unwrap()
+            .run(&mut [&mut det], &mut |_| {})
+            .unwrap();
+        det.into_sink()
+    }
+
+    #[test]
+    fn several_lanes_give_each_lane_its_rows_after_the_all_lanes_row() {
+        let lanes = 3;
+        let rows = rows_of("lane-drop", 600.0, vec![1000.0, 7500.0, 8500.0], 120.0);
+        assert_eq!(rows.len(), 5 * 3 * (1 + lanes));
+        let mut drop_reached = false;
+        for block in rows.chunks(1 + lanes) {
+            let (all, each) = (block[0], &block[1..]);
+            assert_eq!(all.lane, None);
+            for (k, r) in each.iter().enumerate() {
+                assert_eq!(r.lane, Some(k as u16));
+                assert_eq!(
+                    (r.detector, r.period_start_s),
+                    (all.detector, all.period_start_s)
+                );
+                assert!((0.0..=1.0).contains(&r.occupancy));
+            }
+            // The lanes' counts and covers add up to every lane's.
+            assert_eq!(each.iter().map(|r| r.count).sum::<u64>(), all.count);
+            let mean_occ = each.iter().map(|r| r.occupancy).sum::<f64>() / lanes as f64;
+            assert!((mean_occ - all.occupancy).abs() < 1e-9, "{all:?}");
+            drop_reached |= all.position_m == 7500.0 && all.count > 0;
+        }
+        assert!(drop_reached);
+        // Past the drop at 8 km the left lane (2) has nobody.
+        assert!(rows
+            .iter()
+            .filter(|r| r.position_m == 8500.0 && r.lane == Some(2))
+            .all(|r| r.count == 0 && r.occupancy == 0.0));
+        // Upstream, every lane carries traffic.
+        assert!((0..3).all(|k| rows
+            .iter()
+            .any(|r| r.position_m == 1000.0 && r.lane == Some(k) && r.count > 0)));
+    }
+
+    #[test]
+    fn a_one_lane_road_has_only_the_all_lanes_rows() {
+        let rows = rows_of("ring-human-22", 120.0, vec![0.0, 130.0], 60.0);
+        assert_eq!(rows.len(), 4);
+        assert!(rows.iter().all(|r| r.lane.is_none()));
     }
 }
