@@ -1733,3 +1733,69 @@ fn spacetime_draws_one_panel_per_lane_with_the_lane_changes_marked() {
     ]);
     assert_eq!(png(&out.join("spacetime.png")).height, 600 + 330);
 }
+
+#[test]
+fn fundamental_draws_flow_against_density_from_a_detector_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let det = dir.path().join("det.csv");
+    let out = dir.path().join("fd");
+    ok(&[
+        "run",
+        "lane-drop",
+        "--duration",
+        "900",
+        "--detectors",
+        det.to_str().unwrap(),
+    ]);
+    // The file of several lanes has its `lane` column.
+    let csv = std::fs::read_to_string(&det).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",complete,lane"));
+    ok(&[
+        "plot",
+        det.to_str().unwrap(),
+        "--kind",
+        "fundamental",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let img = png(&out.join("fundamental.png"));
+    assert_eq!((img.width, img.height), (1100, 800));
+    assert!(img.variance() > 10.0);
+    let svg = std::fs::read_to_string(out.join("fundamental.svg")).unwrap();
+    let labels: Vec<String> = svg_texts(&svg).into_iter().map(|t| t.2).collect();
+    for name in ["all lanes", "lane 0", "lane 1", "lane 2"] {
+        assert!(
+            labels
+                .iter()
+                .any(|l| l.starts_with(&format!("{name}: capacity "))),
+            "{name}: {labels:?}"
+        );
+    }
+    assert!(labels.iter().any(|l| l == "Density (veh/km)"));
+    // A trajectory is not a detector file; trajectory options are refused.
+    let traj = lanes_run(dir.path(), "ring-2lane", "30");
+    fails_with(
+        &[
+            "plot",
+            traj.to_str().unwrap(),
+            "--kind",
+            "fundamental",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["--kind fundamental", "detector file"],
+    );
+    fails_with(
+        &[
+            "plot",
+            det.to_str().unwrap(),
+            "--kind",
+            "fundamental",
+            "--lane",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &["--lane", "not for a detector file"],
+    );
+}

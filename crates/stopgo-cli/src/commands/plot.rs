@@ -1,6 +1,7 @@
 //! `stopgo plot`: the paper's figures (PNG and SVG) from a trajectory file,
 //! FollowerStopper's regions alone, or (`--kind sweep`) a metric against a
-//! swept parameter from a sweep file.
+//! swept parameter from a sweep file, or (`--kind fundamental`) flow against density
+//! from a detector file.
 
 use super::{file_title, one_of, read_prepared_within, DataArgs};
 use crate::progress::Progress;
@@ -10,6 +11,7 @@ use stopgo_core::control::laws::FollowerStopperParams;
 use stopgo_core::study::sweep::Sweep;
 use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_io::sweep::SweepTable;
+use stopgo_report::figures::fundamental::FundamentalFigure;
 use stopgo_report::figures::sweep::SweepFigure;
 use stopgo_report::figures::{self, FigureInput, FigureKind, FigureSelection};
 use stopgo_report::folder::create_folder;
@@ -19,7 +21,8 @@ use stopgo_report::seed_stats::{sweep_stats, QueryField, SweepQuery};
 #[derive(clap::Args)]
 pub struct Args {
     /// Trajectory file (.csv or .parquet); not needed for --kind regions. For
-    /// --kind sweep, the file `stopgo sweep` wrote.
+    /// --kind sweep, the file `stopgo sweep` wrote; for --kind fundamental, the
+    /// detector file `stopgo run --detectors` wrote.
     traj: Option<PathBuf>,
     /// Which figure.
     #[arg(long, default_value = "all", value_parser = one_of::<FigureSelection>(&FigureSelection::NAMES))]
@@ -151,6 +154,27 @@ fn plot_sweep(a: &Args) -> Result<()> {
     Ok(())
 }
 
+/// `--kind fundamental`: flow against density from a detector file, per lane and over
+/// every lane, capacity and the densest period marked.
+fn plot_fundamental(a: &Args) -> Result<()> {
+    if let Some(flag) = trajectory_option(a).or_else(|| sweep_option(a)) {
+        bail!("plot --kind fundamental: {flag} is not for a detector file");
+    }
+    let Some(file) = &a.traj else {
+        bail!("plot --kind fundamental needs a detector file (one `stopgo run --detectors` wrote)");
+    };
+    let rows = stopgo_io::read_detectors(file).map_err(|e| {
+        anyhow!("--kind fundamental: {e} (it takes a detector file, one `stopgo run --detectors` wrote)")
+    })?;
+    let title = a.data.title.clone().unwrap_or_else(|| file_title(file));
+    let fig = FundamentalFigure::of_rows(&title, &rows)
+        .map_err(|e| anyhow!("{}: {e}", file.display()))?;
+    create_folder(&a.out)?;
+    let [png, svg] = fig.write_scaled(&a.out, a.scale)?;
+    println!("{}\n{}", png.display(), svg.display());
+    Ok(())
+}
+
 /// Three numbers of a comma-separated option, where given.
 fn three(option: &str, v: Option<&[f64]>) -> Result<Option<[f64; 3]>> {
     v.map(|v| {
@@ -206,6 +230,9 @@ pub fn run(a: Args) -> Result<()> {
     figures::check_scale(a.scale)?;
     if a.kind == FigureSelection::Sweep {
         return plot_sweep(&a);
+    }
+    if a.kind == FigureSelection::Fundamental {
+        return plot_fundamental(&a);
     }
     if let Some(flag) = sweep_option(&a) {
         bail!("plot: {flag} is for --kind sweep, not --kind {}", a.kind);

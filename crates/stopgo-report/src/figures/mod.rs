@@ -18,6 +18,7 @@ use stopgo_core::vehicle::Role;
 
 mod av_control;
 mod fuel_braking;
+pub mod fundamental;
 mod intervals;
 pub use av_control::{av_series, AvSeries};
 mod pi;
@@ -178,13 +179,15 @@ pub enum FigureSelection {
     All,
     /// A metric against a swept parameter, from a sweep file ([`sweep::SweepFigure`]).
     Sweep,
+    /// Flow against density from a detector file ([`fundamental::FundamentalFigure`]).
+    Fundamental,
 }
 
 impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
     /// each figure's name, in the order of [`FigureKind`]'s variants, then
-    /// `all`, then `sweep`.
-    pub const NAMES: [&'static str; 11] = [
+    /// `all`, then `sweep`, then `fundamental`.
+    pub const NAMES: [&'static str; 12] = [
         "trajectories",
         "velocity",
         "std",
@@ -196,6 +199,7 @@ impl FigureSelection {
         "av-control",
         "all",
         "sweep",
+        "fundamental",
     ];
 
     /// The figures of a trajectory selected (none for [`FigureSelection::Sweep`]).
@@ -203,7 +207,7 @@ impl FigureSelection {
         match self {
             FigureSelection::One(k) => vec![*k],
             FigureSelection::All => FigureKind::ALL.to_vec(),
-            FigureSelection::Sweep => vec![],
+            FigureSelection::Sweep | FigureSelection::Fundamental => vec![],
         }
     }
 
@@ -213,6 +217,7 @@ impl FigureSelection {
             FigureSelection::One(k) => k.name(),
             FigureSelection::All => "all",
             FigureSelection::Sweep => "sweep",
+            FigureSelection::Fundamental => "fundamental",
         }
     }
 }
@@ -224,6 +229,7 @@ impl std::str::FromStr for FigureSelection {
         match s {
             "all" => return Ok(FigureSelection::All),
             "sweep" => return Ok(FigureSelection::Sweep),
+            "fundamental" => return Ok(FigureSelection::Fundamental),
             _ => {}
         }
         FigureKind::parse(s)
@@ -1068,8 +1074,8 @@ mod tests {
             .unwrap()
             .kinds()
             .is_empty());
-        // Every figure is listed once, besides `all` and `sweep`.
-        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 2);
+        // Every figure is listed once, besides `all`, `sweep` and `fundamental`.
+        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 3);
         let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }
