@@ -747,3 +747,90 @@ fn viewer_draws_an_open_road_that_scrolls_in_headless_chromium() {
     let errors = b.errors();
     assert!(errors.is_empty(), "script errors: {errors:?}");
 }
+
+/// The lanes driver, evaluated in the page after `window.stopgoLanesAt` is set.
+const LANES_DRIVER: &str = include_str!("browser/check_lanes.js");
+
+#[test]
+fn viewer_draws_vehicles_in_their_lanes_on_rings_and_open_roads_in_headless_chromium() {
+    let Some(exe) = chromium_or_skip() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (mut b, s) = attached_browser(&exe, dir.path());
+    let mut page_of = |name: &str, secs: &str, at: Value| {
+        let traj = dir.path().join(format!("{name}.csv"));
+        let page = dir.path().join(format!("{name}.html"));
+        ok(&[
+            "run",
+            name,
+            "--duration",
+            secs,
+            "--out",
+            traj.to_str().unwrap(),
+        ]);
+        ok(&[
+            "view",
+            traj.to_str().unwrap(),
+            "--scenario",
+            name,
+            "--out",
+            page.to_str().unwrap(),
+        ]);
+        b.call(Some(&s), "Page.navigate", json!({"url": "about:blank"}));
+        b.open_viewer(&s, &format!("file://{}", page.display()));
+        b.eval(&s, &format!("window.stopgoLanesAt = {at}; true"));
+        let out = b.eval(&s, LANES_DRIVER);
+        eprintln!("{name} in chromium: {out}");
+        let errors = b.errors();
+        assert!(errors.is_empty(), "{name}: script errors: {errors:?}");
+        out
+    };
+    let per_lane = |out: &Value| -> Vec<u64> {
+        out["lanes"]["drawn_per_lane"]
+            .as_array()
+            .unwrap_or_else(|| panic!("{out}"))
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect()
+    };
+    // ring-2lane: 22 vehicles a lane on two concentric lanes, lane 0 outside.
+    let ring = page_of("ring-2lane", "60", json!({"t_s": 30}));
+    assert_eq!(ring["lanes"]["n_lanes"], json!(2), "{ring}");
+    assert_eq!(per_lane(&ring), vec![22, 22], "{ring}");
+    let radii: Vec<f64> = ring["radii"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(radii.len(), 44);
+    let (lo, hi) = radii
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    assert!(hi - lo > 10.0, "two lanes a lane's width apart: {radii:?}");
+    assert!(
+        ring["stats"].as_str().unwrap().contains("2 lanes"),
+        "{ring}"
+    );
+    // lane-drop at 350 s, the whole road in the window: vehicles on all three lanes,
+    // the left lane's end at 8 km marked, and merges so far.
+    let drop = page_of("lane-drop", "400", json!({"t_s": 350, "window_m": 11000}));
+    assert_eq!(drop["lanes"]["n_lanes"], json!(3), "{drop}");
+    let n = per_lane(&drop);
+    assert!(n.len() == 3 && n.iter().all(|&k| k > 0), "{drop}");
+    assert_eq!(n.iter().sum::<u64>(), drop["drawn"].as_u64().unwrap());
+    assert!(
+        drop["lanes"]["changes_so_far"].as_u64().unwrap() > 0,
+        "{drop}"
+    );
+    let ends: Vec<&Value> = drop["marks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|m| m["kind"] == json!("lane_end"))
+        .collect();
+    assert_eq!(ends.len(), 1, "{drop}");
+    assert_eq!(ends[0]["lane"], json!(2));
+    assert_eq!(ends[0]["x_m"].as_f64(), Some(8000.0));
+}

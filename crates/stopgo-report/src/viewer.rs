@@ -16,7 +16,7 @@
 use crate::{ReportError, Result};
 use base64::Engine;
 use stopgo_core::analysis::metrics::Analysis;
-use stopgo_core::analysis::panel::Panel;
+use stopgo_core::analysis::panel::{Panel, PanelLanes, NO_LANE};
 use stopgo_core::observe::trajectory::{Role, Trajectory};
 use stopgo_core::Scenario;
 
@@ -56,6 +56,14 @@ pub struct ViewerMarks {
     pub detectors_m: Vec<f64>,
     /// The scenario's speed-limit zones (the open-road view shades them).
     pub zones: Vec<ViewerZone>,
+    /// Where each lane side by side ends, m (None: it goes on; empty on one lane): the
+    /// scenario's `[[lane_drops]]`, else where the trajectory's last vehicle in the lane
+    /// was, where that is short of the road's end.
+    pub lane_ends_m: Vec<Option<f64>>,
+    /// Each vehicle's lane at each sample, on several lanes side by side (the page
+    /// draws the lanes and the vehicles in theirs; [`viewer_html`] writes it out).
+    #[serde(skip)]
+    pub lanes: Option<PanelLanes>,
 }
 
 /// A speed-limit zone as the open-road view shades it.
@@ -188,6 +196,11 @@ impl ViewerMarks {
                     .collect()
             })
             .unwrap_or_default();
+        let lanes = Some(p.lanes_of(tr)).filter(PanelLanes::several);
+        let lane_ends_m = lanes
+            .as_ref()
+            .map(|l| lane_ends(l, p, sc))
+            .unwrap_or_default();
         ViewerMarks {
             intervals,
             events,
@@ -196,8 +209,38 @@ impl ViewerMarks {
             av_commands,
             detectors_m,
             zones,
+            lane_ends_m,
+            lanes,
         }
     }
+}
+
+/// Where each lane of `l` ends, m (None: at the road's end or never): the scenario's
+/// lane drops where it has lanes side by side, else on an open road the furthest a
+/// vehicle was in the lane, where that is more than 2 % short of the road's end.
+fn lane_ends(l: &PanelLanes, p: &Panel, sc: Option<&Scenario>) -> Vec<Option<f64>> {
+    let n = l.lanes.iter().max().map_or(1, |&k| k as usize + 1);
+    if let Some(sc) = sc.filter(|sc| sc.road.lanes() as usize == n) {
+        return stopgo_core::scenario::multilane::lane_ends_m(n, &sc.lane_drops)
+            .into_iter()
+            .map(|e| e.is_finite().then_some(e))
+            .collect();
+    }
+    let Some(road) = p.open_road_m else {
+        return vec![None; n];
+    };
+    let mut furthest = vec![f64::NEG_INFINITY; n];
+    for (row, xs) in l.lane.iter().zip(&p.position_m) {
+        for (&k, &x) in row.iter().zip(xs) {
+            if k != NO_LANE && x.is_finite() {
+                furthest[k as usize] = furthest[k as usize].max(x);
+            }
+        }
+    }
+    furthest
+        .into_iter()
+        .map(|x| (x.is_finite() && x < 0.98 * road).then_some(x))
+        .collect()
 }
 
 const TEMPLATE: &str = include_str!("../assets/viewer.html");
@@ -344,15 +387,39 @@ pub fn viewer_html(
         ),
         "marks": marks,
     });
+    // Several lanes side by side: each sample's lane, as the positions are laid out.
+    let lane_grid: Option<Vec<Vec<f64>>> = marks.lanes.as_ref().filter(|l| l.several()).map(|l| {
+        l.lane
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|&k| if k == NO_LANE { f64::NAN } else { k as f64 })
+                    .collect()
+            })
+            .collect()
+    });
+    if let Some(l) = marks.lanes.as_ref().filter(|l| l.several()) {
+        data["n_lanes"] = (l.lanes.iter().max().map_or(1, |&k| k as usize + 1)).into();
+    }
     match road {
         ViewerRoad::Ring(ring) => {
+            if let Some(g) = &lane_grid {
+                data["lane"] = by_time(g).into();
+            }
             data["road_kind"] = "ring".into();
             data["ring_length_m"] = ring.into();
             data["position_m"] = by_time(&p.position_m).into();
             data["velocity_mps"] = by_time(&p.velocity_mps).into();
         }
         ViewerRoad::Open(length) => {
-            let (first, n, cols) = sparse_runs(&p.position_m, &[&p.velocity_mps]);
+            let mut others: Vec<&[Vec<f64>]> = vec![&p.velocity_mps];
+            if let Some(g) = &lane_grid {
+                others.push(g);
+            }
+            let (first, n, cols) = sparse_runs(&p.position_m, &others);
+            if lane_grid.is_some() {
+                data["lane"] = cols[2].clone().into();
+            }
             data["road_kind"] = "open".into();
             data["ring_length_m"] = serde_json::Value::Null;
             data["road_length_m"] = length.into();

@@ -10,7 +10,7 @@
 //! densest period drawn is a lower bound of the jam density. The run's last, partial
 //! period is left out too where complete periods exist.
 
-use super::{draw_legend, framed_chart, nice_top, text, DrawResult, Drawing, Frame, SERIES_COLORS};
+use super::{framed_chart, nice_top, text, DrawResult, Drawing, Frame, SERIES_COLORS};
 use crate::{ReportError, Result};
 use plotters::coord::Shift;
 use plotters::prelude::*;
