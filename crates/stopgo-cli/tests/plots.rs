@@ -1732,6 +1732,17 @@ fn spacetime_draws_one_panel_per_lane_with_the_lane_changes_marked() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(png(&out.join("spacetime.png")).height, 600 + 330);
+    // A report folder of a run of several lanes draws it per lane too.
+    let rep = dir.path().join("rep");
+    ok(&[
+        "report",
+        "ring-2lane",
+        "--duration",
+        "30",
+        "--out",
+        rep.to_str().unwrap(),
+    ]);
+    assert_eq!(png(&rep.join("spacetime.png")).height, 600 + 330);
 }
 
 #[test]

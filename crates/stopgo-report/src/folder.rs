@@ -224,6 +224,8 @@ fn write_report_files(
     );
     input.av_path = figures::av_regions_path(r.trajectory, r.panel);
     input.av_series = figures::av_series(r.trajectory);
+    // Several lanes side by side: the space-time diagram per lane.
+    input.lanes = Some(r.panel.lanes_of(r.trajectory));
     let kinds: Vec<FigureKind> = FigureKind::ALL
         .into_iter()
         .filter(|k| k.applies(&input))
