@@ -1,6 +1,7 @@
 //! `stopgo plot`: the paper's figures (PNG and SVG) from a trajectory file,
 //! FollowerStopper's regions alone, or (`--kind sweep`) a metric against a
-//! swept parameter from a sweep file.
+//! swept parameter from a sweep file, or (`--kind fundamental`) flow against density
+//! from a detector file.
 
 use super::{file_title, one_of, read_prepared_within, DataArgs};
 use crate::progress::Progress;
@@ -10,6 +11,7 @@ use stopgo_core::control::laws::FollowerStopperParams;
 use stopgo_core::study::sweep::Sweep;
 use stopgo_core::vehicle::fuel::FillModel;
 use stopgo_io::sweep::SweepTable;
+use stopgo_report::figures::fundamental::FundamentalFigure;
 use stopgo_report::figures::sweep::SweepFigure;
 use stopgo_report::figures::{self, FigureInput, FigureKind, FigureSelection};
 use stopgo_report::folder::create_folder;
@@ -19,7 +21,8 @@ use stopgo_report::seed_stats::{sweep_stats, QueryField, SweepQuery};
 #[derive(clap::Args)]
 pub struct Args {
     /// Trajectory file (.csv or .parquet); not needed for --kind regions. For
-    /// --kind sweep, the file `stopgo sweep` wrote.
+    /// --kind sweep, the file `stopgo sweep` wrote; for --kind fundamental, the
+    /// detector file `stopgo run --detectors` wrote.
     traj: Option<PathBuf>,
     /// Which figure.
     #[arg(long, default_value = "all", value_parser = one_of::<FigureSelection>(&FigureSelection::NAMES))]
@@ -65,6 +68,10 @@ pub struct Args {
     /// open road); the space-time diagram's position axis is the window.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     positions_m: Option<Vec<f64>>,
+    /// The space-time diagram of this lane only (0 the rightmost). Without it, a
+    /// trajectory of several lanes side by side draws one panel per lane.
+    #[arg(long)]
+    lane: Option<u16>,
 }
 
 /// The first of `flags` given.
@@ -98,6 +105,7 @@ fn trajectory_option(a: &Args) -> Option<&'static str> {
         ("--fs-d-mps2", a.fs_d_mps2.is_some()),
         ("--u-mps", a.u_mps.is_some()),
         ("--positions-m", a.positions_m.is_some()),
+        ("--lane", a.lane.is_some()),
     ])
 }
 
@@ -146,6 +154,27 @@ fn plot_sweep(a: &Args) -> Result<()> {
     Ok(())
 }
 
+/// `--kind fundamental`: flow against density from a detector file, per lane and over
+/// every lane, capacity and the densest period marked.
+fn plot_fundamental(a: &Args) -> Result<()> {
+    if let Some(flag) = trajectory_option(a).or_else(|| sweep_option(a)) {
+        bail!("plot --kind fundamental: {flag} is not for a detector file");
+    }
+    let Some(file) = &a.traj else {
+        bail!("plot --kind fundamental needs a detector file (one `stopgo run --detectors` wrote)");
+    };
+    let rows = stopgo_io::read_detectors(file).map_err(|e| {
+        anyhow!("--kind fundamental: {e} (it takes a detector file, one `stopgo run --detectors` wrote)")
+    })?;
+    let title = a.data.title.clone().unwrap_or_else(|| file_title(file));
+    let fig = FundamentalFigure::of_rows(&title, &rows)
+        .map_err(|e| anyhow!("{}: {e}", file.display()))?;
+    create_folder(&a.out)?;
+    let [png, svg] = fig.write_scaled(&a.out, a.scale)?;
+    println!("{}\n{}", png.display(), svg.display());
+    Ok(())
+}
+
 /// Three numbers of a comma-separated option, where given.
 fn three(option: &str, v: Option<&[f64]>) -> Result<Option<[f64; 3]>> {
     v.map(|v| {
@@ -188,11 +217,22 @@ fn follower_stopper(base: FollowerStopperParams, a: &Args) -> Result<FollowerSto
     })
 }
 
+/// The trajectory file's name, for errors.
+fn tr_name(a: &Args) -> String {
+    a.traj
+        .as_deref()
+        .map(|t| t.display().to_string())
+        .unwrap_or_default()
+}
+
 /// Runs this command.
 pub fn run(a: Args) -> Result<()> {
     figures::check_scale(a.scale)?;
     if a.kind == FigureSelection::Sweep {
         return plot_sweep(&a);
+    }
+    if a.kind == FigureSelection::Fundamental {
+        return plot_fundamental(&a);
     }
     if let Some(flag) = sweep_option(&a) {
         bail!("plot: {flag} is for --kind sweep, not --kind {}", a.kind);
@@ -212,6 +252,9 @@ pub fn run(a: Args) -> Result<()> {
     let fs = follower_stopper(base_fs, &a)?;
     let u = a.u_mps.or(sc_u).unwrap_or(figures::DEFAULT_REGIONS_U_MPS);
     let window = positions_window(a.positions_m.as_deref())?;
+    if a.lane.is_some() && a.traj.is_none() {
+        bail!("plot: --lane is for the space-time diagram of a trajectory file");
+    }
     if window.is_some() && a.traj.is_none() {
         bail!("plot: --positions-m is for the figures of a trajectory file");
     }
@@ -252,6 +295,23 @@ pub fn run(a: Args) -> Result<()> {
             input.av_path = figures::av_regions_path(tr, &p.panel);
             input.av_series = figures::av_series(tr);
             input.position_window_m = window;
+            let lanes = p.panel.lanes_of(tr);
+            if let Some(k) = a.lane {
+                if !lanes.lanes.contains(&k) {
+                    bail!(
+                        "--lane {k}: {} has no row in lane {k} (its lanes: {})",
+                        tr_name(&a),
+                        lanes
+                            .lanes
+                            .iter()
+                            .map(|l| l.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    );
+                }
+            }
+            input.lanes = Some(lanes);
+            input.lane = a.lane;
             input
         }
         None => FigureInput::regions_only(fs, u),

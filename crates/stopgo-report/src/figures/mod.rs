@@ -18,6 +18,7 @@ use stopgo_core::vehicle::Role;
 
 mod av_control;
 mod fuel_braking;
+pub mod fundamental;
 mod intervals;
 pub use av_control::{av_series, AvSeries};
 mod pi;
@@ -178,13 +179,15 @@ pub enum FigureSelection {
     All,
     /// A metric against a swept parameter, from a sweep file ([`sweep::SweepFigure`]).
     Sweep,
+    /// Flow against density from a detector file ([`fundamental::FundamentalFigure`]).
+    Fundamental,
 }
 
 impl FigureSelection {
     /// The names [`FigureSelection::from_str`](std::str::FromStr) accepts:
     /// each figure's name, in the order of [`FigureKind`]'s variants, then
-    /// `all`, then `sweep`.
-    pub const NAMES: [&'static str; 11] = [
+    /// `all`, then `sweep`, then `fundamental`.
+    pub const NAMES: [&'static str; 12] = [
         "trajectories",
         "velocity",
         "std",
@@ -196,6 +199,7 @@ impl FigureSelection {
         "av-control",
         "all",
         "sweep",
+        "fundamental",
     ];
 
     /// The figures of a trajectory selected (none for [`FigureSelection::Sweep`]).
@@ -203,7 +207,7 @@ impl FigureSelection {
         match self {
             FigureSelection::One(k) => vec![*k],
             FigureSelection::All => FigureKind::ALL.to_vec(),
-            FigureSelection::Sweep => vec![],
+            FigureSelection::Sweep | FigureSelection::Fundamental => vec![],
         }
     }
 
@@ -213,6 +217,7 @@ impl FigureSelection {
             FigureSelection::One(k) => k.name(),
             FigureSelection::All => "all",
             FigureSelection::Sweep => "sweep",
+            FigureSelection::Fundamental => "fundamental",
         }
     }
 }
@@ -224,6 +229,7 @@ impl std::str::FromStr for FigureSelection {
         match s {
             "all" => return Ok(FigureSelection::All),
             "sweep" => return Ok(FigureSelection::Sweep),
+            "fundamental" => return Ok(FigureSelection::Fundamental),
             _ => {}
         }
         FigureKind::parse(s)
@@ -271,6 +277,11 @@ pub struct FigureInput<'a> {
     /// The space-time diagram's position axis, from and to in m (`stopgo plot --positions-m`,
     /// a stretch of a long road); None: from 0 to the ring's length or the furthest position.
     pub position_window_m: Option<(f64, f64)>,
+    /// Each vehicle's lane at each sample ([`Panel::lanes_of`]): the space-time diagram
+    /// draws one panel per lane where there are several side by side, lane changes marked.
+    pub lanes: Option<stopgo_core::analysis::panel::PanelLanes>,
+    /// The one lane the space-time diagram draws (`stopgo plot --lane`); None: every lane.
+    pub lane: Option<u16>,
 }
 
 impl<'a> FigureInput<'a> {
@@ -289,6 +300,8 @@ impl<'a> FigureInput<'a> {
             av_path: vec![],
             av_series: None,
             position_window_m: None,
+            lanes: None,
+            lane: None,
         }
     }
 
@@ -378,7 +391,10 @@ impl Drawing for RunFigure<'_, '_> {
         self.kind.name().into()
     }
     fn size_px(&self) -> (u32, u32) {
-        self.kind.size_px()
+        match self.kind {
+            FigureKind::Spacetime => spacetime::size_px(self.input),
+            _ => self.kind.size_px(),
+        }
     }
     fn draw_on<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult {
         let input = self.input;
@@ -669,6 +685,8 @@ pub(crate) enum Swatch {
     Bar(RGBColor),
     /// A short vertical mark.
     Tick(RGBColor),
+    /// A circle, filled or hollow (a mark at a point).
+    Dot(RGBColor, bool),
 }
 
 /// Two areas a drawing area is split into.
@@ -718,6 +736,15 @@ pub(crate) fn legend_row<DB: DrawingBackend>(
             Swatch::Tick(c) => strip.draw(&PathElement::new(
                 vec![(x + 12, y - 9), (x + 12, y + 9)],
                 c.stroke_width(2),
+            ))?,
+            Swatch::Dot(c, filled) => strip.draw(&Circle::new(
+                (x + 12, y),
+                5,
+                if filled {
+                    c.filled()
+                } else {
+                    c.stroke_width(2)
+                },
             ))?,
         }
         let style = anchored(15.0, HPos::Left, VPos::Center);
@@ -915,6 +942,8 @@ impl<'a> FigureInput<'a> {
             av_path: vec![],
             av_series: None,
             position_window_m: None,
+            lanes: None,
+            lane: None,
         }
     }
 }
@@ -1045,8 +1074,8 @@ mod tests {
             .unwrap()
             .kinds()
             .is_empty());
-        // Every figure is listed once, besides `all` and `sweep`.
-        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 2);
+        // Every figure is listed once, besides `all`, `sweep` and `fundamental`.
+        assert_eq!(FigureSelection::NAMES.len(), FigureKind::ALL.len() + 3);
         let e = "bogus".parse::<FigureSelection>().unwrap_err().to_string();
         assert!(e.contains("bogus") && e.contains("regions"), "{e}");
     }
