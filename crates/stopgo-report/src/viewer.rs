@@ -221,7 +221,7 @@ impl ViewerMarks {
 fn lane_ends(l: &PanelLanes, p: &Panel, sc: Option<&Scenario>) -> Vec<Option<f64>> {
     let n = l.lanes.iter().max().map_or(1, |&k| k as usize + 1);
     if let Some(sc) = sc.filter(|sc| sc.road.lanes() as usize == n) {
-        return stopgo_core::scenario::multilane::lane_ends_m(n, &sc.lane_drops)
+        return stopgo_core::scenario::multilane::lane_ends_m(n, &sc.lane_drops, &sc.on_ramps)
             .into_iter()
             .map(|e| e.is_finite().then_some(e))
             .collect();
