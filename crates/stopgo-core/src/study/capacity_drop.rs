@@ -92,7 +92,7 @@ pub fn measure(rows: &[DetectorRow], o: &CapacityDropOptions) -> Result<Capacity
     let series = |d: usize| -> Vec<&DetectorRow> {
         let mut s: Vec<&DetectorRow> = rows
             .iter()
-            .filter(|r| r.detector == d && r.complete)
+            .filter(|r| r.detector == d && r.complete && r.lane.is_none())
             .collect();
         s.sort_by(|a, b| a.period_start_s.total_cmp(&b.period_start_s));
         s
@@ -212,6 +212,7 @@ mod tests {
     /// A row of detector `d` for the period starting at minute `k`.
     fn row(d: usize, k: usize, flow: f64, speed: f64) -> DetectorRow {
         DetectorRow {
+            lane: None,
             detector: d,
             position_m: [7500.0, 8500.0][d],
             period_start_s: 60.0 * k as f64,
