@@ -82,6 +82,7 @@ fn cases() -> Vec<(&'static str, Scenario)> {
         first: None,
         heterogeneity: Some(0.05),
         model: HumanModelSpec::Ovm(OvmParams::default()),
+        lane_change: None,
     });
     mixed.duration_s = 100.0;
     mixed.on_collision = CollisionPolicy::Continue;

@@ -196,6 +196,7 @@ fn several_groups_round_trip_through_toml() {
         first: None,
         heterogeneity: Some(0.1),
         model: HumanModelSpec::OvFtlDelayed(OvFtlDelayedParams::default()),
+        lane_change: None,
     });
     sc.human.groups[0].every = Some(4);
     sc.human.groups[0].first = Some(2);
@@ -229,6 +230,7 @@ fn a_group_leaves_the_others_draws_alone() {
         first: None,
         heterogeneity: None,
         model: HumanModelSpec::Idm(Default::default()),
+        lane_change: None,
     });
     let (a, b) = (
         one.build_groups(22, 7, 0.05).unwrap(),

@@ -5,6 +5,11 @@ use stopgo_core::scenario::Scenario;
 
 /// An open road of `lanes` lanes with IDM drivers placed as given (lane, x, v).
 fn open_road(lanes: u32, cars: &[(u32, f64, f64)], extra: &str) -> Scenario {
+    Scenario::from_toml_str(&open_road_text(lanes, cars, extra), "t").unwrap()
+}
+
+/// [`open_road`]'s scenario text.
+fn open_road_text(lanes: u32, cars: &[(u32, f64, f64)], extra: &str) -> String {
     let lane: Vec<String> = cars.iter().map(|c| c.0.to_string()).collect();
     let x: Vec<String> = cars.iter().map(|c| format!("{:.3}", c.1)).collect();
     let v: Vec<String> = cars.iter().map(|c| format!("{:.3}", c.2)).collect();
@@ -44,7 +49,7 @@ kind = "none"
         x = x.join(", "),
         v = v.join(", ")
     );
-    Scenario::from_toml_str(&text, "t").unwrap()
+    text
 }
 
 #[test]
@@ -413,4 +418,31 @@ length_m = 5.0
         .lane_changes()
         .iter()
         .any(|r| r.mandatory && r.to_lane < r.from_lane));
+}
+
+/// A `[[human.groups]]` group changes lanes by its own model: with `never` for the group and
+/// MOBIL for the rest, its members keep their lanes while the others overtake.
+#[test]
+fn a_human_group_changes_lanes_by_its_own_model() {
+    let cars = [
+        (0, 100.0, 25.0),
+        (0, 160.0, 10.0),
+        (0, 400.0, 25.0),
+        (0, 460.0, 10.0),
+    ];
+    let group = "[[human.groups]]\nids = [3]\n[human.groups.model]\nkind = \"idm\"\n[human.groups.lane_change]\nkind = \"never\"\n";
+    let sc = open_road(2, &cars, group);
+    let mut sim = Sim::new(&sc).unwrap();
+    for _ in 0..100 {
+        sim.step(&mut []).unwrap();
+    }
+    let changed: Vec<u32> = sim.lane_changes().iter().map(|r| r.vehicle_id).collect();
+    assert!(changed.contains(&1), "{changed:?}");
+    assert!(!changed.contains(&3), "{changed:?}");
+    // Out of range: named at the group's field.
+    let bad = "[[human.groups]]\nids = [3]\n[human.groups.model]\nkind = \"idm\"\n[human.groups.lane_change]\nkind = \"mobil\"\npoliteness = -1.0\n";
+    let e = Scenario::from_toml_str(&open_road_text(2, &cars, bad), "t")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("human.groups[0].lane_change.politeness"), "{e}");
 }

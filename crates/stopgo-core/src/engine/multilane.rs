@@ -34,9 +34,10 @@ pub struct LaneChangeRecord {
 /// The lanes of a road of several: orders, models, lane ends and the changes so far.
 pub(in crate::engine) struct MultiLane {
     pub(in crate::engine) orders: LaneOrders,
-    /// The humans' model and the AVs'.
-    human_model: LaneChangeSpec,
-    av_model: LaneChangeSpec,
+    /// The humans' model, the AVs', then each `[[human.groups]]`'s (`models[2 + k]`).
+    models: Vec<LaneChangeSpec>,
+    /// Per vehicle, the index in `models` of its human driver's model (an AV's is `models[1]`).
+    model_idx: Vec<u8>,
     /// Per vehicle, when it last changed lane, s (-inf: never).
     last_change_s: Vec<f64>,
     /// Per vehicle, its desired speed on a free road, m/s (NaN until first needed).
@@ -78,13 +79,26 @@ impl MultiLane {
         }
         let n = lane_of.len();
         let ring = sc.road.is_ring().then(|| sc.road.length_m());
-        MultiLane {
-            orders: LaneOrders::new(lanes, ring, lane_of, x_m),
-            human_model: sc.lane_change.unwrap_or_default(),
-            av_model: sc
-                .av
+        let human = sc.lane_change.unwrap_or_default();
+        let mut models = vec![
+            human,
+            sc.av
                 .lane_change
                 .unwrap_or(LaneChangeSpec::Never(Default::default())),
+        ];
+        let mut model_idx = vec![0u8; n];
+        for (k, g) in sc.human.groups.iter().enumerate() {
+            models.push(g.lane_change.unwrap_or(human));
+            for id in g.member_ids(n as u32) {
+                if let Some(m) = model_idx.get_mut(id as usize - 1) {
+                    *m = (2 + k).min(u8::MAX as usize) as u8;
+                }
+            }
+        }
+        MultiLane {
+            orders: LaneOrders::new(lanes, ring, lane_of, x_m),
+            models,
+            model_idx,
             last_change_s: vec![f64::NEG_INFINITY; n],
             v0_mps: vec![f64::NAN; n],
             ends_m,
@@ -200,6 +214,8 @@ impl MultiLane {
         self.last_change_s.insert(0, f64::NEG_INFINITY);
         self.v0_mps.insert(0, f64::NAN);
         self.exit_of.insert(0, u8::MAX);
+        // Arrivals are drivers of the scenario's `human.model`: its lane-changing model.
+        self.model_idx.insert(0, 0);
     }
 
     /// The vehicle at index `at` left.
@@ -208,6 +224,7 @@ impl MultiLane {
         self.last_change_s.remove(at);
         self.v0_mps.remove(at);
         self.exit_of.remove(at);
+        self.model_idx.remove(at);
     }
 
     /// Sense along the lanes: gaps and leader speeds, a lane's end seen as a stopped
@@ -257,8 +274,8 @@ impl MultiLane {
 
     fn model_of(&self, st: &VehicleState, i: usize) -> &LaneChangeSpec {
         match st.roles[i] {
-            Role::Av => &self.av_model,
-            Role::Human => &self.human_model,
+            Role::Av => &self.models[1],
+            Role::Human => &self.models[self.model_idx[i] as usize],
         }
     }
 
@@ -271,7 +288,7 @@ impl MultiLane {
         i: usize,
         to: usize,
     ) -> Option<(Situation, u32)> {
-        let nb = self.orders.neighbours(to, st.x_m[i], &st.x_m);
+        let nb = self.orders.neighbours(to, st.x_m[i]);
         self.situation_with(st, humans, i, to, nb)
     }
 
@@ -382,7 +399,7 @@ impl MultiLane {
         counts: &mut RoadCounts,
         t_s: f64,
     ) {
-        if self.human_model.never() && self.av_model.never() {
+        if self.models.iter().all(|m| m.never()) {
             return;
         }
         self.sense(st);
@@ -454,7 +471,7 @@ impl MultiLane {
                 (f64::NAN, f64::INFINITY, None, false)
             } else {
                 let n = follower as usize;
-                let nb = self.orders.neighbours(to, st.x_m[i], &st.x_m);
+                let nb = self.orders.neighbours(to, st.x_m[i]);
                 let (g0, _) = self.ahead(st, to, st.x_m[n], nb.leader, n);
                 let automated = avs.slot_of[n] != usize::MAX
                     && avs.slots[avs.slot_of[n]].law.controller.is_some();

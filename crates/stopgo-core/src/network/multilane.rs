@@ -238,7 +238,7 @@ impl LaneOrders {
 
     /// The neighbours on lane `l` of a vehicle (not on it) at `x_m`: the first ahead and
     /// the last at or behind; around the ring where there is one.
-    pub fn neighbours(&self, l: usize, x_m: f64, positions_m: &[f64]) -> Neighbours {
+    pub fn neighbours(&self, l: usize, x_m: f64) -> Neighbours {
         let ord = &self.order[l];
         if ord.is_empty() {
             return Neighbours {
@@ -246,7 +246,6 @@ impl LaneOrders {
                 follower: NONE,
             };
         }
-        let _ = positions_m;
         let p = self.key(x_m);
         self.neighbours_at(l, self.keys[l].partition_point(|&q| q <= p))
     }
@@ -370,9 +369,9 @@ mod tests {
         assert_eq!(o.leader(0), Some(2));
         assert_eq!(o.follower(3), Some(1));
         assert_eq!(o.follower(0), None);
-        let n = o.neighbours(1, 30.0, &x);
+        let n = o.neighbours(1, 30.0);
         assert_eq!((n.leader, n.follower), (3, 1));
-        let n = o.neighbours(1, 70.0, &x);
+        let n = o.neighbours(1, 70.0);
         assert_eq!((n.leader, n.follower), (NONE, 3));
     }
 
@@ -389,7 +388,7 @@ mod tests {
         o.sense(&x, &v, &len, &mut g, &mut vl);
         assert_eq!(g, [16.0, 46.0, 26.0, 96.0]);
         assert_eq!(vl, [2.0, 3.0, 1.0, 4.0]);
-        let n = o.neighbours(0, 95.0, &x);
+        let n = o.neighbours(0, 95.0);
         assert_eq!((n.leader, n.follower), (0, 2));
         // Vehicle 3 changes onto lane 0 between 1 (30) and 2 (80).
         o.change_lane(3, 0, &x);

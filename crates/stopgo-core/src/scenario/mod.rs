@@ -170,6 +170,10 @@ pub struct HumanGroupSpec {
     pub heterogeneity: Option<f64>,
     /// The group's model and nominal parameters.
     pub model: HumanModelSpec,
+    /// The group's lane-changing model on several lanes (default: the scenario's
+    /// `[lane_change]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lane_change: Option<LaneChangeSpec>,
 }
 
 /// Ids `first`, `first + k`, ... up to `n` (`first` defaults to `k`).

@@ -103,10 +103,19 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
             format!("must be 1 to {MAX_LANES}, got {lanes}"),
         );
     }
-    for (at, lc) in [
-        ("lane_change", &sc.lane_change),
-        ("av.lane_change", &sc.av.lane_change),
-    ] {
+    let groups = sc
+        .human
+        .groups
+        .iter()
+        .enumerate()
+        .map(|(k, g)| (format!("human.groups[{k}].lane_change"), &g.lane_change));
+    let all = [
+        ("lane_change".to_string(), &sc.lane_change),
+        ("av.lane_change".to_string(), &sc.av.lane_change),
+    ]
+    .into_iter()
+    .chain(groups);
+    for (at, lc) in all {
         if let Some(lc) = lc {
             lc.validate().map_err(|(f, m)| {
                 (
