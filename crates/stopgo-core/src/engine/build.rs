@@ -40,6 +40,8 @@ impl Sim {
 
         // Initial positions and speeds.
         let (mut x, v): (Vec<f64>, Vec<f64>) = match sc.vehicles.start {
+            // Several lanes: placed lane by lane below.
+            _ if sc.road.is_multilane() => (Vec::new(), Vec::new()),
             StartKind::UniformRest => (
                 (0..n).map(|i| i as f64 * ring / n as f64).collect(),
                 vec![0.0; n],
@@ -97,16 +99,22 @@ impl Sim {
                         message,
                     }
                 })?;
-            if sc.vehicles.start == StartKind::UniformEquilibrium {
-                let per_lane = |l: u8| lanes.iter().filter(|&&k| k == l).count().max(1);
-                for i in 0..n {
-                    let g = ring / per_lane(lanes[i]) as f64 - lengths[i];
-                    v[i] = equilibrium(i, g);
+            v = match sc.vehicles.start {
+                StartKind::UniformEquilibrium => {
+                    let mut per_lane = vec![0usize; sc.road.lanes() as usize];
+                    for &l in &lanes {
+                        per_lane[l as usize] += 1;
+                    }
+                    (0..n)
+                        .map(|i| {
+                            let g = ring / per_lane[lanes[i] as usize] as f64 - lengths[i];
+                            equilibrium(i, g)
+                        })
+                        .collect()
                 }
-            }
-            if sc.vehicles.start == StartKind::UniformRest {
-                v = vec![0.0; n];
-            }
+                StartKind::Explicit => sc.vehicles.speeds_mps.clone().unwrap_or_default(),
+                _ => vec![0.0; n],
+            };
             x = xs;
             lane_of = Some(lanes);
         }

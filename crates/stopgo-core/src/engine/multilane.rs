@@ -128,13 +128,7 @@ impl MultiLane {
             if self.ends_m[l] <= x_new_m || (through && self.ends_m[l].is_finite()) {
                 continue;
             }
-            let (room, last) = match self.orders.order(l).first() {
-                Some(&j) => {
-                    let j = j as usize;
-                    (st.x_m[j] - st.length_m[j] - x_new_m, Some(j))
-                }
-                None => (f64::INFINITY, None),
-            };
+            let (room, last) = self.room_on(st, l, x_new_m);
             if room > best.1 {
                 best = (l, room, last);
             }

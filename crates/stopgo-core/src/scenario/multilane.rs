@@ -78,6 +78,21 @@ pub fn lane_starts_m(lanes: usize, ramps: &[OnRampSpec]) -> Vec<f64> {
 
 type FieldError = (String, String);
 
+/// Lane `lane` is one of a road's `lanes` (the error at `field` otherwise).
+fn lane_exists(field: &str, lane: i64, lanes: usize) -> Result<(), FieldError> {
+    if (0..lanes as i64).contains(&lane) {
+        return Ok(());
+    }
+    Err((
+        field.to_string(),
+        format!(
+            "lane {lane} does not exist: the road has {lanes} lane{} (0 to {})",
+            if lanes == 1 { "" } else { "s" },
+            lanes.saturating_sub(1)
+        ),
+    ))
+}
+
 /// Where each lane ends, m (infinity: it goes on), for a road of `lanes` lanes.
 pub fn lane_ends_m(lanes: usize, drops: &[LaneDropSpec], ramps: &[OnRampSpec]) -> Vec<f64> {
     let mut ends = vec![f64::INFINITY; lanes];
@@ -141,17 +156,7 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
                 "a lane drop ends a lane of an open road (road.kind = \"open\"); a ring's lanes go round".into(),
             );
         }
-        if !(0..lanes as i64).contains(&d.lane) {
-            return err(
-                &f("lane"),
-                format!(
-                    "lane {} does not exist: the road has {lanes} lane{} (0 to {})",
-                    d.lane,
-                    if lanes == 1 { "" } else { "s" },
-                    lanes - 1
-                ),
-            );
-        }
+        lane_exists(&f("lane"), d.lane, lanes as usize)?;
         if !(d.at_m.is_finite() && d.at_m > 0.0 && d.at_m < length) {
             return err(
                 &f("at_m"),
@@ -206,16 +211,7 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
                 format!("an on-ramp is a lane beside the road: give road.lanes of at least 2 (the ramp's lane and the road's), got {lanes}"),
             );
         }
-        if !(0..lanes as i64).contains(&r.lane) {
-            return err(
-                &f("lane"),
-                format!(
-                    "lane {} does not exist: the road has {lanes} lanes (0 to {})",
-                    r.lane,
-                    lanes - 1
-                ),
-            );
-        }
+        lane_exists(&f("lane"), r.lane, lanes as usize)?;
         if r.lane != 0 && r.lane != lanes as i64 - 1 {
             return err(
                 &f("lane"),
@@ -298,17 +294,7 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
                 format!("the off-ramps' shares add up to {share_sum}, more than 1"),
             );
         }
-        if !(0..lanes as i64).contains(&r.lane) {
-            return err(
-                &f("lane"),
-                format!(
-                    "lane {} does not exist: the road has {lanes} lane{} (0 to {})",
-                    r.lane,
-                    if lanes == 1 { "" } else { "s" },
-                    lanes - 1
-                ),
-            );
-        }
+        lane_exists(&f("lane"), r.lane, lanes as usize)?;
         if !(r.at_m.is_finite() && r.at_m > 0.0 && r.at_m < length) {
             return err(
                 &f("at_m"),
@@ -451,15 +437,8 @@ pub fn start_lanes(sc: &Scenario) -> Result<(Vec<u8>, Vec<f64>), FieldError> {
                 format!("has {} entries for {n} vehicles", lane_of.len()),
             ));
         }
-        if let Some(i) = lane_of.iter().position(|&l| l as usize >= lanes) {
-            return Err((
-                format!("vehicles.lanes[{i}]"),
-                format!(
-                    "lane {} does not exist: the road has {lanes} lanes (0 to {})",
-                    lane_of[i],
-                    lanes - 1
-                ),
-            ));
+        for (i, &l) in lane_of.iter().enumerate() {
+            lane_exists(&format!("vehicles.lanes[{i}]"), l as i64, lanes)?;
         }
         let s = v.speeds_mps.as_deref().unwrap_or_default();
         if s.len() != n {

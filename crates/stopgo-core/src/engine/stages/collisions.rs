@@ -15,27 +15,11 @@ pub(in crate::engine) fn stage_collisions(
         if st.gap_m[i] > 0.0 {
             continue;
         }
-        if let Some(ml) = lanes {
-            // Along its lane: its leader, or the lane's end (itself as the leader).
-            let l = ml.orders.leader(i).unwrap_or(i);
-            let rec = CollisionRecord {
-                t_s: t,
-                follower_id: st.ids[i],
-                leader_id: st.ids[l],
-                gap_m: st.gap_m[i],
-            };
-            match log.policy {
-                CollisionPolicy::Stop => return Err(rec.into()),
-                CollisionPolicy::Continue => {
-                    log.records.push(rec);
-                    st.x_m[i] += st.gap_m[i] - 0.01;
-                    st.v_mps[i] = st.v_mps[i].min(st.v_lead_mps[i]);
-                    st.gap_m[i] = 0.01;
-                }
-            }
-            continue;
-        }
-        let l = road.leader_of(i, n).unwrap_or(i);
+        // Its leader along its lane (on several lanes: the lane's end has none, so itself).
+        let l = match lanes {
+            Some(ml) => ml.orders.leader(i).unwrap_or(i),
+            None => road.leader_of(i, n).unwrap_or(i),
+        };
         let rec = CollisionRecord {
             t_s: t,
             follower_id: st.ids[i],
@@ -46,9 +30,15 @@ pub(in crate::engine) fn stage_collisions(
             CollisionPolicy::Stop => return Err(rec.into()),
             CollisionPolicy::Continue => {
                 log.records.push(rec);
-                let wrap = if l < i { road.length_m() } else { 0.0 };
-                st.x_m[i] = st.x_m[l] + wrap - st.length_m[l] - 0.01;
-                st.v_mps[i] = st.v_mps[i].min(st.v_mps[l]);
+                if lanes.is_some() {
+                    // 1 cm behind what it ran into, as sensed (a leader or a lane's end).
+                    st.x_m[i] += st.gap_m[i] - 0.01;
+                    st.v_mps[i] = st.v_mps[i].min(st.v_lead_mps[i]);
+                } else {
+                    let wrap = if l < i { road.length_m() } else { 0.0 };
+                    st.x_m[i] = st.x_m[l] + wrap - st.length_m[l] - 0.01;
+                    st.v_mps[i] = st.v_mps[i].min(st.v_mps[l]);
+                }
                 st.gap_m[i] = 0.01;
             }
         }
