@@ -289,6 +289,7 @@ SCENARIOS.update({
     "lane-drop-on-ring": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2") + sub(DROP, "lane = 2", "lane = 1"),
     "mobil-politeness-negative": OPEN3 + "\n[lane_change]\nkind = \"mobil\"\npoliteness = -0.5\n",
     "mobil-b-safe-zero": OPEN3 + "\n[lane_change]\nkind = \"mobil\"\nsafe_decel_mps2 = 0.0\n",
+    "mobil-duration-negative": OPEN3 + "\n[lane_change]\nkind = \"mobil\"\nduration_s = -1.0\n",
     "lane-change-unknown": OPEN3 + "\n[lane_change]\nkind = \"lc2013\"\n",
     "on-ramp-outside-road": OPEN3 + "\n[[on_ramps]]\nat_m = 1900.0\nlength_m = 300.0\ndemand_veh_per_h = 300.0\n",
     "on-ramp-on-ring": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2") + "\n[[on_ramps]]\nat_m = 100.0\nlength_m = 50.0\ndemand_veh_per_h = 300.0\n",

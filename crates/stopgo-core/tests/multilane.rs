@@ -111,7 +111,7 @@ mod property {
 
         /// No two vehicles of a lane overlap after any step's lane changes, on rings and
         /// open roads, with every lane-changing model and MOBIL's parameters anywhere in
-        /// their ranges.
+        /// their ranges, changes instantaneous or with a lateral duration.
         #[test]
         fn lane_changes_never_overlap_vehicles(
             ring in any::<bool>(),
@@ -124,13 +124,14 @@ mod property {
             b_safe in 0.5f64..9.0,
             min_gap in 0.0f64..3.0,
             cooldown in 0.0f64..5.0,
+            duration in prop_oneof![Just(0.0f64), 0.1f64..4.0],
             seed in 1u64..1000,
         ) {
             let n = per_lane * lanes as usize;
             let lc = match model {
                 0 => "kind = \"never\"".to_string(),
-                1 => format!("kind = \"mobil\"\npoliteness = {politeness}\nthreshold_mps2 = {threshold}\nbias_right_mps2 = {bias}\nsafe_decel_mps2 = {b_safe}\nmin_gap_m = {min_gap}\ncooldown_s = {cooldown}"),
-                _ => format!("kind = \"mobil\"\nsafe_decel_mps2 = {b_safe}\nsafe_decel_max_mps2 = {}\nmin_gap_m = {min_gap}\ncooldown_s = 0.0", b_safe + 8.0),
+                1 => format!("kind = \"mobil\"\npoliteness = {politeness}\nthreshold_mps2 = {threshold}\nbias_right_mps2 = {bias}\nsafe_decel_mps2 = {b_safe}\nmin_gap_m = {min_gap}\ncooldown_s = {cooldown}\nduration_s = {duration}"),
+                _ => format!("kind = \"mobil\"\nsafe_decel_mps2 = {b_safe}\nsafe_decel_max_mps2 = {}\nmin_gap_m = {min_gap}\ncooldown_s = 0.0\nduration_s = {duration}", b_safe + 8.0),
             };
             let text = format!(r#"
 name = "p"

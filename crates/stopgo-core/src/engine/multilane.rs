@@ -51,12 +51,23 @@ pub(in crate::engine) struct MultiLane {
     /// The off-ramps, and per vehicle the one it is bound for (`u8::MAX`: none).
     exits: Vec<crate::scenario::multilane::OffRampSpec>,
     exit_of: Vec<u8>,
+    /// The changes under way (a lateral duration): each vehicle is a leader on the lane it
+    /// left as well until its change ends.
+    shadows: Vec<Shadow>,
     /// The changes so far.
     pub(in crate::engine) records: Vec<LaneChangeRecord>,
     /// The step's decisions (scratch): vehicle, target lane, incentive.
     decisions: Vec<(u32, u8, f64)>,
     /// Each vehicle's best change this step (scratch): target lane (`u8::MAX`: none), incentive.
     best: Vec<(u8, f64)>,
+}
+
+/// A lane change under way: vehicle `i` is still a leader on lane `lane` until `until_s`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shadow {
+    i: u32,
+    lane: u8,
+    until_s: f64,
 }
 
 impl MultiLane {
@@ -106,6 +117,7 @@ impl MultiLane {
             exits: sc.off_ramps.clone(),
             exit_of: vec![u8::MAX; n],
             merge_zone_m,
+            shadows: Vec::new(),
             records: Vec::new(),
             decisions: Vec::new(),
             best: Vec::new(),
@@ -210,6 +222,9 @@ impl MultiLane {
         self.exit_of.insert(0, u8::MAX);
         // Arrivals are drivers of the scenario's `human.model`: its lane-changing model.
         self.model_idx.insert(0, 0);
+        for s in &mut self.shadows {
+            s.i += 1;
+        }
     }
 
     /// The vehicle at index `at` left.
@@ -219,6 +234,13 @@ impl MultiLane {
         self.v0_mps.remove(at);
         self.exit_of.remove(at);
         self.model_idx.remove(at);
+        let at = at as u32;
+        self.shadows.retain(|s| s.i != at);
+        for s in &mut self.shadows {
+            if s.i > at {
+                s.i -= 1;
+            }
+        }
     }
 
     /// Sense along the lanes: gaps and leader speeds, a lane's end seen as a stopped
@@ -245,6 +267,71 @@ impl MultiLane {
                 }
             }
         }
+        // A change under way: its vehicle leads the follower on the lane it left, and
+        // follows the nearer of its leaders on both lanes (not the end of the lane it left:
+        // the change ends there).
+        for s in &self.shadows {
+            let (j, l) = (s.i as usize, s.lane as usize);
+            let nb = self.orders.neighbours(l, st.x_m[j]);
+            if nb.follower != NONE {
+                let f = nb.follower as usize;
+                let g = self
+                    .orders
+                    .gap_m(st.x_m[f], st.x_m[j], st.length_m[j], false);
+                if g < st.gap_m[f] {
+                    st.gap_m[f] = g;
+                    st.v_lead_mps[f] = st.v_mps[j];
+                }
+            }
+            if nb.leader != NONE {
+                let k = nb.leader as usize;
+                let g = self
+                    .orders
+                    .gap_m(st.x_m[j], st.x_m[k], st.length_m[k], false);
+                if g < st.gap_m[j] {
+                    st.gap_m[j] = g;
+                    st.v_lead_mps[j] = st.v_mps[k];
+                }
+            }
+        }
+    }
+
+    /// The nearest change under way on lane `l` ahead of a vehicle at `x_m` (gap, speed),
+    /// and behind it (its index, gap from its front to this vehicle's rear), other than `me`.
+    fn shadows_near(
+        &self,
+        st: &VehicleState,
+        l: usize,
+        x_m: f64,
+        me: usize,
+    ) -> ((f64, f64), (usize, f64)) {
+        let mut ahead = (f64::INFINITY, f64::NAN);
+        let mut behind = (usize::MAX, f64::INFINITY);
+        for s in &self.shadows {
+            let j = s.i as usize;
+            if s.lane as usize != l || j == me {
+                continue;
+            }
+            let xj = st.x_m[j];
+            // Ahead where its front is beyond ours (on a ring: within half the ring).
+            let d = self.orders.gap_m(x_m, xj, 0.0, false);
+            let is_ahead = match self.orders.ring_m() {
+                Some(r) => d > 0.0 && d < 0.5 * r,
+                None => d > 0.0,
+            };
+            if is_ahead {
+                let g = d - st.length_m[j];
+                if g < ahead.0 {
+                    ahead = (g, st.v_mps[j]);
+                }
+            } else {
+                let g = self.orders.gap_m(xj, x_m, st.length_m[me], false);
+                if g < behind.1 {
+                    behind = (j, g);
+                }
+            }
+        }
+        (ahead, behind)
     }
 
     /// The gap ahead of a vehicle at `x_m` on lane `l` to `leader` (NONE: free), with the
@@ -262,6 +349,12 @@ impl MultiLane {
         let to_end = self.ends_m[l] - x_m;
         if to_end < gap {
             (gap, v_lead) = (to_end, 0.0);
+        }
+        if !self.shadows.is_empty() {
+            let ((g, v), _) = self.shadows_near(st, l, x_m, me);
+            if g < gap {
+                (gap, v_lead) = (g, v);
+            }
         }
         (gap, v_lead)
     }
@@ -330,6 +423,19 @@ impl MultiLane {
         let a_c = accel(i, gap_now, v, vl_now);
         let (gap_ahead, vl_ahead) = self.ahead(st, to, x, nb.leader, i);
         let a_c_after = accel(i, gap_ahead, v, vl_ahead);
+        // A change under way behind on the target lane, nearer than its follower, is the
+        // new follower (it still leads that follower there).
+        let mut nb = nb;
+        if !self.shadows.is_empty() {
+            let (_, (j, g)) = self.shadows_near(st, to, x, i);
+            let nearer = nb.follower == NONE
+                || g < self
+                    .orders
+                    .gap_m(st.x_m[nb.follower as usize], x, st.length_m[i], false);
+            if j != usize::MAX && nearer {
+                nb.follower = j as u32;
+            }
+        }
         // The new follower: now behind its leader (or the lane's end), after behind `i`.
         let (new_follower, gap_behind) = if nb.follower == NONE {
             (None, f64::INFINITY)
@@ -396,6 +502,10 @@ impl MultiLane {
         if self.models.iter().all(|m| m.never()) {
             return;
         }
+        // Changes under way that end now, or where the lane they left ends.
+        let ends = &self.ends_m;
+        self.shadows
+            .retain(|s| s.until_s > t_s + 1e-9 && st.x_m[s.i as usize] < ends[s.lane as usize]);
         self.sense(st);
         // The desired speeds not known yet (vehicles new since the last step).
         for (i, v0) in self.v0_mps.iter_mut().enumerate() {
@@ -429,7 +539,9 @@ impl MultiLane {
                     }
                     let i = i as usize;
                     let model = self.model_of(st, i);
-                    if model.never() || t_s - self.last_change_s[i] < model.cooldown_s() {
+                    // Not within its cooldown, nor while a change of its own is under way.
+                    let wait = model.cooldown_s().max(model.duration_s());
+                    if model.never() || t_s - self.last_change_s[i] < wait {
                         continue;
                     }
                     let nb = self.orders.neighbours_at(to, k);
@@ -473,6 +585,13 @@ impl MultiLane {
             };
             self.orders.change_lane(i, to, &st.x_m);
             self.last_change_s[i] = t_s;
+            if model.duration_s() > 0.0 {
+                self.shadows.push(Shadow {
+                    i: i as u32,
+                    lane: from as u8,
+                    until_s: t_s + model.duration_s(),
+                });
+            }
             counts.lane_changes += 1;
             counts.cut_ins += u64::from(cut_in);
             self.records.push(LaneChangeRecord {
@@ -699,5 +818,77 @@ kind = "none"
             }
         }
         assert!(checked > 250, "{checked}");
+    }
+
+    /// A change with a lateral duration: the vehicle that left a lane leads its old
+    /// follower there, as it does on the lane it took, until the change ends, then only on
+    /// the new lane; an instantaneous change leaves the old follower behind the next one.
+    #[test]
+    fn a_change_under_way_leads_on_both_lanes_until_it_ends() {
+        // Lane 0: C far behind, A closing on slow B; lane 1 empty. A changes at once.
+        let text = String::from(
+            r#"
+name = "t"
+duration_s = 10.0
+step_s = 0.1
+[road]
+kind = "open"
+length_m = 2000.0
+lanes = 2
+[vehicles]
+count = 3
+length_m = 5.0
+start = "explicit"
+lanes = [0, 0, 0]
+positions_m = [0.0, 100.0, 160.0]
+speeds_mps = [10.0, 20.0, 5.0]
+[human.model]
+kind = "idm"
+[noise]
+kind = "none"
+[fuel]
+kind = "none"
+[lane_change]
+kind = "mobil"
+"#,
+        );
+        for duration in [0.0, 3.0] {
+            let sc =
+                Scenario::from_toml_str(&format!("{text}duration_s = {duration}\n"), "t").unwrap();
+            let mut sim = Sim::new(&sc).unwrap();
+            let idx = |sim: &Sim, id: u32| sim.state.ids.iter().position(|&k| k == id).unwrap();
+            let mut changed_at = None;
+            for _ in 0..60 {
+                sim.step(&mut []).unwrap();
+                sim.sense_state();
+                let recs = &sim.multilane.as_ref().unwrap().records;
+                if changed_at.is_none() {
+                    if let Some(r) = recs.first() {
+                        assert_eq!((r.vehicle_id, r.from_lane, r.to_lane), (2, 0, 1));
+                        changed_at = Some(r.t_s);
+                    }
+                }
+                let Some(t0) = changed_at else { continue };
+                let st = &sim.state;
+                let (a, b, c) = (idx(&sim, 2), idx(&sim, 3), idx(&sim, 1));
+                let to_a = st.x_m[a] - st.length_m[a] - st.x_m[c];
+                let to_b = st.x_m[b] - st.length_m[b] - st.x_m[c];
+                let under_way = sim.time_s() < t0 + duration - 1e-9;
+                let want = if under_way { to_a } else { to_b };
+                assert!(
+                    (st.gap_m[c] - want).abs() < 1e-9,
+                    "duration {duration}, t {}: C's gap {} (to A {to_a}, to B {to_b})",
+                    sim.time_s(),
+                    st.gap_m[c]
+                );
+                if under_way {
+                    // A follows the nearer of B (the lane it left) and the free lane.
+                    let a_to_b = st.x_m[b] - st.length_m[b] - st.x_m[a];
+                    assert!((st.gap_m[a] - a_to_b).abs() < 1e-9);
+                }
+            }
+            assert_eq!(sim.multilane.as_ref().unwrap().records.len(), 1);
+            assert!(changed_at.is_some());
+        }
     }
 }

@@ -60,6 +60,11 @@ impl LaneOrders {
         o
     }
 
+    /// The ring's circumference, m (None: an open road).
+    pub fn ring_m(&self) -> Option<f64> {
+        self.ring_m
+    }
+
     /// Number of lanes.
     pub fn lanes(&self) -> usize {
         self.order.len()

@@ -49,6 +49,9 @@ pub struct MobilParams {
     pub min_gap_m: f64,
     /// The least time between two changes of one driver, s.
     pub cooldown_s: f64,
+    /// How long a change takes, s (0: instantaneous, as SUMO's default): during it the
+    /// vehicle is a leader on both lanes, and it cannot change again.
+    pub duration_s: f64,
 }
 
 impl Default for MobilParams {
@@ -62,6 +65,7 @@ impl Default for MobilParams {
             mandatory_safe_decel_mps2: MANDATORY_B_SAFE,
             min_gap_m: 2.0,
             cooldown_s: 4.0,
+            duration_s: 0.0,
         }
     }
 }
@@ -131,6 +135,9 @@ impl LaneChanging for Mobil {
     fn cooldown_s(p: &MobilParams) -> f64 {
         p.cooldown_s
     }
+    fn duration_s(p: &MobilParams) -> f64 {
+        p.duration_s
+    }
     fn validate(p: &MobilParams) -> Result<(), (&'static str, String)> {
         let finite_nonneg = |name: &'static str, x: f64| {
             if x.is_finite() && x >= 0.0 {
@@ -143,6 +150,7 @@ impl LaneChanging for Mobil {
         finite_nonneg("threshold_mps2", p.threshold_mps2)?;
         finite_nonneg("min_gap_m", p.min_gap_m)?;
         finite_nonneg("cooldown_s", p.cooldown_s)?;
+        finite_nonneg("duration_s", p.duration_s)?;
         if !p.bias_right_mps2.is_finite() {
             return Err((
                 "bias_right_mps2",

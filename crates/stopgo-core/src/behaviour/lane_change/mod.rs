@@ -73,6 +73,11 @@ pub trait LaneChanging: Send + Sync + 'static {
     fn cooldown_s(_p: &Self::Params) -> f64 {
         0.0
     }
+    /// How long one change takes, s (0: instantaneous); during it the vehicle is a leader
+    /// on the lane it left as well as on the one it took.
+    fn duration_s(_p: &Self::Params) -> f64 {
+        0.0
+    }
     /// True where the model never changes lanes (the stage then does nothing).
     fn never(_p: &Self::Params) -> bool {
         false
@@ -120,6 +125,12 @@ macro_rules! lane_change_models {
             pub fn cooldown_s(&self) -> f64 {
                 match self {
                     $(Self::$variant(p) => <$model as LaneChanging>::cooldown_s(p),)+
+                }
+            }
+            /// [`LaneChanging::duration_s`].
+            pub fn duration_s(&self) -> f64 {
+                match self {
+                    $(Self::$variant(p) => <$model as LaneChanging>::duration_s(p),)+
                 }
             }
             /// [`LaneChanging::never`].
