@@ -275,9 +275,7 @@ impl MultiLane {
             let nb = self.orders.neighbours(l, st.x_m[j]);
             if nb.follower != NONE {
                 let f = nb.follower as usize;
-                let g = self
-                    .orders
-                    .gap_m(st.x_m[f], st.x_m[j], st.length_m[j], false);
+                let g = self.orders.gap_between(f, j, st.length_m[j]);
                 if g < st.gap_m[f] {
                     st.gap_m[f] = g;
                     st.v_lead_mps[f] = st.v_mps[j];
@@ -285,9 +283,7 @@ impl MultiLane {
             }
             if nb.leader != NONE {
                 let k = nb.leader as usize;
-                let g = self
-                    .orders
-                    .gap_m(st.x_m[j], st.x_m[k], st.length_m[k], false);
+                let g = self.orders.gap_between(j, k, st.length_m[k]);
                 if g < st.gap_m[j] {
                     st.gap_m[j] = g;
                     st.v_lead_mps[j] = st.v_mps[k];
@@ -296,15 +292,9 @@ impl MultiLane {
         }
     }
 
-    /// The nearest change under way on lane `l` ahead of a vehicle at `x_m` (gap, speed),
-    /// and behind it (its index, gap from its front to this vehicle's rear), other than `me`.
-    fn shadows_near(
-        &self,
-        st: &VehicleState,
-        l: usize,
-        x_m: f64,
-        me: usize,
-    ) -> ((f64, f64), (usize, f64)) {
+    /// The nearest change under way on lane `l` ahead of vehicle `me` (gap, speed), and
+    /// behind it (its index, gap from its front to `me`'s rear), at the last resort's positions.
+    fn shadows_near(&self, st: &VehicleState, l: usize, me: usize) -> ((f64, f64), (usize, f64)) {
         let mut ahead = (f64::INFINITY, f64::NAN);
         let mut behind = (usize::MAX, f64::INFINITY);
         for s in &self.shadows {
@@ -312,9 +302,8 @@ impl MultiLane {
             if s.lane as usize != l || j == me {
                 continue;
             }
-            let xj = st.x_m[j];
             // Ahead where its front is beyond ours (on a ring: within half the ring).
-            let d = self.orders.gap_m(x_m, xj, 0.0, false);
+            let d = self.orders.gap_between(me, j, 0.0);
             let is_ahead = match self.orders.ring_m() {
                 Some(r) => d > 0.0 && d < 0.5 * r,
                 None => d > 0.0,
@@ -325,7 +314,7 @@ impl MultiLane {
                     ahead = (g, st.v_mps[j]);
                 }
             } else {
-                let g = self.orders.gap_m(xj, x_m, st.length_m[me], false);
+                let g = self.orders.gap_between(j, me, st.length_m[me]);
                 if g < behind.1 {
                     behind = (j, g);
                 }
@@ -341,17 +330,14 @@ impl MultiLane {
             (f64::INFINITY, f64::NAN)
         } else {
             let j = leader as usize;
-            (
-                self.orders.gap_m(x_m, st.x_m[j], st.length_m[j], j == me),
-                st.v_mps[j],
-            )
+            (self.orders.gap_between(me, j, st.length_m[j]), st.v_mps[j])
         };
         let to_end = self.ends_m[l] - x_m;
         if to_end < gap {
             (gap, v_lead) = (to_end, 0.0);
         }
         if !self.shadows.is_empty() {
-            let ((g, v), _) = self.shadows_near(st, l, x_m, me);
+            let ((g, v), _) = self.shadows_near(st, l, me);
             if g < gap {
                 (gap, v_lead) = (g, v);
             }
@@ -376,10 +362,12 @@ impl MultiLane {
         to: usize,
     ) -> Option<(Situation, u32)> {
         let nb = self.orders.neighbours(to, st.x_m[i]);
-        self.situation_with(st, humans, i, to, nb)
+        self.situation_with(st, humans, i, to, nb, f64::NEG_INFINITY)
     }
 
-    /// [`MultiLane::situation`] with the target lane's neighbours `nb` known.
+    /// [`MultiLane::situation`] with the target lane's neighbours `nb` known; None as well
+    /// where a gap after the change would be below `min_gap_m` (the model's least gap: its
+    /// safety fails whatever the accelerations, so none is computed).
     fn situation_with(
         &self,
         st: &VehicleState,
@@ -387,6 +375,7 @@ impl MultiLane {
         i: usize,
         to: usize,
         nb: crate::network::multilane::Neighbours,
+        min_gap_m: f64,
     ) -> Option<(Situation, u32)> {
         let x = st.x_m[i];
         let from = self.orders.lane_of(i);
@@ -412,6 +401,30 @@ impl MultiLane {
                 .unwrap_or(0.0)
         };
         let v = st.v_mps[i];
+        // A change under way behind on the target lane, nearer than its follower, is the
+        // new follower (it still leads that follower there).
+        let mut nb = nb;
+        if !self.shadows.is_empty() {
+            let (_, (j, g)) = self.shadows_near(st, to, i);
+            let nearer = nb.follower == NONE
+                || g < self
+                    .orders
+                    .gap_between(nb.follower as usize, i, st.length_m[i]);
+            if j != usize::MAX && nearer {
+                nb.follower = j as u32;
+            }
+        }
+        // The gaps after the change first: too short a gap fails safety at once.
+        let (gap_ahead, vl_ahead) = self.ahead(st, to, x, nb.leader, i);
+        let gap_behind = if nb.follower == NONE {
+            f64::INFINITY
+        } else {
+            self.orders
+                .gap_between(nb.follower as usize, i, st.length_m[i])
+        };
+        if gap_ahead < min_gap_m || gap_behind < min_gap_m {
+            return None;
+        }
         // Own acceleration now (its lane's leader and end) and on the target lane.
         let (gap_now, vl_now) = self.ahead(
             st,
@@ -421,43 +434,23 @@ impl MultiLane {
             i,
         );
         let a_c = accel(i, gap_now, v, vl_now);
-        let (gap_ahead, vl_ahead) = self.ahead(st, to, x, nb.leader, i);
         let a_c_after = accel(i, gap_ahead, v, vl_ahead);
-        // A change under way behind on the target lane, nearer than its follower, is the
-        // new follower (it still leads that follower there).
-        let mut nb = nb;
-        if !self.shadows.is_empty() {
-            let (_, (j, g)) = self.shadows_near(st, to, x, i);
-            let nearer = nb.follower == NONE
-                || g < self
-                    .orders
-                    .gap_m(st.x_m[nb.follower as usize], x, st.length_m[i], false);
-            if j != usize::MAX && nearer {
-                nb.follower = j as u32;
-            }
-        }
         // The new follower: now behind its leader (or the lane's end), after behind `i`.
-        let (new_follower, gap_behind) = if nb.follower == NONE {
-            (None, f64::INFINITY)
-        } else {
+        let new_follower = (nb.follower != NONE).then(|| {
             let n = nb.follower as usize;
             let xn = st.x_m[n];
             let (g0, vl0) = self.ahead(st, to, xn, nb.leader, n);
-            let g1 = self.orders.gap_m(xn, x, st.length_m[i], false);
             let vn = st.v_mps[n];
-            (
-                Some(FollowerChange {
-                    before_mps2: accel(n, g0, vn, vl0),
-                    after_mps2: accel(n, g1, vn, v),
-                }),
-                g1,
-            )
-        };
+            FollowerChange {
+                before_mps2: accel(n, g0, vn, vl0),
+                after_mps2: accel(n, gap_behind, vn, v),
+            }
+        });
         // The old follower: now behind `i`, after behind `i`'s leader.
         let old_follower = self.orders.follower(i).filter(|&o| o != i).map(|o| {
             let xo = st.x_m[o];
             let vo = st.v_mps[o];
-            let g_now = self.orders.gap_m(xo, x, st.length_m[i], false);
+            let g_now = self.orders.gap_between(o, i, st.length_m[i]);
             let lead = self
                 .orders
                 .leader(i)
@@ -507,8 +500,10 @@ impl MultiLane {
         self.shadows
             .retain(|s| s.until_s > t_s + 1e-9 && st.x_m[s.i as usize] < ends[s.lane as usize]);
         self.sense(st);
-        // The desired speeds not known yet (vehicles new since the last step).
-        for (i, v0) in self.v0_mps.iter_mut().enumerate() {
+        // The desired speeds not known yet (vehicles new since the last step), where a
+        // model uses them.
+        let v0_needed = self.models.iter().any(|m| m.uses_desired_speed());
+        for (i, v0) in self.v0_mps.iter_mut().enumerate().filter(|_| v0_needed) {
             if v0.is_nan() {
                 *v0 = humans
                     .groups
@@ -545,7 +540,8 @@ impl MultiLane {
                         continue;
                     }
                     let nb = self.orders.neighbours_at(to, k);
-                    if let Some((s, _)) = self.situation_with(st, humans, i, to, nb) {
+                    let min_gap = model.min_gap_m();
+                    if let Some((s, _)) = self.situation_with(st, humans, i, to, nb, min_gap) {
                         if let Some(inc) = model.decide(&s) {
                             // The larger incentive; on a tie the lane to the right (visited first).
                             if inc > best[i].1 {

@@ -19,6 +19,9 @@ pub struct LaneOrders {
     /// Per lane, the positions (folded on a ring) of `order`'s vehicles as of the last
     /// [`LaneOrders::resort`], increasing.
     keys: Vec<Vec<f64>>,
+    /// Per vehicle, its position folded onto the ring as of the last resort (its position
+    /// on an open road), m.
+    folded: Vec<f64>,
     /// Per vehicle, its lane (0 the rightmost).
     lane: Vec<u8>,
     /// Per vehicle, its leader on its own lane as of the last [`LaneOrders::sense`]
@@ -49,6 +52,7 @@ impl LaneOrders {
             keys: vec![Vec::new(); lanes],
             leader: vec![NONE; lane_of.len()],
             follower: vec![NONE; lane_of.len()],
+            folded: vec![0.0; lane_of.len()],
             lane: lane_of,
             ring_m,
         };
@@ -148,6 +152,24 @@ impl LaneOrders {
         fold(self.ring_m, x_m)
     }
 
+    /// The bumper-to-bumper gap from vehicle `follow` to vehicle `lead` of length
+    /// `len_lead_m` at their positions as of the last resort (around the ring ahead; a
+    /// vehicle alone on a ring's lane leads itself), m: [`LaneOrders::gap_m`] without folding.
+    #[inline]
+    pub fn gap_between(&self, follow: usize, lead: usize, len_lead_m: f64) -> f64 {
+        match self.ring_m {
+            Some(l) if follow == lead => l - len_lead_m,
+            Some(l) => ahead_on_ring(l, self.folded[follow], self.folded[lead]) - len_lead_m,
+            None => self.folded[lead] - self.folded[follow] - len_lead_m,
+        }
+    }
+
+    /// Vehicle `i`'s position as of the last resort, folded onto the ring, m.
+    #[inline]
+    pub fn folded_m(&self, i: usize) -> f64 {
+        self.folded[i]
+    }
+
     /// The bumper-to-bumper gap from a front bumper at `x_follow_m` to a leader whose
     /// front is at `x_lead_m` and whose length is `len_lead_m` (around the ring where
     /// there is one; a vehicle that is its own leader has the ring less its length).
@@ -170,6 +192,7 @@ impl LaneOrders {
         for (ord, keys) in self.order.iter_mut().zip(&mut self.keys) {
             for (k, &i) in keys.iter_mut().zip(ord.iter()) {
                 *k = fold(ring, x_m[i as usize]);
+                self.folded[i as usize] = *k;
             }
             for k in 1..ord.len() {
                 let (v, kv) = (ord[k], keys[k]);
@@ -292,6 +315,7 @@ impl LaneOrders {
             }
         }
         self.lane.insert(at, lane as u8);
+        self.folded.insert(at, self.key(positions_m[at]));
         self.leader.insert(at, NONE);
         self.follower.insert(at, NONE);
         self.insert_sorted(lane, at32, self.key(positions_m[at]));
@@ -313,6 +337,7 @@ impl LaneOrders {
             }
         }
         self.lane.remove(at);
+        self.folded.remove(at);
         self.leader.remove(at);
         self.follower.remove(at);
         for col in [&mut self.leader, &mut self.follower] {
@@ -332,7 +357,11 @@ impl LaneOrders {
 pub fn fold(ring_m: Option<f64>, x_m: f64) -> f64 {
     match ring_m {
         Some(l) => {
-            let y = x_m - l * (x_m / l).floor();
+            // floor(x / l) by truncation (inline, where `f64::floor` is a libm call on the
+            // baseline x86-64 target): the same value for every finite position.
+            let q = x_m / l;
+            let t = q as i64 as f64;
+            let y = x_m - l * if t > q { t - 1.0 } else { t };
             if y >= l {
                 y - l
             } else if y < 0.0 {

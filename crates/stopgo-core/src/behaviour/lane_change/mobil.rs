@@ -135,6 +135,12 @@ impl LaneChanging for Mobil {
     fn cooldown_s(p: &MobilParams) -> f64 {
         p.cooldown_s
     }
+    fn uses_desired_speed(p: &MobilParams) -> bool {
+        p.safe_decel_max_mps2.is_some()
+    }
+    fn min_gap_m(p: &MobilParams) -> f64 {
+        p.min_gap_m
+    }
     fn duration_s(p: &MobilParams) -> f64 {
         p.duration_s
     }

@@ -32,7 +32,8 @@ pub struct FollowerChange {
 pub struct Situation {
     /// Own speed, m/s.
     pub v_mps: f64,
-    /// Own desired speed on a free road, m/s.
+    /// Own desired speed on a free road, m/s (NaN unless a model of the road asks for it:
+    /// [`LaneChanging::uses_desired_speed`]).
     pub v0_mps: f64,
     /// Own acceleration on its lane now (a_c), m/s^2.
     pub accel_mps2: f64,
@@ -72,6 +73,15 @@ pub trait LaneChanging: Send + Sync + 'static {
     /// The least time between two changes of one driver, s.
     fn cooldown_s(_p: &Self::Params) -> f64 {
         0.0
+    }
+    /// The least bumper-to-bumper gap ahead and behind a change may leave, m: the engine
+    /// skips the accelerations of a change whose gaps are shorter (it would not be safe).
+    fn min_gap_m(_p: &Self::Params) -> f64 {
+        f64::NEG_INFINITY
+    }
+    /// True where [`Situation::v0_mps`] is needed (the engine works it out only then).
+    fn uses_desired_speed(_p: &Self::Params) -> bool {
+        false
     }
     /// How long one change takes, s (0: instantaneous); during it the vehicle is a leader
     /// on the lane it left as well as on the one it took.
@@ -125,6 +135,19 @@ macro_rules! lane_change_models {
             pub fn cooldown_s(&self) -> f64 {
                 match self {
                     $(Self::$variant(p) => <$model as LaneChanging>::cooldown_s(p),)+
+                }
+            }
+            /// [`LaneChanging::min_gap_m`].
+            #[inline]
+            pub fn min_gap_m(&self) -> f64 {
+                match self {
+                    $(Self::$variant(p) => <$model as LaneChanging>::min_gap_m(p),)+
+                }
+            }
+            /// [`LaneChanging::uses_desired_speed`].
+            pub fn uses_desired_speed(&self) -> bool {
+                match self {
+                    $(Self::$variant(p) => <$model as LaneChanging>::uses_desired_speed(p),)+
                 }
             }
             /// [`LaneChanging::duration_s`].
