@@ -3,7 +3,8 @@
 A Python front end to stopgo's Rust engine (Stern et al. 2018): the paper's
 ring experiments, their metrics, step-by-step simulation, a Gymnasium
 environment for learning ring controllers (``stopgo/Ring-v0``) and one
-for a platoon behind a recorded leader (``stopgo/Platoon-v0``), one agent per AV as a
+for a platoon behind a recorded leader (``stopgo/Platoon-v0``), FLOW's merge and
+bottleneck benchmarks (``stopgo/Merge-v0``, ``stopgo/Bottleneck-v0``), one agent per AV as a
 PettingZoo ParallelEnv (``stopgo.multiagent.parallel_env``), and sweeps on
 any ``concurrent.futures``-style executor (Dask, Ray, a process pool).
 
@@ -22,6 +23,7 @@ from ._stopgo import (
     MultiAgentCore,
     PlatoonCore,
     RingBatch,
+    RoadEnvCore,
     StopgoError,
     built_in_scenarios,
 )
@@ -38,6 +40,7 @@ __all__ = [
     "PlatoonCore",
     "Policy",
     "RingBatch",
+    "RoadEnvCore",
     "Sim",
     "StopgoError",
     "analyze",
@@ -50,7 +53,8 @@ __all__ = [
 
 
 def _register() -> None:
-    """Registers ``stopgo/Ring-v0`` (and its vector form) and ``stopgo/Platoon-v0`` with Gymnasium."""
+    """Registers ``stopgo/Ring-v0`` (and its vector form), ``stopgo/Platoon-v0``,
+    ``stopgo/Merge-v0`` and ``stopgo/Bottleneck-v0`` with Gymnasium."""
     try:
         import gymnasium
     except ImportError:  # pragma: no cover - gymnasium is a dependency
@@ -62,6 +66,10 @@ def _register() -> None:
             vector_entry_point="stopgo.env:RingVectorEnv",
             max_episode_steps=None,
         )
+    if "stopgo/Merge-v0" not in gymnasium.registry:
+        gymnasium.register(id="stopgo/Merge-v0", entry_point="stopgo.roads:MergeEnv")
+    if "stopgo/Bottleneck-v0" not in gymnasium.registry:
+        gymnasium.register(id="stopgo/Bottleneck-v0", entry_point="stopgo.roads:BottleneckEnv")
     if "stopgo/Platoon-v0" not in gymnasium.registry:
         gymnasium.register(
             id="stopgo/Platoon-v0",

@@ -2,7 +2,8 @@
 //! `stopgo` (python/stopgo) wraps them: runs with numpy trajectories and the
 //! paper's metrics, analyses of files or arrays, step-by-step simulation, the
 //! batched ring core behind the Gymnasium environments, the multi-agent core
-//! behind the PettingZoo environment, and sweep shards.
+//! behind the PettingZoo environment, the road core behind the merge and bottleneck
+//! environments, and sweep shards.
 //!
 //! Every function is thin: the work is in stopgo-core and stopgo-io.
 
@@ -12,6 +13,7 @@ mod convert;
 mod env;
 mod multiagent;
 mod platoon;
+mod roadenv;
 mod run;
 mod sim;
 mod sweep;
@@ -47,5 +49,6 @@ fn _stopgo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::RingBatch>()?;
     m.add_class::<platoon::PlatoonCore>()?;
     m.add_class::<multiagent::MultiAgentCore>()?;
+    m.add_class::<roadenv::RoadEnvCore>()?;
     Ok(())
 }
