@@ -21,7 +21,6 @@ import time
 
 import gymnasium as gym
 import numpy as np
-
 import stopgo  # noqa: F401  (registers the environments)
 
 BASELINES = {
@@ -61,7 +60,9 @@ def ms(x) -> str:
 
 def table(env_id: str, seeds: list[int]) -> None:
     print(f"\n{env_id} (defaults), {len(seeds)} seeds ({seeds[0]}-{seeds[-1]})\n")
-    print("| baseline | return | mean speed (m/s) | outflow (veh/h) | outflow, 2nd half | collisions |")
+    print(
+        "| baseline | return | mean speed (m/s) | outflow (veh/h) | outflow, 2nd half | collisions |"
+    )
     print("|---|---|---|---|---|---|")
     for name, kw in BASELINES.items():
         rows = [episode(env_id, s, **kw) for s in seeds]

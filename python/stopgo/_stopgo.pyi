@@ -259,3 +259,60 @@ class MultiAgentCore:
     def time_s(self) -> float: ...
     def episode_steps(self) -> int: ...
     def vehicles(self) -> int: ...
+
+class RoadEnvCore:
+    def __new__(
+        cls,
+        road: str,
+        *,
+        overrides: Mapping[str, Any] | None = None,
+        av_share: float = 0.1,
+        num_rl: int = 5,
+        horizon_steps: int = 750,
+        sims_per_step: int = 1,
+        warmup_steps: int = 0,
+        max_accel: float = 1.5,
+        max_decel: float = 1.5,
+        reward: str = "desired-velocity",
+        target_velocity_mps: float = 20.0,
+        headway_weight: float = 0.1,
+        t_min_s: float = 1.0,
+        outflow_window_s: float = 5.0,
+        outflow_norm_veh_per_h: float = 2000.0,
+        reward_speed: float = 1.0,
+        reward_accel: float = 0.0,
+        reward_fuel: float = 0.0,
+        collision_penalty: float = 0.0,
+        safe_speed: bool = True,
+        av_controller: str = "rl",
+        av_u_mps: float | None = None,
+    ) -> Self: ...
+    @property
+    def obs_bounds(self) -> tuple[list[float], list[float]]: ...
+    @property
+    def num_rl(self) -> int: ...
+    @property
+    def horizon_steps(self) -> int: ...
+    @property
+    def sim_step_s(self) -> float: ...
+    @property
+    def sims_per_step(self) -> int: ...
+    def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, actions: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool]: ...
+    def traffic(self) -> tuple[float, int, int, int, int, float, int]: ...
+    def slot_ids(self) -> npt.NDArray[np.uint32]: ...
+    def speeds_mps(self) -> npt.NDArray[np.float64]: ...
+    def vehicles(
+        self,
+    ) -> tuple[
+        npt.NDArray[np.uint32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.uint8],
+        npt.NDArray[np.bool_],
+    ]: ...
+    def time_s(self) -> float: ...
+    def episode_steps(self) -> int: ...
+    def scenario_toml(self) -> str: ...

@@ -55,8 +55,14 @@ _INFO_KEYS = (
 
 
 def _reward(reward: str | Mapping[str, float]) -> tuple[str, dict]:
-    if isinstance(reward, str) and reward in ("desired-velocity", "outflow"):
-        return reward, {"speed": 0.0, "accel": 0.0, "fuel": 0.0}
+    if isinstance(reward, str):
+        if reward in ("desired-velocity", "outflow"):
+            return reward, {"speed": 0.0, "accel": 0.0, "fuel": 0.0}
+        if reward not in ("speed", "accel", "fuel"):
+            raise ValueError(
+                f"reward: `{reward}` is not desired-velocity, outflow, speed, accel, fuel "
+                "or a dict of weights"
+            )
     return "weights", _weights(reward)
 
 
@@ -83,8 +89,8 @@ class RoadEnv(gym.Env):
 
     ``av_controller``: ``"rl"`` (default), ``"human"`` (every AV drives as the humans'
     IDM), or a law of stopgo's (``"follower-stopper"``, ``"pi-saturation"``,
-    ``"trained-human"``, set point ``av_u_mps``), which drives every AV while the actions
-    are ignored: the baselines. ``overrides`` change the scenario at dotted paths, as
+    ``"trained-human"``, set point ``av_u_mps``, by default ``target_velocity_mps``), which
+    drives every AV while the actions are ignored: the baselines. ``overrides`` change the scenario at dotted paths, as
     ``stopgo.run``'s (``{"inflow.demand_veh_per_h": 1800}``).
 
     ``info``: ``mean_speed_mps``, ``vehicles`` and ``avs`` on the road, ``slotted``,
@@ -107,9 +113,7 @@ class RoadEnv(gym.Env):
             opts.update(BENCHMARKS[benchmark])
         unknown = set(kw) - set(opts)
         if unknown:
-            raise ValueError(
-                f"unknown option(s) {sorted(unknown)} (use {', '.join(sorted(opts))})"
-            )
+            raise ValueError(f"unknown option(s) {sorted(unknown)} (use {', '.join(sorted(opts))})")
         opts.update(kw)
         for k in ("num_rl", "horizon_steps", "sims_per_step", "warmup_steps"):
             v = opts[k]
@@ -120,7 +124,10 @@ class RoadEnv(gym.Env):
                 f"av_controller: `{opts['av_controller']}` is not one of {', '.join(AV_CONTROLLERS)}"
             )
         kind, w = _reward(opts.pop("reward"))
+        a_max, d_max = float(opts["max_accel"]), float(opts["max_decel"])
         u = opts.pop("av_u_mps")
+        if u is None and opts["av_controller"] not in ("rl", "human"):
+            u = opts["target_velocity_mps"]  # a law's set point: the reward's target
         self._core = RoadEnvCore(
             self._road,
             overrides=opts.pop("overrides"),
@@ -149,15 +156,11 @@ class RoadEnv(gym.Env):
         n = self._core.num_rl
         lo, hi = self._core.obs_bounds
         self.observation_space = spaces.Box(
-            np.tile(np.array(lo, np.float32), n), np.tile(np.array(hi, np.float32), n),
+            np.tile(np.array(lo, np.float32), n),
+            np.tile(np.array(hi, np.float32), n),
             dtype=np.float32,
         )
-        self.action_space = spaces.Box(
-            -float(kw.get("max_decel", self._defaults["max_decel"])),
-            float(kw.get("max_accel", self._defaults["max_accel"])),
-            shape=(n,),
-            dtype=np.float32,
-        )
+        self.action_space = spaces.Box(-d_max, a_max, shape=(n,), dtype=np.float32)
         self._started = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
