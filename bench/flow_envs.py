@@ -70,29 +70,48 @@ def table(env_id: str, seeds: list[int]) -> None:
         print(f"| {name} | {ms(r)} | {ms(v)} | {ms(o)} | {ms(h)} | {sum(c)} |")
 
 
-def rate(env_id: str, steps: int) -> float:
+def rate(env_id: str, steps: int, actions: str) -> list[float]:
+    """Steps per second through ``gym.make(env_id)``, 3 repeats of ``steps`` steps after
+    1,000 warm-up steps; ``actions``: ``"zero"`` or ``"random"`` (drawn in advance)."""
     env = gym.make(env_id)
     env.reset(seed=0)
-    a = np.zeros(env.action_space.shape, np.float32)
-    t = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            env.reset()
-    return steps / (time.perf_counter() - t)
+    rng = np.random.default_rng(0)
+    shape = env.action_space.shape
+    if actions == "zero":
+        pool = np.zeros((1024, *shape), np.float32)
+    else:
+        lo, hi = env.action_space.low, env.action_space.high
+        pool = rng.uniform(lo, hi, size=(1024, *shape)).astype(np.float32)
+    out = []
+    for rep in range(4):
+        n = 1000 if rep == 0 else steps
+        t = time.perf_counter()
+        for k in range(n):
+            _, _, term, trunc, _ = env.step(pool[k & 1023])
+            if term or trunc:
+                env.reset()
+        if rep:
+            out.append(n / (time.perf_counter() - t))
+    return out
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--steps", type=int, default=200_000)
+    p.add_argument("--rate-only", action="store_true", help="only the step rate")
     a = p.parse_args()
     seeds = list(range(1, a.seeds + 1))
+    if not a.rate_only:
+        for env_id in ("stopgo/Merge-v0", "stopgo/Bottleneck-v0"):
+            table(env_id, seeds)
+    print(f"\nstep rate ({platform.machine()}, one process, 3 repeats of {a.steps} steps):")
+    print("| environment | actions | min | median |")
+    print("|---|---|---|---|")
     for env_id in ("stopgo/Merge-v0", "stopgo/Bottleneck-v0"):
-        table(env_id, seeds)
-    print(f"\nstep rate ({platform.processor() or platform.machine()}, one process):")
-    for env_id in ("stopgo/Merge-v0", "stopgo/Bottleneck-v0"):
-        print(f"  {env_id}: {rate(env_id, a.steps):,.0f} steps/s")
+        for actions in ("zero", "random"):
+            r = rate(env_id, a.steps, actions)
+            print(f"| `{env_id}` | {actions} | {min(r):,.0f} | {np.median(r):,.0f} steps/s |")
 
 
 if __name__ == "__main__":
