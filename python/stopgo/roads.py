@@ -190,6 +190,12 @@ class RoadEnv(gym.Env):
         """Simulated time now, s (the warm-up included)."""
         return self._core.time_s()
 
+    def vehicles(self) -> dict[str, np.ndarray]:
+        """The vehicles on the road now, in the engine's order: ``id``, ``position_m`` (the
+        front, m from the road's start), ``speed_mps``, ``lane`` (0 the rightmost), ``is_av``."""
+        keys = ("id", "position_m", "speed_mps", "lane", "is_av")
+        return dict(zip(keys, self._core.vehicles()))
+
     def slot_ids(self) -> np.ndarray:
         """The vehicle ids of the AVs in the slots, in slot order."""
         return self._core.slot_ids()

@@ -47,7 +47,8 @@ def test_lanes_narrow_to_two_and_then_one():
     used = set()
     for _ in range(1500):
         env.step(np.zeros(20, np.float32))
-        _, x, _, lane, _ = env.unwrapped._core.vehicles()
+        veh = env.unwrapped.vehicles()
+        x, lane = veh["position_m"], veh["lane"]
         assert np.all(~np.isin(lane[x > 550.0], (0, 3)))
         assert np.all(lane[x > 830.0] == 2)
         used.update(lane.tolist())

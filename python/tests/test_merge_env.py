@@ -156,11 +156,13 @@ def test_actions_drive_the_slotted_avs():
     checked = 0
     for _ in range(300):
         slots = core.slot_ids()
-        ids, _, v, _, _ = core._core.vehicles()
+        veh = core.vehicles()
+        ids, v = veh["id"], veh["speed_mps"]
         before = dict(zip(ids.tolist(), v.tolist()))
         a = np.where(np.arange(17) % 2 == 0, -1.5, 1.0).astype(np.float32)
         env.step(a)
-        ids, _, v, _, _ = core._core.vehicles()
+        veh = core.vehicles()
+        ids, v = veh["id"], veh["speed_mps"]
         after = dict(zip(ids.tolist(), v.tolist()))
         for k, i in enumerate(slots.tolist()):
             if i in after and before[i] > 1.0 and before[i] < 25.0:

@@ -787,3 +787,52 @@ impl RoadEnvCore {
         self.cfg.base.to_toml()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_roads_parse_and_validate() {
+        for (toml, name, lanes, length) in [
+            (MERGE_TOML, "flow-merge", 2, 700.0),
+            (BOTTLENECK_TOML, "flow-bottleneck", 4, 985.0),
+        ] {
+            let sc = Scenario::from_toml_str(toml, name).unwrap();
+            assert_eq!(sc.name, name);
+            assert_eq!(sc.road.lanes(), lanes);
+            assert_eq!(sc.road.length_m(), length);
+            assert_eq!(sc.step_s, 0.5);
+            assert!(matches!(sc.human.model, HumanModelSpec::Idm(_)));
+        }
+        let sc = Scenario::from_toml_str(BOTTLENECK_TOML, "b").unwrap();
+        let ends = lane_ends_m(4, &sc.lane_drops, &sc.on_ramps);
+        assert_eq!(ends[0], 550.0);
+        assert_eq!(ends[1], 830.0);
+        assert!(ends[2].is_infinite());
+        assert_eq!(ends[3], 550.0);
+        let sc = Scenario::from_toml_str(MERGE_TOML, "m").unwrap();
+        let ends = lane_ends_m(2, &sc.lane_drops, &sc.on_ramps);
+        assert_eq!(ends[0], 600.0);
+        assert!(ends[1].is_infinite());
+    }
+
+    #[test]
+    fn idm_is_at_rest_in_equilibrium_and_free_on_an_empty_road() {
+        let p = IdmParams {
+            v0_mps: 30.0,
+            t_headway_s: 1.0,
+            a_max_mps2: 1.0,
+            b_comf_mps2: 1.5,
+            delta: 4.0,
+            s0_m: 2.0,
+        };
+        assert_eq!(idm_accel(&p, 0.0, None), 1.0);
+        assert_eq!(idm_accel(&p, 30.0, None), 0.0);
+        // At 20 m/s behind a leader as fast, the equilibrium gap s* / sqrt(1 - (v/v0)^4).
+        let v: f64 = 20.0;
+        let s = (2.0 + v) / (1.0 - (v / 30.0).powi(4)).sqrt();
+        assert!(idm_accel(&p, v, Some((s, v))).abs() < 1e-12);
+        assert!(idm_accel(&p, v, Some((0.5 * s, v))) < -1.0);
+    }
+}
