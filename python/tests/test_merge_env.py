@@ -205,3 +205,13 @@ def test_baselines_run_without_collisions():
             _, _, term, trunc, _ = env.step(np.zeros(17, np.float32))
             done = term or trunc
         assert trunc and not term, ctl
+
+
+def test_an_episodes_scenario_runs_under_stopgo_run(tmp_path):
+    # With a law for the AVs the episode's scenario is a complete stopgo scenario.
+    env = gym.make("stopgo/Merge-v0", av_controller="follower-stopper")
+    path = tmp_path / "merge.toml"
+    path.write_text(env.unwrapped.scenario_toml())
+    r = stopgo.run(str(path), seed=1, record=False)
+    assert r["scenario"] == "flow-merge" and r["collisions"] == 0
+    assert r["summary"]["avs"] > 0 and r["summary"]["mean_speed_mps"] > 15.0
