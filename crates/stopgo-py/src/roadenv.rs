@@ -788,6 +788,8 @@ impl RoadEnvCore {
     }
 }
 
+// The crate's lib has `test = false` (the workspace's `cargo test` skips it): run these with
+// `cargo test --release -p stopgo-py --lib roadenv`; the Python tests cover the same ground.
 #[cfg(test)]
 mod tests {
     use super::*;
