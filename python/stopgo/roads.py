@@ -29,12 +29,13 @@ from .env import _weights
 
 __all__ = ["BENCHMARKS", "BottleneckEnv", "MergeEnv", "RoadEnv"]
 
-#: FLOW's benchmarks (flow/benchmarks/merge0-2.py, bottleneck0-1.py): the AV share and
+#: FLOW's benchmarks (flow/benchmarks/merge0-2.py, bottleneck0-1.py): the AV share (their
+#: ``RL_PENETRATION``, ``AV_FRAC``) and
 #: the number of controlled slots (``num_rl``; for the bottleneck, stopgo's choice).
 BENCHMARKS = {
     "merge0": {"av_share": 0.10, "num_rl": 5},
     "merge1": {"av_share": 0.25, "num_rl": 13},
-    "merge2": {"av_share": 1.0 / 3.0, "num_rl": 17},
+    "merge2": {"av_share": 0.333, "num_rl": 17},
     "bottleneck0": {"av_share": 0.10, "num_rl": 20},
     "bottleneck1": {"av_share": 0.25, "num_rl": 40},
 }
