@@ -447,3 +447,91 @@ fn a_human_group_changes_lanes_by_its_own_model() {
         .to_string();
     assert!(e.contains("human.groups[0].lane_change.politeness"), "{e}");
 }
+
+/// Each vehicle's first sighting after a step: its lane, position and speed, and whether
+/// it is an AV (id -> (lane, x, v, av)).
+fn entries(sc: &Scenario) -> std::collections::BTreeMap<u32, (u8, f64, f64, bool)> {
+    let mut sim = Sim::new(sc).unwrap();
+    let mut seen = std::collections::BTreeMap::new();
+    while !sim.finished() {
+        sim.step(&mut []).unwrap();
+        let lanes = sim.lanes_of().unwrap().to_vec();
+        for (i, &id) in sim.vehicle_ids().iter().enumerate() {
+            seen.entry(id).or_insert((
+                lanes[i],
+                sim.positions_m()[i],
+                sim.speeds_mps()[i],
+                sim.roles()[i] == stopgo_core::vehicle::Role::Av,
+            ));
+        }
+    }
+    seen
+}
+
+/// `inflow.depart_lane`: "best" (the default) enters only the lanes that reach the road's
+/// end, "free" every lane there (the one with the most room), "random" every lane alike by
+/// each vehicle's own draw, the same for the same seed.
+#[test]
+fn arrivals_take_the_lanes_their_depart_lane_allows() {
+    use stopgo_core::scenario::inflow::DepartLane;
+    let mut sc = Scenario::built_in("lane-drop").unwrap();
+    sc.duration_s = 300.0;
+    let dropped = sc.lane_drops[0].lane as u8;
+    let per_lane = |mode: DepartLane| {
+        let mut sc = sc.clone();
+        sc.inflow.as_mut().unwrap().depart_lane = mode;
+        let mut n = [0usize; 3];
+        for (lane, x, _, _) in entries(&sc).values() {
+            // Arrivals at the road's start (not the vehicles there from the start).
+            if *x < 50.0 {
+                n[*lane as usize] += 1;
+            }
+        }
+        n
+    };
+    let best = per_lane(DepartLane::Best);
+    assert_eq!(best[dropped as usize], 0, "{best:?}");
+    let free = per_lane(DepartLane::Free);
+    assert!(free.iter().all(|&k| k > 20), "{free:?}");
+    let random = per_lane(DepartLane::Random);
+    let total: usize = random.iter().sum();
+    assert!(
+        random.iter().all(|&k| (k as f64) > 0.2 * total as f64),
+        "{random:?}"
+    );
+    assert_eq!(random, per_lane(DepartLane::Random));
+}
+
+/// `depart_speed_mps` caps the speed arrivals enter with, at the road's start and on a
+/// ramp (its own), and a ramp's `av_share` replaces the inflow's for its vehicles.
+#[test]
+fn depart_speeds_and_a_ramps_av_share_hold_for_its_arrivals() {
+    let mut sc = Scenario::built_in("on-ramp").unwrap();
+    sc.duration_s = 600.0;
+    let ramp_x = sc.on_ramps[0].at_m;
+    let f = sc.inflow.as_mut().unwrap();
+    f.depart_speed_mps = Some(10.0);
+    f.av_share = 0.3;
+    f.av_controller = Some(stopgo_core::control::laws::ControllerSpec::FollowerStopper(
+        Default::default(),
+    ));
+    f.av_u_mps = Some(25.0);
+    sc.on_ramps[0].depart_speed_mps = Some(7.5);
+    sc.on_ramps[0].av_share = Some(0.0);
+    let seen = entries(&sc);
+    let (mut road, mut ramp, mut road_avs) = (0, 0, 0);
+    for (lane, x, v, av) in seen.values() {
+        if (*x - ramp_x).abs() < 20.0 && *lane == sc.on_ramps[0].lane as u8 {
+            ramp += 1;
+            assert!(*v <= 7.5 + 1.0 * sc.step_s + 1e-9, "ramp entry at {v}");
+            assert!(!av, "an AV came by the ramp");
+        } else if *x < 50.0 {
+            road += 1;
+            road_avs += usize::from(*av);
+            assert!(*v <= 10.0 + 1.0 * sc.step_s + 1e-9, "entry at {v}");
+        }
+    }
+    assert!(ramp > 20 && road > 200, "{ramp} {road}");
+    let share = road_avs as f64 / road as f64;
+    assert!((0.2..0.4).contains(&share), "{share}");
+}

@@ -393,7 +393,7 @@ fn every_open_road_built_in_accounts_for_its_vehicles() {
             assert!(c.max_queued > 0, "{}: {c:?}", b.name);
         }
     }
-    assert_eq!(seen, 8);
+    assert_eq!(seen, 10);
 }
 
 // ------------------------------------------------------------------ speed-limit zones

@@ -2,8 +2,8 @@
 //! (python/stopgo/roads.py), FLOW's merge and bottleneck benchmarks (Vinitsky et al.
 //! 2018; flow-project/flow, flow/envs/merge.py and flow/benchmarks/) on stopgo's roads.
 //!
-//! Each episode is one [`Sim`] of the road's scenario (scenarios/flow-merge.toml or
-//! scenarios/flow-bottleneck.toml, with overrides). Arriving AVs (`inflow.av_share`)
+//! Each episode is one [`Sim`] of the road's scenario (the built-ins `flow-merge` or
+//! `flow-bottleneck`, crates/stopgo-core/scenarios/, with overrides). Arriving AVs (`inflow.av_share`)
 //! enter under the `external` law. As in FLOW's `WaveAttenuationMergePOEnv`, up to
 //! `num_rl` of them are the learner's: an AV takes a free slot in order of arrival and
 //! keeps it until it leaves the road; the learner's action is one acceleration per slot.
@@ -29,10 +29,10 @@ use stopgo_core::vehicle::fuel::FuelModel;
 use stopgo_core::vehicle::Role;
 use stopgo_core::{Scenario, Sim, StopgoError};
 
-/// FLOW's merge road (`stopgo run crates/stopgo-py/scenarios/flow-merge.toml`).
-pub const MERGE_TOML: &str = include_str!("../scenarios/flow-merge.toml");
-/// FLOW's bottleneck road.
-pub const BOTTLENECK_TOML: &str = include_str!("../scenarios/flow-bottleneck.toml");
+/// FLOW's merge road, the built-in `flow-merge` (`stopgo run flow-merge`).
+pub const MERGE_TOML: &str = include_str!("../../stopgo-core/scenarios/flow-merge.toml");
+/// FLOW's bottleneck road, the built-in `flow-bottleneck`.
+pub const BOTTLENECK_TOML: &str = include_str!("../../stopgo-core/scenarios/flow-bottleneck.toml");
 
 /// Features per slot: own speed, leader's speed minus own, headway, own speed minus the
 /// follower's, the follower's headway (FLOW's `MergePOEnv`, normalized as it does).

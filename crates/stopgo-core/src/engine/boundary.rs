@@ -56,6 +56,9 @@ struct RampSource {
     /// ramp's start).
     lane: usize,
     x_m: f64,
+    /// Its share of AVs and its vehicles' most speed at entry, m/s (inf: the safe speed).
+    av_share: f64,
+    depart_speed_mps: f64,
 }
 
 impl Inflow {
@@ -105,6 +108,11 @@ impl Inflow {
                     queue: VecDeque::new(),
                     lane: r.lane as usize,
                     x_m: r.at_m + spec.length_m,
+                    av_share: r.av_share.unwrap_or(spec.av_share),
+                    depart_speed_mps: r
+                        .depart_speed_mps
+                        .or(spec.depart_speed_mps)
+                        .unwrap_or(f64::INFINITY),
                 }
             })
             .collect();
@@ -145,7 +153,7 @@ impl Inflow {
                 &mut r.next_level,
                 &mut r.rng,
                 &mut r.queue,
-                (arrivals, av_share),
+                (arrivals, r.av_share),
                 &mut next_id,
                 t_s,
                 seed,
@@ -225,8 +233,9 @@ impl Sim {
             let mut entry_lane = 0;
             let room = match (&self.multilane, self.state.len()) {
                 (Some(ml), _) => {
-                    // The lane with the most room at the start.
-                    let (lane, gap, last) = ml.entry_lane(&self.state, x_new);
+                    // The lane by `depart_lane`, and its room.
+                    let (lane, gap, last) =
+                        ml.entry_lane(&self.state, x_new, inflow.spec.depart_lane, p.id, self.seed);
                     entry_lane = lane;
                     let v_lead = last.map_or(0.0, |j| self.state.v_mps[j]);
                     (gap >= inflow.spec.min_gap_m).then_some((gap, v_lead))
@@ -245,7 +254,8 @@ impl Sim {
                     inflow.spec.insertion_decel_mps2,
                     inflow.spec.min_gap_m,
                 );
-                let v = inflow.free_speed_mps.min(v_safe).max(0.0);
+                let v_most = inflow.spec.depart_speed_mps.unwrap_or(f64::INFINITY);
+                let v = inflow.free_speed_mps.min(v_safe).min(v_most).max(0.0);
                 inflow.queue.pop_front();
                 self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
                 if let Some(ml) = &mut self.multilane {
@@ -275,7 +285,8 @@ impl Sim {
                 inflow.spec.insertion_decel_mps2,
                 inflow.spec.min_gap_m,
             );
-            let v = inflow.free_speed_mps.min(v_safe).max(0.0);
+            let v_most = inflow.ramps[k].depart_speed_mps;
+            let v = inflow.free_speed_mps.min(v_safe).min(v_most).max(0.0);
             inflow.ramps[k].queue.pop_front();
             self.admit_rear(&mut inflow, p, x_new, v, gap, v_lead, t);
             if let Some(ml) = &mut self.multilane {

@@ -124,20 +124,38 @@ impl MultiLane {
         }
     }
 
-    /// The lane a vehicle entering at the road's start takes: of the lanes there that go on
-    /// to the road's end, the one with the most room behind its last vehicle (the lowest on a tie), with that room and
-    /// the last vehicle's index.
+    /// The lane vehicle `id` entering at the road's start takes, with the room behind that
+    /// lane's last vehicle and its index: by `mode`, of the lanes there that go on to the
+    /// road's end ("best") or of all lanes there ("free"), the one with the most room (the
+    /// lowest on a tie); or one of all lanes there drawn from the vehicle's own stream
+    /// ("random").
     pub(in crate::engine) fn entry_lane(
         &self,
         st: &VehicleState,
         x_new_m: f64,
+        mode: crate::scenario::inflow::DepartLane,
+        id: u32,
+        seed: u64,
     ) -> (usize, f64, Option<usize>) {
+        use crate::scenario::inflow::DepartLane;
+        let there = |l: usize| self.ends_m[l] > x_new_m && self.starts_m[l] <= 0.0;
+        if mode == DepartLane::Random {
+            use rand::Rng;
+            let lanes: Vec<usize> = (0..self.orders.lanes()).filter(|&l| there(l)).collect();
+            if lanes.is_empty() {
+                return (0, f64::NEG_INFINITY, None);
+            }
+            let mut r = crate::random::stream(seed, crate::random::DEPART_LANE + (id - 1) as u64);
+            let l = lanes[r.random_range(0..lanes.len())];
+            let (room, last) = self.room_on(st, l, x_new_m);
+            return (l, room, last);
+        }
         let mut best = (0, f64::NEG_INFINITY, None);
-        // The lanes that go on to the road's end, where there are any (SUMO's departLane
-        // "best"): nobody enters a lane it must leave.
-        let through = self.ends_m.iter().any(|e| e.is_infinite());
+        // "best": the lanes that go on to the road's end, where there are any (SUMO's
+        // departLane "best"): nobody enters a lane it must leave.
+        let through = mode == DepartLane::Best && self.ends_m.iter().any(|e| e.is_infinite());
         for l in 0..self.orders.lanes() {
-            if self.ends_m[l] <= x_new_m || (through && self.ends_m[l].is_finite()) {
+            if !there(l) || (through && self.ends_m[l].is_finite()) {
                 continue;
             }
             let (room, last) = self.room_on(st, l, x_new_m);

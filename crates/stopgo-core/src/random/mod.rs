@@ -30,6 +30,8 @@ pub const ARRIVAL: u64 = 1 << 43;
 pub const INFLOW: u64 = 1 << 44;
 /// Stream base for the off-ramp each arriving vehicle is bound for (or none), by its id (`+ id - 1`).
 pub const OFF_RAMP: u64 = 1 << 45;
+/// Stream base for the lane an arrival takes with `depart_lane = "random"`, by its id (`+ id - 1`).
+pub const DEPART_LANE: u64 = 1 << 46;
 
 /// The random stream `id` of a run with `seed`.
 pub fn stream(seed: u64, id: u64) -> ChaCha8Rng {

@@ -69,6 +69,35 @@ pub struct InflowSpec {
     /// The gap a vehicle needs to its leader to enter, m (SUMO's default `minGap`).
     #[serde(default = "default_min_gap")]
     pub min_gap_m: f64,
+    /// The most speed a vehicle enters with, m/s (SUMO's numeric `departSpeed`, below the
+    /// safe speed where that is lower); None: the largest safe speed up to the drivers'
+    /// free speed (`departSpeed="max"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depart_speed_mps: Option<f64>,
+    /// Which lane an arrival at the road's start takes on a road of several lanes.
+    #[serde(default, skip_serializing_if = "DepartLane::is_best")]
+    pub depart_lane: DepartLane,
+}
+
+/// How an arrival at the road's start picks its lane (SUMO's `departLane`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DepartLane {
+    /// Of the lanes that go on to the road's end, the one with the most room (SUMO's "best").
+    #[default]
+    Best,
+    /// Of every lane there at the start, the one with the most room (SUMO's "free").
+    Free,
+    /// Every lane there at the start alike, drawn per vehicle from the seed (SUMO's
+    /// "random"); the vehicle waits for room on its lane.
+    Random,
+}
+
+impl DepartLane {
+    /// The default, SUMO's "best".
+    pub fn is_best(&self) -> bool {
+        *self == DepartLane::Best
+    }
 }
 
 fn default_length() -> f64 {
@@ -206,6 +235,14 @@ impl InflowSpec {
                     show_number(self.min_gap_m)
                 ),
             );
+        }
+        if let Some(v) = self.depart_speed_mps {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(
+                    "depart_speed_mps",
+                    format!("must be finite and >= 0 m/s, got {}", show_number(v)),
+                );
+            }
         }
         Ok(())
     }

@@ -707,6 +707,14 @@ pub const BUILT_INS: &[BuiltIn] = &[
         name: "i24-like",
         toml: include_str!("../../scenarios/i24-like.toml"),
     },
+    BuiltIn {
+        name: "flow-merge",
+        toml: include_str!("../../scenarios/flow-merge.toml"),
+    },
+    BuiltIn {
+        name: "flow-bottleneck",
+        toml: include_str!("../../scenarios/flow-bottleneck.toml"),
+    },
 ];
 
 impl Scenario {

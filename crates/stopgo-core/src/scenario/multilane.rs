@@ -41,6 +41,12 @@ pub struct OnRampSpec {
     /// Its demand, veh/h (arrivals as the road's `[inflow]`: regular or Poisson, the same
     /// vehicles).
     pub demand_veh_per_h: f64,
+    /// The share of its arrivals that are AVs, in [0, 1] (None: `inflow.av_share`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub av_share: Option<f64>,
+    /// The most speed its vehicles enter with, m/s (None: `inflow.depart_speed_mps`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depart_speed_mps: Option<f64>,
 }
 
 /// An off-ramp (`[[off_ramps]]`): a share of the arriving vehicles is bound for it; they
@@ -255,6 +261,30 @@ pub fn validate(sc: &Scenario) -> Result<(), FieldError> {
                     r.demand_veh_per_h
                 ),
             );
+        }
+        if let Some(a) = r.av_share {
+            if !(a.is_finite() && (0.0..=1.0).contains(&a)) {
+                return err(&f("av_share"), format!("must be in [0, 1], got {a}"));
+            }
+            if a > 0.0
+                && sc
+                    .inflow
+                    .as_ref()
+                    .is_some_and(|i| i.av_controller.is_none())
+            {
+                return err(
+                    &f("av_share"),
+                    "its AVs take inflow.av_controller: give it (e.g. { kind = \"follower-stopper\" })".into(),
+                );
+            }
+        }
+        if let Some(v) = r.depart_speed_mps {
+            if !(v.is_finite() && v >= 0.0) {
+                return err(
+                    &f("depart_speed_mps"),
+                    format!("must be finite and >= 0 m/s, got {v}"),
+                );
+            }
         }
         if sc.inflow.is_none() {
             return err(
