@@ -293,6 +293,7 @@ SCENARIOS.update({
     "lane-change-unknown": OPEN3 + "\n[lane_change]\nkind = \"lc2013\"\n",
     "on-ramp-outside-road": OPEN3 + "\n[[on_ramps]]\nat_m = 1900.0\nlength_m = 300.0\ndemand_veh_per_h = 300.0\n",
     "on-ramp-on-ring": sub(BASE, "length_m = 260.0", "length_m = 260.0\nlanes = 2") + "\n[[on_ramps]]\nat_m = 100.0\nlength_m = 50.0\ndemand_veh_per_h = 300.0\n",
+    "sensor-window-spans-too-long": sub(AV, "step_s = 0.05", "step_s = 0.5"),
     "on-ramp-av-share-above-one": OPEN3 + "\n[[on_ramps]]\nat_m = 500.0\nlength_m = 300.0\ndemand_veh_per_h = 300.0\nav_share = 1.5\n",
     "inflow-depart-speed-negative": sub(OPEN, "demand_veh_per_h = 1800.0", "demand_veh_per_h = 1800.0\ndepart_speed_mps = -3.0"),
     "inflow-depart-lane-unknown": sub(OPEN3, "demand_veh_per_h = 1800.0", "demand_veh_per_h = 1800.0\ndepart_lane = \"fastest\""),

@@ -717,6 +717,9 @@ pub const BUILT_INS: &[BuiltIn] = &[
     },
 ];
 
+/// The longest time the AV sensor's sample window may span, s (see `av.sensing`).
+pub const MAX_SENSOR_SPAN_S: f64 = 2.0;
+
 impl Scenario {
     /// A built-in scenario by name.
     pub fn built_in(name: &str) -> Result<Scenario> {
@@ -1404,6 +1407,29 @@ impl Scenario {
             .sensing
             .validate()
             .map_err(|(f, m)| err(&format!("av.sensing.{f}"), m))?;
+        // The sensor keeps round(window_s * rate_hz) samples and takes at most one a step:
+        // at coarse steps its least-squares window reaches far back (at 0.5 s steps the
+        // default's 9 samples span 4 s, and FollowerStopper on it collided).
+        let has_avs = !self.av_ids().is_empty()
+            || self.inflow.as_ref().is_some_and(|f| f.av_share > 0.0)
+            || self
+                .on_ramps
+                .iter()
+                .any(|r| r.av_share.is_some_and(|a| a > 0.0));
+        let sn = &self.av.sensing;
+        if has_avs && !sn.ideal {
+            let samples = ((sn.window_s * sn.rate_hz).round() as usize).max(2);
+            let span_s = (samples - 1) as f64 * (1.0 / sn.rate_hz).max(self.step_s);
+            if span_s > MAX_SENSOR_SPAN_S {
+                return Err(err(
+                    "av.sensing.window_s",
+                    format!(
+                        "the AV sensor's {samples} samples (window_s x rate_hz, at most one a step) span {span_s:.2} s at step_s = {} s (at most {MAX_SENSOR_SPAN_S} s): shorten window_s, lower rate_hz, shorten the step, or set ideal = true",
+                        self.step_s
+                    ),
+                ));
+            }
+        }
         self.av
             .lowlevel
             .validate()
