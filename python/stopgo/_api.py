@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from typing import Any, Callable, Union
 
 from . import _stopgo
+from .policies import as_policy
 
 ScenarioLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
@@ -21,11 +22,14 @@ def run(
     scenario: ScenarioLike,
     seed: int | None = None,
     *,
-    controller: Callable[[Any], float] | None = None,
+    controller: Callable[[Any], Any] | str | os.PathLike[str] | Any | None = None,
     output_hz: float | None = None,
     record: bool = True,
     overrides: Mapping[str, Any] | None = None,
     threads: int = 1,
+    observe: str = "sensed",
+    action: str = "velocity",
+    batched: bool | None = None,
     **kwargs: Any,
 ) -> dict:
     """Runs a scenario to the end; returns its trajectories and metrics.
@@ -35,9 +39,22 @@ def run(
     scenario (``overrides={"events.0.u_mps": 7.0}``) or keywords with ``__``
     for the dots (``duration_s=120``, ``human__model__vm_mps=9.5``).
 
-    ``controller``: a callable ``policy(obs) -> v_cmd_mps`` (``obs`` is
-    ``[v_av_mps, gap_m, dv_mps]``) that drives every AV wherever the scenario
-    switches one to a controller, through the same protocol and metrics.
+    ``controller``: a policy that drives every AV wherever the scenario switches
+    one to a controller, through the same protocol and metrics: a callable
+    ``policy(obs) -> v_cmd_mps`` called before every step for each AV it drives
+    (``obs`` is ``[v_av_mps, gap_m, dv_mps]``, float64); with ``batched=True`` (or a
+    callable with a true ``batched`` attribute, :func:`stopgo.policies.batched`)
+    called once a step with all of them as a ``(k, 3)`` array, returning ``k``
+    commands; or an ``.onnx`` file or ``onnxruntime.InferenceSession``
+    (:class:`stopgo.policies.OnnxPolicy`: float32 ``(batch, 3)`` in, ``(batch, 1)``
+    out, evaluated batched; needs ``pip install onnxruntime``).
+    ``observe``: ``"sensed"`` (default) gives the gap and ``dv`` as the AV's gap
+    sensor reads them (the scenario's ``[av.sensing]``: 30 Hz, its smoothing window,
+    its noise, drawn from the AV's own sensor stream; no leader reads 250 m at the
+    AV's own speed), ``"true"`` the engine's state (the gap and leader speed the
+    last step sensed; ``inf`` gap without a leader). ``action``: the outputs are
+    commanded velocities (``"velocity"``, m/s) or accelerations (``"accel"``, m/s²,
+    commanded as ``v + a / av.lowlevel.rate_hz``, the speed at the next control tick).
 
     Returns a dict: ``t_s`` (frames,), ``vehicle_id`` (vehicles,), 2-D arrays
     (frames, vehicles) ``distance_m``, ``position_m``, ``speed_mps``,
@@ -51,14 +68,18 @@ def run(
     ``threads`` steps the one run's vehicles on that many threads (the result is the
     same bits for any count; it pays on large rings of human drivers).
     """
+    policy, batched = as_policy(controller, batched) if controller is not None else (None, False)
     return _stopgo.run(
         scenario,
         seed,
-        controller=controller,
+        controller=policy,
         output_hz=output_hz,
         record=record,
         overrides=_overrides(overrides, kwargs),
         threads=threads,
+        observe=observe,
+        batched=batched,
+        action=action,
     )
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Union
 
 from . import _stopgo
+from .policies import as_policy
 
 SpecLike = Union[str, "os.PathLike[str]", Mapping[str, Any]]
 
@@ -78,10 +79,19 @@ def sweep_plan(spec: SpecLike) -> dict:
 
 
 def _run_shard(
-    text: str, index: int, count: int, source: str, folder: str | None, threads: int
+    text: str,
+    index: int,
+    count: int,
+    source: str,
+    folder: str | None,
+    threads: int,
+    policy: dict | None = None,
 ) -> str:
-    """One shard's rows as CSV text (what an executor's worker runs)."""
-    return _stopgo.sweep_shard(text, index, count, source=source, dir=folder, threads=threads)
+    """One shard's rows as CSV text (what an executor's worker runs); ``policy`` holds
+    the ``controller``, ``observe``, ``batched`` and ``action`` arguments of a policy."""
+    return _stopgo.sweep_shard(
+        text, index, count, source=source, dir=folder, threads=threads, **(policy or {})
+    )
 
 
 def sweep(
@@ -91,6 +101,10 @@ def sweep(
     shards: int | None = None,
     threads: int | None = None,
     output: str = "pandas",
+    controller: Any = None,
+    observe: str = "sensed",
+    action: str = "velocity",
+    batched: bool | None = None,
 ) -> Any:
     """Runs a sweep spec and returns its rows, one per run and interval.
 
@@ -105,6 +119,15 @@ def sweep(
 
     ``output``: ``"pandas"`` (a DataFrame), ``"polars"``, or ``"csv"`` (the
     CSV text, byte for byte the CLI's file).
+
+    ``controller`` (with ``observe``, ``action``, ``batched``, as for
+    :func:`stopgo.run`): a policy (a callable, an ``.onnx`` file, an
+    ``onnxruntime.InferenceSession``) drives the AVs of every run, which gives the
+    same rows as :func:`stopgo.run` with that policy and the run's seed. Its runs go
+    one after another in the calling thread, holding the interpreter lock (``threads``
+    is not used); for parallel runs give a process-based ``executor``: each worker runs
+    its shards with its own copy of the policy, which must pickle (an
+    :class:`stopgo.policies.OnnxPolicy` built from a file does).
     """
     if output not in ("pandas", "polars", "csv"):
         raise ValueError(f"output: `{output}` is not pandas, polars or csv")
@@ -112,14 +135,18 @@ def sweep(
         raise ValueError(f"threads must be at least 1, got {threads}")
     text, source, folder = _spec(spec)
     plan = _stopgo.sweep_plan(text, source, folder)
+    policy = None
+    if controller is not None:
+        p, b = as_policy(controller, batched)
+        policy = {"controller": p, "observe": observe, "batched": b, "action": action}
     if executor is None:
         n = threads or os.cpu_count() or 1
-        csv = _stopgo.sweep_shard(text, 1, 1, source=source, dir=folder, threads=n)
+        csv = _run_shard(text, 1, 1, source, folder, n, policy)
     else:
         n = shards or _default_shards(executor)
         n = max(1, min(int(n), plan["runs"]))
         futures = [
-            executor.submit(_run_shard, text, i, n, source, folder, threads or 1)
+            executor.submit(_run_shard, text, i, n, source, folder, threads or 1, policy)
             for i in range(1, n + 1)
         ]
         parts = [f.result() for f in futures]

@@ -118,6 +118,7 @@ def test_a_python_policy_drives_the_av_through_the_protocol():
         seed=1,
         duration_s=300.0,
         controller=stopgo.FollowerStopperPolicy(7.0, control_dt_s=0.05),
+        observe="true",
     )
     built_in = stopgo.run("experiment-a", seed=1, duration_s=300.0)
     by = {i["label"]: i for i in fs["intervals"]}

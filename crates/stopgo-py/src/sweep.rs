@@ -2,10 +2,12 @@
 //! executor's worker does), shards merged, and a whole resumable sweep to a file.
 
 use crate::py_err;
+use crate::run::{run_policy, PolicySpec};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::path::{Path, PathBuf};
-use stopgo_core::study::sweep::{Shard, Sweep};
+use stopgo_core::study::sweep::{RunResult, Shard, Sweep};
+use stopgo_core::study::LaneCounts;
 use stopgo_io::sweep::{merge_tables, run_sweep, run_table, RunOptions, SweepTable};
 
 /// A spec from its TOML text; `source` names it and `dir` holds its relative scenario files.
@@ -36,21 +38,36 @@ pub fn sweep_plan<'py>(
 }
 
 /// Runs shard `index` of `count` (from 1) of a spec in memory and returns its rows as CSV text.
+///
+/// With `controller` (a policy as for `run`), each run of the shard is driven by it, one
+/// run after another on this thread (a Python policy holds the interpreter lock); without,
+/// the runs go on `threads` threads with the lock released.
 #[pyfunction]
-#[pyo3(signature = (text, index, count, *, source="spec", dir=None, threads=1))]
-pub fn sweep_shard(
-    py: Python<'_>,
+#[pyo3(signature = (text, index, count, *, source="spec", dir=None, threads=1, controller=None, observe="sensed", batched=false, action="velocity"))]
+#[allow(clippy::too_many_arguments)]
+pub fn sweep_shard<'py>(
+    py: Python<'py>,
     text: &str,
     index: u64,
     count: u64,
     source: &str,
     dir: Option<&str>,
     threads: usize,
+    controller: Option<Bound<'py, PyAny>>,
+    observe: &str,
+    batched: bool,
+    action: &str,
 ) -> PyResult<String> {
+    let spec = controller
+        .map(|c| PolicySpec::new(c, observe, batched, action))
+        .transpose()?;
     let sw = load(text, source, dir)?;
     let shard: Shard = format!("{index}/{count}")
         .parse()
         .map_err(|e: String| crate::StopgoError::new_err(format!("shard: {e}")))?;
+    if let Some(spec) = spec {
+        return Ok(policy_table(py, &sw, shard, &spec)?.to_csv());
+    }
     let opts = RunOptions {
         threads: Some(threads),
         shard,
@@ -59,6 +76,41 @@ pub fn sweep_shard(
         .detach(|| run_table(&sw, &opts, &|_, _| {}))
         .map_err(py_err)?;
     Ok(t.to_csv())
+}
+
+/// The rows of a shard's runs, each driven by the policy of `spec`, in run order.
+fn policy_table(
+    py: Python<'_>,
+    sw: &Sweep,
+    shard: Shard,
+    spec: &PolicySpec<'_>,
+) -> PyResult<SweepTable> {
+    let mut results = Vec::new();
+    for run in sw.shard_runs(shard) {
+        let sc = sw.scenario(run).map_err(py_err)?;
+        let (p, seed) = sw.point_and_seed(run);
+        let r = run_policy(py, spec, &sc, &sw.options, 1, None).map_err(|e| {
+            if !e.is_instance_of::<crate::StopgoError>(py) {
+                return e;
+            }
+            let at = if sw.params.is_empty() {
+                format!("seed {seed}")
+            } else {
+                format!("{}, seed {seed}", sw.describe_point(p))
+            };
+            crate::StopgoError::new_err(format!("{}: run {run} ({at}): {}", sw.source, e.value(py)))
+        })?;
+        results.push(RunResult {
+            run,
+            seed,
+            collisions: r.outcome.collisions.len() as u64,
+            onset_s: r.analysis.onset_s,
+            lane_counts: LaneCounts::per_interval(&r.lane_changes, &r.analysis.intervals),
+            intervals: r.analysis.intervals,
+        });
+    }
+    let refs: Vec<&RunResult> = results.iter().collect();
+    Ok(SweepTable::of(sw, &refs))
 }
 
 /// Merges shards' CSV texts into the CSV of the whole sweep (the bytes of
