@@ -51,8 +51,8 @@ def run(
     ``observe``: ``"sensed"`` (default) gives the gap and ``dv`` as the AV's gap
     sensor reads them (the scenario's ``[av.sensing]``: 30 Hz, its smoothing window,
     its noise, drawn from the AV's own sensor stream; no leader reads 250 m at the
-    AV's own speed), ``"true"`` the engine's state (the gap and leader speed the
-    last step sensed; ``inf`` gap without a leader). ``action``: the outputs are
+    AV's own speed): what the scenario's own laws see; ``"true"`` the true gap and
+    leader speed now (``inf`` gap without a leader). ``action``: the outputs are
     commanded velocities (``"velocity"``, m/s) or accelerations (``"accel"``, m/s²,
     commanded as ``v + a / av.lowlevel.rate_hz``, the speed at the next control tick).
 

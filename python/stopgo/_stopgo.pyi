@@ -1,6 +1,6 @@
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, Callable
+from typing import Any, Callable, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -16,11 +16,14 @@ def run(
     scenario_: ScenarioLike,
     seed: int | None = None,
     *,
-    controller: Callable[[npt.NDArray[np.float64]], float] | None = None,
+    controller: Callable[[npt.NDArray[np.float64]], Any] | None = None,
     output_hz: float | None = None,
     record: bool = True,
     overrides: Mapping[str, Any] | None = None,
     threads: int = 1,
+    observe: Literal["sensed", "true"] = "sensed",
+    batched: bool = False,
+    action: Literal["velocity", "accel"] = "velocity",
 ) -> dict[str, Any]: ...
 def scenario_toml(scenario_: ScenarioLike, overrides: Mapping[str, Any] | None = None) -> str: ...
 def built_in_scenarios() -> list[str]: ...
@@ -44,6 +47,10 @@ def sweep_shard(
     source: str = "spec",
     dir: str | None = None,
     threads: int = 1,
+    controller: Callable[[npt.NDArray[np.float64]], Any] | None = None,
+    observe: Literal["sensed", "true"] = "sensed",
+    batched: bool = False,
+    action: Literal["velocity", "accel"] = "velocity",
 ) -> str: ...
 def sweep_merge(
     shards: Sequence[str], text: str, *, source: str = "spec", dir: str | None = None

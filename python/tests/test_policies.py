@@ -1,9 +1,10 @@
 """Policies in runs and sweeps: callables (one AV a call or batched), ONNX models through
 onnxruntime, observations through the AV's sensor or the true state, accelerations."""
 
+import multiprocessing
 import pickle
 import sys
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -250,11 +251,13 @@ def test_a_policy_in_a_sweep_gives_the_metrics_of_run_with_the_same_seed(model):
     # The sensor's noise reaches the policy's runs; the true state does not have it.
     true = stopgo.sweep(SPEC, controller=model, observe="true", output="csv")
     assert true != stopgo.sweep(SPEC, controller=model, output="csv")
-    # Shards on an executor's workers, merged: the same rows.
+    # Shards on an executor's workers, merged: the same rows (threads, and processes that
+    # get the policy pickled, as the model's bytes).
+    here = stopgo.sweep(SPEC, controller=model, output="csv")
     with ThreadPoolExecutor(2) as ex:
-        assert stopgo.sweep(SPEC, controller=model, executor=ex, shards=3, output="csv") == (
-            stopgo.sweep(SPEC, controller=model, output="csv")
-        )
+        assert stopgo.sweep(SPEC, controller=model, executor=ex, shards=3, output="csv") == here
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
+        assert stopgo.sweep(SPEC, controller=model, executor=ex, shards=2, output="csv") == here
 
 
 def test_an_onnx_policy_from_a_file_pickles(model):
