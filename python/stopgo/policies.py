@@ -80,15 +80,27 @@ def batched(f: Callable[[np.ndarray], Any]) -> Callable[[np.ndarray], Any]:
     """Marks ``f`` as a batched policy: ``stopgo.run`` and ``stopgo.sweep`` call it once a
     step with all the AVs it drives as a ``(k, 3)`` float64 array of rows
     ``[v_av_mps, gap_m, dv_mps]`` and take ``k`` commands back (shape ``(k,)`` or ``(k, 1)``).
-    Usable as a decorator; the same as passing ``batched=True``."""
+    Usable as a decorator; the same as passing ``batched=True``. ``f``'s ``prepare(step_s)``
+    or ``reset()``, where it has them, are called at the start of each run as for any policy."""
+    return _Batched(f)
 
-    def policy(obs: np.ndarray) -> Any:
-        return f(obs)
 
-    policy.batched = True  # type: ignore[attr-defined]
-    policy.__wrapped__ = f  # type: ignore[attr-defined]
-    policy.__doc__ = getattr(f, "__doc__", None)
-    return policy
+class _Batched:
+    batched = True
+
+    def __init__(self, f: Callable[[np.ndarray], Any]):
+        self.__wrapped__ = f
+        self.__doc__ = getattr(f, "__doc__", None)
+
+    def __call__(self, obs: np.ndarray) -> Any:
+        return self.__wrapped__(obs)
+
+    def prepare(self, step_s: float) -> None:
+        f = self.__wrapped__
+        if hasattr(f, "prepare"):
+            f.prepare(step_s)
+        elif hasattr(f, "reset"):
+            f.reset()
 
 
 def _onnxruntime() -> Any:

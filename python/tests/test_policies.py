@@ -119,6 +119,23 @@ def test_batched_calls_give_every_av_of_a_step_at_once(model):
     stopgo.run("i24-like", seed=1, duration_s=90.0, controller=policy, record=False)
     ks = {s[0] for s in shapes}
     assert all(s[1] == 3 for s in shapes) and max(ks) > 1, ks
+
+    # A batched object with state is started afresh at each run.
+    class Counter:
+        def __init__(self):
+            self.calls, self.starts = 0, []
+
+        def reset(self):
+            self.starts.append(self.calls)
+
+        def __call__(self, obs):
+            self.calls += 1
+            return law(obs)
+
+    c = Counter()
+    for _ in range(2):
+        stopgo.run("i24-like", seed=1, duration_s=60.0, controller=batched(c), record=False)
+    assert len(c.starts) == 2 and c.starts[0] == 0 and c.starts[1] > 0
     p = OnnxPolicy(model)
     assert p(np.array([6.0, 10.0, 0.5])) == pytest.approx(float(law([6.0, 10.0, 0.5])[0, 0]))
 
