@@ -21,6 +21,7 @@ from ._api import Sim, analyze, run, scenario_toml
 from ._stopgo import (
     Controller,
     MultiAgentCore,
+    PlatoonBatch,
     PlatoonCore,
     RingBatch,
     RoadEnvCore,
@@ -37,6 +38,7 @@ __all__ = [
     "FollowerStopperPolicy",
     "MultiAgentCore",
     "PiSaturationPolicy",
+    "PlatoonBatch",
     "PlatoonCore",
     "Policy",
     "RingBatch",
@@ -53,7 +55,7 @@ __all__ = [
 
 
 def _register() -> None:
-    """Registers ``stopgo/Ring-v0`` (and its vector form), ``stopgo/Platoon-v0``,
+    """Registers ``stopgo/Ring-v0`` and ``stopgo/Platoon-v0`` (each with its vector form),
     ``stopgo/Merge-v0`` and ``stopgo/Bottleneck-v0`` with Gymnasium."""
     try:
         import gymnasium
@@ -74,6 +76,7 @@ def _register() -> None:
         gymnasium.register(
             id="stopgo/Platoon-v0",
             entry_point="stopgo.platoon:PlatoonEnv",
+            vector_entry_point="stopgo.platoon:PlatoonVectorEnv",
             max_episode_steps=None,
         )
 

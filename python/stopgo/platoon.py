@@ -17,8 +17,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
 
-from ._stopgo import PlatoonCore
+from ._stopgo import PlatoonBatch, PlatoonCore
 
 #: The shipped leader series: speeds of ring-road drivers of ``stopgo run ring-human-22``
 #: (python/stopgo/series/README.md says how each was made).
@@ -39,6 +41,11 @@ def series_files(series_dir: str | os.PathLike) -> list[str]:
     return files
 
 
+#: What ``av_controller`` can be: the learner's actions (``"rl"``), the AV as one more human
+#: driver (``"human"``), or one of stopgo's laws by name (the baselines), as Merge-v0's.
+AV_CONTROLLERS = ("rl", "human", "follower-stopper", "pi-saturation", "trained-human")
+
+
 def _idm(idm: Mapping[str, float] | None) -> tuple:
     p = dict(FIELD_IDM)
     if idm is not None:
@@ -49,6 +56,63 @@ def _idm(idm: Mapping[str, float] | None) -> tuple:
             )
         p.update({k: float(v) for k, v in idm.items()})
     return tuple(p[k] for k in FIELD_IDM)
+
+
+def _build(opts: dict):
+    """A PlatoonCore of PlatoonEnv's keywords, its series files and its spaces."""
+    series_dir, series = opts["series_dir"], opts["series"]
+    n_humans, horizon_s, step_s = opts["n_humans"], opts["horizon_s"], opts["step_s"]
+    action_mode, a_min_mps2 = opts["action_mode"], opts["a_min_mps2"]
+    a_max_mps2, v_max_mps, idm = opts["a_max_mps2"], opts["v_max_mps"], opts["idm"]
+    noise_mps2, energy = opts["noise_mps2"], opts["energy"]
+    reward_energy, reward_gap = opts["reward_energy"], opts["reward_gap"]
+    gap_min_m, gap_max_m = opts["gap_min_m"], opts["gap_max_m"]
+    collision_penalty, observe = opts["collision_penalty"], opts["observe"]
+    normalize, safe_speed = opts["normalize"], opts["safe_speed"]
+    av_controller, av_u_mps = opts["av_controller"], opts["av_u_mps"]
+    if av_controller not in AV_CONTROLLERS:
+        raise ValueError(
+            f"av_controller: `{av_controller}` is not one of {', '.join(AV_CONTROLLERS)}"
+        )
+    if series is not None and series_dir is not None:
+        raise ValueError("give series_dir or series (a list of files), not both")
+    if series is not None:
+        files = [str(p) for p in series]
+        if not files:
+            raise ValueError("series: the list of files is empty")
+    else:
+        files = series_files(DEFAULT_SERIES_DIR if series_dir is None else series_dir)
+    if isinstance(n_humans, bool) or not isinstance(n_humans, (int, np.integer)) or n_humans < 0:
+        raise ValueError(f"n_humans must be an integer >= 0, got {n_humans!r}")
+    core = PlatoonCore(
+        files,
+        n_humans=int(n_humans),
+        horizon_s=float(horizon_s),
+        step_s=float(step_s),
+        action_mode=action_mode,
+        a_min_mps2=float(a_min_mps2),
+        a_max_mps2=float(a_max_mps2),
+        v_max_mps=float(v_max_mps),
+        idm=_idm(idm),
+        noise_mps2=float(noise_mps2),
+        energy=energy,
+        reward_energy=float(reward_energy),
+        reward_gap=float(reward_gap),
+        gap_min_m=float(gap_min_m),
+        gap_max_m=float(gap_max_m),
+        collision_penalty=float(collision_penalty),
+        observe=observe,
+        normalize=bool(normalize),
+        safe_speed=bool(safe_speed),
+        av_controller=str(av_controller),
+        av_u_mps=None if av_u_mps is None else float(av_u_mps),
+    )
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
+    if action_mode in ("accel", "acceleration"):
+        act_space = spaces.Box(float(a_min_mps2), float(a_max_mps2), shape=(1,), dtype=np.float64)
+    else:
+        act_space = spaces.Box(0.0, float(v_max_mps), shape=(1,), dtype=np.float64)
+    return core, files, obs_space, act_space
 
 
 class PlatoonEnv(gym.Env):
@@ -81,6 +145,12 @@ class PlatoonEnv(gym.Env):
     Episode: ``horizon_s`` (300 s) of ``step_s`` (0.1 s) steps, or the series'
     length if shorter (truncated); the start in the series is drawn uniformly
     (on the step grid) so that the whole horizon is covered.
+
+    ``av_controller``: ``"rl"`` (default: the actions drive the AV), ``"human"`` (the AV
+    is one more of the IDM drivers, with their noise), or one of stopgo's laws
+    (``"follower-stopper"``, ``"pi-saturation"``, ``"trained-human"``) with set point
+    ``av_u_mps`` (by default the mean speed of the episode's whole series); with any but
+    ``"rl"`` the actions are ignored: the baselines.
     """
 
     metadata = {"render_modes": []}
@@ -108,56 +178,17 @@ class PlatoonEnv(gym.Env):
         observe: str = "sensed",
         normalize: bool = False,
         safe_speed: bool = True,
+        av_controller: str = "rl",
+        av_u_mps: float | None = None,
         render_mode: str | None = None,
     ):
         if render_mode is not None:
             raise ValueError(f"render_mode: `{render_mode}`: PlatoonEnv draws nothing (give None)")
-        if series is not None and series_dir is not None:
-            raise ValueError("give series_dir or series (a list of files), not both")
-        if series is not None:
-            files = [str(p) for p in series]
-            if not files:
-                raise ValueError("series: the list of files is empty")
-        else:
-            files = series_files(DEFAULT_SERIES_DIR if series_dir is None else series_dir)
-        if (
-            isinstance(n_humans, bool)
-            or not isinstance(n_humans, (int, np.integer))
-            or n_humans < 0
-        ):
-            raise ValueError(f"n_humans must be an integer >= 0, got {n_humans!r}")
-        self._core = PlatoonCore(
-            files,
-            n_humans=int(n_humans),
-            horizon_s=float(horizon_s),
-            step_s=float(step_s),
-            action_mode=action_mode,
-            a_min_mps2=float(a_min_mps2),
-            a_max_mps2=float(a_max_mps2),
-            v_max_mps=float(v_max_mps),
-            idm=_idm(idm),
-            noise_mps2=float(noise_mps2),
-            energy=energy,
-            reward_energy=float(reward_energy),
-            reward_gap=float(reward_gap),
-            gap_min_m=float(gap_min_m),
-            gap_max_m=float(gap_max_m),
-            collision_penalty=float(collision_penalty),
-            observe=observe,
-            normalize=bool(normalize),
-            safe_speed=bool(safe_speed),
-        )
-        self.series = files
+        opts = {k: v for k, v in locals().items() if k not in ("self", "render_mode", "__class__")}
+        self._core, self.series, self.observation_space, self.action_space = _build(opts)
         self.n_humans = int(n_humans)
         self.step_s = float(step_s)
         self.render_mode = render_mode
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(3,), dtype=np.float64)
-        if action_mode in ("accel", "acceleration"):
-            self.action_space = spaces.Box(
-                float(a_min_mps2), float(a_max_mps2), shape=(1,), dtype=np.float64
-            )
-        else:
-            self.action_space = spaces.Box(0.0, float(v_max_mps), shape=(1,), dtype=np.float64)
         self._started = False
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -187,3 +218,75 @@ class PlatoonEnv(gym.Env):
         (``start_s`` from ``reset``'s info). A reset takes one step (the AV's engaging
         step, holding its speed), so the first observation is at one step."""
         return self._core.time_s()
+
+
+_DEFAULTS = {
+    k: p.default
+    for k, p in __import__("inspect").signature(PlatoonEnv.__init__).parameters.items()
+    if k not in ("self", "render_mode")
+}
+
+
+class PlatoonVectorEnv(VectorEnv):
+    """``num_envs`` platoons stepped in one call into Rust, without a Python loop
+    (``gym.make_vec("stopgo/Platoon-v0", num_envs=64)``, or directly).
+
+    Takes :class:`PlatoonEnv`'s keywords. Autoreset is Gymnasium's next-step mode, as
+    ``Ring-v0``'s vector form: the step after an episode ends resets that platoon (its
+    action ignored), returning its first observation with reward 0 and the reset's info.
+    Platoon ``k`` of ``reset(seed=s)`` is seeded ``s + k``, as
+    :class:`gymnasium.vector.SyncVectorEnv` seeds its environments, and gives the same
+    episodes as a ``PlatoonEnv`` reset with that seed; later episodes follow each
+    platoon's own stream, as a ``PlatoonEnv``'s ``reset()`` without a seed does.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, *, render_mode: str | None = None, **kwargs):
+        if render_mode is not None:
+            raise ValueError("PlatoonVectorEnv draws nothing")
+        unknown = set(kwargs) - set(_DEFAULTS)
+        if unknown:
+            raise TypeError(f"unknown keyword(s) {sorted(unknown)}")
+        opts = {**_DEFAULTS, **kwargs}
+        core, self.series, single_obs, single_act = _build(opts)
+        self._batch = PlatoonBatch(int(num_envs), core)
+        self.num_envs = int(num_envs)
+        self.single_observation_space, self.single_action_space = single_obs, single_act
+        self.observation_space = batch_space(single_obs, self.num_envs)
+        self.action_space = batch_space(single_act, self.num_envs)
+        self.render_mode = None
+
+    def _reset_info(self, infos: dict, k: int) -> dict:
+        path, start_s, steps = self._batch.episode_info(k)
+        return self._add_info(
+            infos, {"series": path, "start_s": start_s, "horizon_steps": steps}, k
+        )
+
+    def reset(self, *, seed: int | list | None = None, options: dict | None = None):
+        super().reset(seed=seed if isinstance(seed, int) or seed is None else None)
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != self.num_envs:
+                raise ValueError(f"give {self.num_envs} seeds, got {len(seed)}")
+            obs = np.stack([self._batch.reset(k, s) for k, s in enumerate(seed)])
+        else:
+            if seed is None:
+                seed = int(self.np_random.integers(2**62))
+            obs = self._batch.reset_all(int(seed))
+        infos: dict = {}
+        for k in range(self.num_envs):
+            infos = self._reset_info(infos, k)
+        return obs, infos
+
+    def step(self, actions):
+        a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs)
+        obs, rewards, terminated, truncated, reset = self._batch.step_all(a)
+        infos: dict = {}
+        if reset.any():
+            for k in np.flatnonzero(reset):
+                infos = self._reset_info(infos, int(k))
+        return obs, rewards, terminated, truncated, infos
+
+    def speeds_mps(self, k: int) -> np.ndarray:
+        """Platoon ``k``'s speeds now, m/s, upstream first: the humans, the AV, the leader."""
+        return self._batch.speeds_mps(k)

@@ -220,3 +220,85 @@ def test_bad_series_files_raise(tmp_path):
     (tmp_path / "bad.csv").write_text("time,speed\n0,1\n1,2\n")
     with pytest.raises(ValueError, match="t_s and v_mps"):
         PlatoonEnv(series_dir=tmp_path)
+
+
+def _compare_infos(iv, is_):
+    for key in ("series", "start_s", "horizon_steps"):
+        assert (key in iv) == (key in is_), key
+        if key in is_:
+            np.testing.assert_array_equal(iv["_" + key], is_["_" + key], err_msg=key)
+            mask = is_["_" + key]
+            np.testing.assert_array_equal(iv[key][mask], is_[key][mask], err_msg=key)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"horizon_s": 2.0},
+        {"horizon_s": 1.5, "action_mode": "velocity", "observe": "true", "energy": "accel"},
+        {"horizon_s": 2.0, "av_controller": "follower-stopper"},
+    ],
+)
+def test_the_vector_env_is_the_sync_vector_env_of_platoon_envs(kw):
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+    from stopgo.platoon import PlatoonVectorEnv
+
+    n = 4
+    v = PlatoonVectorEnv(n, **kw)
+    s = SyncVectorEnv(
+        [lambda: PlatoonEnv(**kw) for _ in range(n)], autoreset_mode=AutoresetMode.NEXT_STEP
+    )
+    assert v.observation_space == s.observation_space and v.action_space == s.action_space
+    assert v.single_action_space == s.single_action_space
+    ov, iv = v.reset(seed=5)
+    os_, is_ = s.reset(seed=5)
+    np.testing.assert_array_equal(ov, os_)
+    _compare_infos(iv, is_)
+    rng = np.random.default_rng(0)
+    lo, hi = v.single_action_space.low[0], v.single_action_space.high[0]
+    ends = resets = 0
+    for _ in range(70):  # several episodes of 15-20 steps: autoreset included
+        act = rng.uniform(lo, hi, size=(n, 1))
+        xv = v.step(act)
+        xs = s.step(act)
+        for k in range(4):
+            np.testing.assert_array_equal(xv[k], xs[k], err_msg=f"item {k}")
+        _compare_infos(xv[4], xs[4])
+        resets += int(xs[4].get("_series", np.zeros(n, bool)).sum())
+        ends += int((xv[2] | xv[3]).sum())
+        assert v.observation_space.contains(xv[0])
+    assert ends >= 3 * n and resets >= 2 * n
+    for k in range(n):
+        np.testing.assert_array_equal(v.speeds_mps(k), s.envs[k].unwrapped.speeds_mps())
+
+
+def test_make_vec_uses_the_batched_form():
+    from stopgo.platoon import PlatoonVectorEnv
+
+    v = gym.make_vec("stopgo/Platoon-v0", num_envs=3, horizon_s=5.0)
+    assert isinstance(v.unwrapped, PlatoonVectorEnv)
+    obs, info = v.reset(seed=0)
+    assert obs.shape == (3, 3) and info["_series"].all()
+    obs, r, te, tr, _ = v.step(v.action_space.sample())
+    assert r.shape == (3,) and te.dtype == np.bool_ and tr.dtype == np.bool_
+
+
+@pytest.mark.parametrize("av", ["human", "follower-stopper", "pi-saturation"])
+def test_baselines_ignore_the_actions(av):
+    a = PlatoonEnv(horizon_s=20.0, av_controller=av)
+    b = PlatoonEnv(horizon_s=20.0, av_controller=av)
+    a.reset(seed=3)
+    b.reset(seed=3)
+    done = False
+    while not done:
+        xa = a.step(np.array([-3.0]))
+        xb = b.step(np.array([1.5]))
+        np.testing.assert_array_equal(xa[0], xb[0])
+        assert xa[1] == xb[1]
+        done = xa[2] or xa[3]
+    assert not xa[2]
+
+
+def test_av_controller_is_checked():
+    with pytest.raises(ValueError, match="av_controller"):
+        PlatoonEnv(av_controller="nope")

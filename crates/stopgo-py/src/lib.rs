@@ -48,6 +48,7 @@ fn _stopgo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::Controller>()?;
     m.add_class::<env::RingBatch>()?;
     m.add_class::<platoon::PlatoonCore>()?;
+    m.add_class::<platoon::PlatoonBatch>()?;
     m.add_class::<multiagent::MultiAgentCore>()?;
     m.add_class::<roadenv::RoadEnvCore>()?;
     Ok(())

@@ -11,11 +11,13 @@
 //! environment step is one call.
 
 use crate::py_err;
-use numpy::PyArray1;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
+use stopgo_core::control::laws::ControllerSpec;
 use stopgo_core::control::sensing::GapSensor;
 use stopgo_core::engine::IDEAL_LAG_S;
 use stopgo_core::scenario::leader::{LeaderSpec, SpeedSeries};
@@ -40,15 +42,30 @@ enum Energy {
     Accel,
 }
 
+/// Who drives the AV.
+#[derive(Clone, Copy, PartialEq)]
+enum AvMode {
+    /// The agent, through the `external` law.
+    Rl,
+    /// The AV is one more human driver (the followers' IDM and noise); actions are ignored.
+    Human,
+    /// One of stopgo's laws (the event's controller); actions are ignored.
+    Law,
+}
+
 /// One recorded series: its file, its samples and span.
+#[derive(Clone)]
 struct Series {
     path: String,
     /// The series, read once.
     data: Arc<SpeedSeries>,
     t0_s: f64,
     t1_s: f64,
+    /// Its mean speed, m/s (a law's set point when none is given).
+    mean_mps: f64,
 }
 
+#[derive(Clone)]
 struct Config {
     base: Scenario,
     series: Vec<Series>,
@@ -67,6 +84,8 @@ struct Config {
     sensed: bool,
     normalize: bool,
     safe_speed: bool,
+    mode: AvMode,
+    av_u_mps: Option<f64>,
 }
 
 /// Normalization scales of the observation (with `normalize`): speeds by 30 m/s, the gap by 100 m.
@@ -171,6 +190,11 @@ fn new_episode(
         start_s,
         preloaded: Some(Arc::clone(&s.data)),
     });
+    if cfg.mode == AvMode::Law {
+        for e in &mut sc.events {
+            e.u_mps = Some(cfg.av_u_mps.unwrap_or(s.mean_mps));
+        }
+    }
     let mut sim = Sim::new(&sc)?;
     let n = cfg.n_humans;
     let av_id = n as u32 + 1;
@@ -216,23 +240,9 @@ fn step_episode(cfg: &Config, ep: &mut Episode, a: f64) -> stopgo_core::Result<S
             "the action is {a}: it must be finite"
         )));
     }
-    let i = ep.av.0;
-    let (v, gap, vl) = {
-        let st = ep.sim.state();
-        (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i])
-    };
-    let v_cmd = match cfg.action {
-        ActionMode::Accel => {
-            (v + IDEAL_LAG_S * a.clamp(cfg.a_min_mps2, cfg.a_max_mps2)).clamp(0.0, cfg.v_max_mps)
-        }
-        ActionMode::Velocity => a.clamp(0.0, cfg.v_max_mps),
-    };
-    let v_cmd = if cfg.safe_speed {
-        v_cmd.min(crate::env::safe_speed_mps(gap, v, vl))
-    } else {
-        v_cmd
-    };
-    ep.sim.set_external_command(ep.av.1, v_cmd)?;
+    if cfg.mode == AvMode::Rl {
+        command(cfg, ep, a)?;
+    }
     let stepped = ep.sim.step(&mut []);
     ep.steps += 1;
     match stepped {
@@ -251,6 +261,27 @@ fn step_episode(cfg: &Config, ep: &mut Episode, a: f64) -> stopgo_core::Result<S
             })
         }
     }
+}
+
+/// Commands the AV with the agent's action `a` (through the external law).
+fn command(cfg: &Config, ep: &mut Episode, a: f64) -> stopgo_core::Result<()> {
+    let i = ep.av.0;
+    let (v, gap, vl) = {
+        let st = ep.sim.state();
+        (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i])
+    };
+    let v_cmd = match cfg.action {
+        ActionMode::Accel => {
+            (v + IDEAL_LAG_S * a.clamp(cfg.a_min_mps2, cfg.a_max_mps2)).clamp(0.0, cfg.v_max_mps)
+        }
+        ActionMode::Velocity => a.clamp(0.0, cfg.v_max_mps),
+    };
+    let v_cmd = if cfg.safe_speed {
+        v_cmd.min(crate::env::safe_speed_mps(gap, v, vl))
+    } else {
+        v_cmd
+    };
+    ep.sim.set_external_command(ep.av.1, v_cmd)
 }
 
 fn bad(msg: String) -> PyErr {
@@ -363,7 +394,8 @@ impl PlatoonCore {
     #[pyo3(signature = (series_paths, *, n_humans=5, horizon_s=300.0, step_s=0.1, action_mode="accel",
         a_min_mps2=-3.0, a_max_mps2=1.5, v_max_mps=40.0, idm=(45.0, 1.0, 1.3, 2.0, 2.0),
         noise_mps2=0.3, energy="fuel", reward_energy=1.0, reward_gap=0.1, gap_min_m=5.0,
-        gap_max_m=100.0, collision_penalty=100.0, observe="sensed", normalize=false, safe_speed=true))]
+        gap_max_m=100.0, collision_penalty=100.0, observe="sensed", normalize=false, safe_speed=true,
+        av_controller="rl", av_u_mps=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         series_paths: Vec<String>,
@@ -385,6 +417,8 @@ impl PlatoonCore {
         observe: &str,
         normalize: bool,
         safe_speed: bool,
+        av_controller: &str,
+        av_u_mps: Option<f64>,
     ) -> PyResult<Self> {
         check(!series_paths.is_empty(), || {
             "series: no CSV files of t_s, v_mps given".into()
@@ -452,6 +486,24 @@ impl PlatoonCore {
             "true" => false,
             _ => return Err(bad(format!("observe: `{observe}` is not sensed or true"))),
         };
+        let (mode, law) = match av_controller {
+            "rl" => (AvMode::Rl, None),
+            "human" => (AvMode::Human, None),
+            other => match ControllerSpec::from_name(other) {
+                Some(ControllerSpec::External(_)) | None => {
+                    return Err(bad(format!(
+                        "av_controller: `{other}` is not rl, human or one of stopgo's laws ({})",
+                        stopgo_core::control::laws::CONTROLLER_NAMES.join(", ")
+                    )))
+                }
+                Some(spec) => (AvMode::Law, Some(spec)),
+            },
+        };
+        if let Some(u) = av_u_mps {
+            check(u.is_finite() && u > 0.0, || {
+                format!("av_u_mps must be positive, got {u}")
+            })?;
+        }
         check(n_humans <= 1000, || {
             format!("n_humans must be at most 1000, got {n_humans}")
         })?;
@@ -474,11 +526,13 @@ impl PlatoonCore {
                 format!("series: {p}: spans {} s, shorter than two steps", t1 - t0)
             })?;
             v_top = s.v_mps.iter().fold(v_top, |m, v| m.max(*v));
+            let mean_mps = s.v_mps.iter().sum::<f64>() / s.v_mps.len().max(1) as f64;
             series.push(Series {
                 path: p.clone(),
                 data: Arc::new(s),
                 t0_s: t0,
                 t1_s: t1,
+                mean_mps,
             });
         }
         // The road is long enough for the leader's whole episode at its top speed.
@@ -491,8 +545,17 @@ impl PlatoonCore {
             (a_min_mps2, a_max_mps2),
             noise_mps2,
         );
-        let base = Scenario::from_toml_str(&text, "platoon-env")
+        let mut base = Scenario::from_toml_str(&text, "platoon-env")
             .map_err(|e| bad(e.to_string().replace('\n', " ")))?;
+        match mode {
+            AvMode::Rl => {}
+            AvMode::Human => base.events.clear(),
+            AvMode::Law => {
+                for e in &mut base.events {
+                    e.controller = law;
+                }
+            }
+        }
         let cfg = Config {
             base,
             series,
@@ -511,6 +574,8 @@ impl PlatoonCore {
             sensed,
             normalize,
             safe_speed,
+            mode,
+            av_u_mps,
         };
         // Every series must make a valid episode.
         for k in 0..cfg.series.len() {
@@ -608,5 +673,187 @@ impl PlatoonCore {
     #[getter]
     fn obs_dim(&self) -> usize {
         3
+    }
+}
+
+/// A batch of platoons of one configuration (a [`PlatoonCore`]'s), stepped in one call:
+/// the core of `Platoon-v0`'s vector form.
+#[pyclass(module = "stopgo._stopgo")]
+pub struct PlatoonBatch {
+    cfg: Config,
+    eps: Vec<Option<Episode>>,
+}
+
+impl PlatoonBatch {
+    fn ep(&self, k: usize) -> PyResult<&Episode> {
+        self.eps
+            .get(k)
+            .and_then(Option::as_ref)
+            .ok_or_else(|| crate::StopgoError::new_err(format!("platoon {k} is not reset")))
+    }
+}
+
+/// The next episode's stream of an episode (as `PlatoonCore.reset(None)` draws it).
+fn next_rng(ep: &mut Episode) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(ep.rng.random())
+}
+
+#[pymethods]
+impl PlatoonBatch {
+    /// `num_envs` platoons of `like`'s configuration (series, drivers, reward, AV).
+    #[new]
+    fn new(num_envs: usize, like: PyRef<'_, PlatoonCore>) -> PyResult<Self> {
+        check(num_envs >= 1, || "num_envs must be at least 1".into())?;
+        Ok(PlatoonBatch {
+            cfg: like.cfg.clone(),
+            eps: (0..num_envs).map(|_| None).collect(),
+        })
+    }
+
+    /// Number of platoons.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.eps.len()
+    }
+
+    /// The observation's length (3).
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        3
+    }
+
+    /// Starts platoon `k`'s episode from `seed`, or with `None` from its last episode's
+    /// stream (as `PlatoonCore.reset`); returns its observation.
+    #[pyo3(signature = (k, seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        k: usize,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        check(k < self.eps.len(), || {
+            format!("no platoon {k} (the batch has {})", self.eps.len())
+        })?;
+        let rng = match (seed, self.eps[k].as_mut()) {
+            (Some(s), _) => ChaCha8Rng::seed_from_u64(s),
+            (None, Some(e)) => next_rng(e),
+            (None, None) => {
+                return Err(crate::StopgoError::new_err(format!(
+                    "platoon {k} has had no episode: give a seed"
+                )))
+            }
+        };
+        let ep = new_episode(&self.cfg, rng, None).map_err(py_err)?;
+        let obs = ep.obs(&self.cfg);
+        self.eps[k] = Some(ep);
+        Ok(PyArray1::from_slice(py, &obs))
+    }
+
+    /// Resets every platoon, platoon k from `seed + k`; returns observations `(n, 3)`.
+    fn reset_all<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: u64,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let n = self.eps.len();
+        let cfg = &self.cfg;
+        let mut obs = Vec::with_capacity(3 * n);
+        for k in 0..n {
+            let rng = ChaCha8Rng::seed_from_u64(seed.wrapping_add(k as u64));
+            let ep = new_episode(cfg, rng, None).map_err(py_err)?;
+            obs.extend_from_slice(&ep.obs(cfg));
+            self.eps[k] = Some(ep);
+        }
+        Ok(Array2::from_shape_vec((n, 3), obs)
+            .map_err(py_err)?
+            .into_pyarray(py))
+    }
+
+    /// One step of every platoon, one action each, in one call (the interpreter lock
+    /// released). A platoon whose episode ended at the previous step is reset instead
+    /// (its next seed from its own stream), giving its first observation, reward 0 and no
+    /// end (Gymnasium's next-step autoreset). Returns `(obs (n, 3), rewards, terminated,
+    /// truncated, reset)`, `reset` marking the platoons reset in this call.
+    #[allow(clippy::type_complexity)]
+    fn step_all<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<bool>>,
+    )> {
+        let n = self.eps.len();
+        check(actions.len() == n, || {
+            format!("give {n} action(s), one per platoon, got {}", actions.len())
+        })?;
+        check(self.eps.iter().all(Option::is_some), || {
+            "reset the batch first (reset_all)".into()
+        })?;
+        let owned;
+        let acts: &[f64] = match actions.as_slice() {
+            Ok(s) => s,
+            Err(_) => {
+                owned = actions.as_array().to_vec();
+                &owned
+            }
+        };
+        let cfg = &self.cfg;
+        let eps = &mut self.eps;
+        let mut obs = vec![0.0; 3 * n];
+        let mut rew = vec![0.0; n];
+        let mut term = vec![false; n];
+        let mut trunc = vec![false; n];
+        let mut reset = vec![false; n];
+        py.detach(|| -> stopgo_core::Result<()> {
+            for (k, slot) in eps.iter_mut().enumerate() {
+                let ep = slot.as_mut().expect("checked above");
+                if ep.done {
+                    let rng = next_rng(ep);
+                    *ep = new_episode(cfg, rng, None)?;
+                    reset[k] = true;
+                } else {
+                    let s = step_episode(cfg, ep, acts[k])?;
+                    ep.done = s.terminated || s.truncated;
+                    rew[k] = s.reward;
+                    term[k] = s.terminated;
+                    trunc[k] = s.truncated;
+                }
+                obs[3 * k..3 * k + 3].copy_from_slice(&ep.obs(cfg));
+            }
+            Ok(())
+        })
+        .map_err(py_err)?;
+        Ok((
+            Array2::from_shape_vec((n, 3), obs)
+                .map_err(py_err)?
+                .into_pyarray(py),
+            rew.into_pyarray(py),
+            term.into_pyarray(py),
+            trunc.into_pyarray(py),
+            reset.into_pyarray(py),
+        ))
+    }
+
+    /// Platoon `k`'s speeds now, m/s, upstream first: the humans, the AV, the leader.
+    fn speeds_mps<'py>(&self, py: Python<'py>, k: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let ep = self.ep(k)?;
+        let st = ep.sim.state();
+        let mut v: Vec<f64> = ep.platoon.iter().map(|&i| st.v_mps[i]).collect();
+        v.push(st.v_mps[ep.leader]);
+        Ok(PyArray1::from_vec(py, v))
+    }
+
+    /// Platoon `k`'s episode: its series (file), start in it (s) and horizon (steps).
+    fn episode_info(&self, k: usize) -> PyResult<(String, f64, u64)> {
+        let ep = self.ep(k)?;
+        Ok((
+            self.cfg.series[ep.series].path.clone(),
+            ep.start_s,
+            ep.horizon_steps,
+        ))
     }
 }
