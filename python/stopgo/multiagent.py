@@ -68,6 +68,13 @@ class MultiAgentEnv(ParallelEnv):
     rate (l/h); with ``"local"`` each agent gets its own AV's terms. A collision ends the
     episode: every agent terminated with ``-collision_penalty``. An AV that leaves the road
     gets the shared reward (``global``) or 0 (``local``) in its last step.
+
+    ``av_controller`` (after the warm-up): ``"rl"`` (default: the actions drive the AVs),
+    ``"human"`` (the AVs return to the humans' model; not with arriving AVs), or one of
+    stopgo's laws (``"follower-stopper"``, ``"pi-saturation"``, ``"trained-human"``) with
+    set point ``av_u_mps`` (by default, on a ring, the observer's: the mean speed over the
+    AV's previous lap). With any but ``"rl"`` the actions are ignored: the baselines, as
+    ``Merge-v0``'s ``av_controller``.
     """
 
     metadata = {"name": "stopgo_multiagent_v0", "render_modes": [], "is_parallelizable": True}
@@ -92,6 +99,8 @@ class MultiAgentEnv(ParallelEnv):
         ideal_actuation: bool = True,
         safe_speed: bool = True,
         threads: int = 1,
+        av_controller: str = "rl",
+        av_u_mps: float | None = None,
         render_mode: str | None = None,
     ):
         if render_mode is not None:
@@ -127,6 +136,8 @@ class MultiAgentEnv(ParallelEnv):
             ideal_actuation=bool(ideal_actuation),
             safe_speed=bool(safe_speed),
             threads=int(threads),
+            av_controller=str(av_controller),
+            av_u_mps=None if av_u_mps is None else float(av_u_mps),
         )
         self.render_mode = render_mode
         ids = self._core.possible_ids().tolist()

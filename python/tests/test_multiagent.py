@@ -30,6 +30,31 @@ def open_road(**kw):
     return multiagent.parallel_env("open-road", **{**OPEN, **kw})
 
 
+# The built-in lane-drop road shortened: 2 km of 3 lanes, lane 2 (the leftmost) ending at
+# 1.2 km after a 300 m merge zone, 3,600 veh/h arriving, 30 % of them AVs; 12 vehicles on the
+# road at the start, every third an AV.
+LANE_DROP = dict(
+    overrides={
+        "road.length_m": 2000.0,
+        "lane_drops": [{"lane": 2, "at_m": 1200.0, "merge_zone_m": 300.0}],
+        "detectors.positions_m": [1000.0],
+        "inflow.demand_veh_per_h": 3600.0,
+        "inflow.av_share": 0.3,
+        "inflow.av_controller": {"kind": "follower-stopper"},
+        "vehicles.count": 12,
+        "groups": [{"name": "avs", "every": 3}],
+        "events": [
+            {"t_s": 0.0, "group": "avs", "controller": {"kind": "follower-stopper"}, "u_mps": 15.0}
+        ],
+    },
+    horizon_s=150.0,
+)
+
+
+def lane_drop(**kw):
+    return multiagent.parallel_env("lane-drop", **{**LANE_DROP, **kw})
+
+
 def test_default_ring_agents_and_spaces():
     env = multiagent.parallel_env()
     obs, infos = env.reset(seed=0)
@@ -49,6 +74,49 @@ def test_parallel_api_ring():
 
 def test_parallel_api_open_road_with_arriving_and_leaving_avs():
     parallel_api_test(open_road(), num_cycles=1000)
+
+
+def test_parallel_api_lane_drop_road():
+    parallel_api_test(lane_drop(), num_cycles=1500)
+
+
+def _lane_leader_obs(core, max_gap_m):
+    """Each AV's [v, gap, v_lead] from the state: its leader the nearest vehicle ahead on
+    its own lane."""
+    ids, x, lanes = core.vehicle_ids(), core.positions_m(), core.lanes()
+    v, length = core.speeds_mps(), core.lengths_m()
+    out = {}
+    for i, vid in enumerate(ids):
+        ahead = [j for j in range(len(ids)) if lanes[j] == lanes[i] and x[j] > x[i]]
+        if ahead:
+            j = min(ahead, key=lambda j: x[j])
+            gap = min(max(x[j] - length[j] - x[i], 0.0), max_gap_m)
+            out[f"av_{vid}"] = (v[i], gap, v[j])
+        else:
+            out[f"av_{vid}"] = (v[i], max_gap_m, v[i])
+    return out
+
+
+def test_lane_drop_agents_change_lanes_and_see_their_lanes_leader():
+    env = lane_drop(reward_scope="local")
+    core = env._core
+    obs, _ = env.reset(seed=2)
+    rng = np.random.default_rng(1)
+    checked = 0
+    while env.agents:
+        actions = {a: np.array([rng.uniform(5.0, 30.0)]) for a in env.agents}
+        obs, rewards, term, trunc, _ = env.step(actions)
+        assert not any(term[a] for a in env.agents)
+        want = _lane_leader_obs(core, 200.0)
+        for a in env.agents:
+            np.testing.assert_allclose(obs[a], want[a], rtol=1e-12, atol=1e-9, err_msg=a)
+            checked += 1
+    assert checked > 1000
+    changes = core.lane_changes()
+    agent_ids = {int(a[3:]) for a in env.possible_agents}
+    merged = {vid for _, vid, lane_from, lane_to in changes if lane_from == 2 and lane_to == 1}
+    assert merged & agent_ids, "no AV merged out of the dropped lane"
+    assert {vid for _, vid, _, _ in changes} & agent_ids
 
 
 def test_open_road_agents_arrive_and_leave():
@@ -203,3 +271,34 @@ def test_bad_steps_raise_one_line():
         with pytest.raises(ValueError, match=match) as e:
             env.step(actions)
         assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "av, kw",
+    [
+        ("human", {}),
+        ("follower-stopper", {}),
+        ("pi-saturation", {}),
+        ("follower-stopper", {"scenario": "open-road", **OPEN}),
+    ],
+)
+def test_baselines_ignore_the_actions(av, kw):
+    base = dict(vehicles=44, horizon_s=10.0, warmup_s=5.0) if not kw else {}
+    a = multiagent.parallel_env(**{**base, **kw}, av_controller=av)
+    b = multiagent.parallel_env(**{**base, **kw}, av_controller=av)
+    a.reset(seed=4)
+    b.reset(seed=4)
+    for _ in range(60):
+        if not a.agents:
+            break
+        xa = a.step({g: np.array([0.0]) for g in a.agents})
+        xb = b.step({g: np.array([25.0]) for g in b.agents})
+        assert xa[0].keys() == xb[0].keys()
+        for g in xa[0]:
+            np.testing.assert_array_equal(xa[0][g], xb[0][g])
+            assert xa[1][g] == xb[1][g]
+
+
+def test_human_baseline_refuses_arriving_avs():
+    with pytest.raises(Exception, match="human"):
+        multiagent.parallel_env("open-road", **OPEN, av_controller="human")

@@ -21,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
 use stopgo_core::engine::IDEAL_LAG_S;
 use stopgo_core::scenario::inflow::{Arrivals, Demand};
-use stopgo_core::scenario::{EventSpec, Fleet, Placement};
+use stopgo_core::scenario::{EventSpec, Fleet, Placement, USource};
 use stopgo_core::vehicle::fuel::FuelModel;
 use stopgo_core::vehicle::Role;
 use stopgo_core::{Scenario, Sim, StopgoError};
@@ -44,6 +44,17 @@ enum ActionMode {
     Accel,
 }
 
+/// Who drives the AVs after the warm-up.
+#[derive(Clone, Copy, PartialEq)]
+enum AvMode {
+    /// The agents, through the `external` law.
+    Rl,
+    /// The humans' model (the AVs return to human driving); actions are ignored.
+    Human,
+    /// One of stopgo's laws; actions are ignored.
+    Law(ControllerSpec),
+}
+
 /// Everything that is the same for every episode.
 struct Config {
     base: Scenario,
@@ -62,6 +73,8 @@ struct Config {
     safe_speed: bool,
     threads: usize,
     paper_fleet: bool,
+    mode: AvMode,
+    av_u_mps: Option<f64>,
 }
 
 /// One agent: its AV's id, its index in the state arrays now, its last observation.
@@ -84,6 +97,54 @@ struct Episode {
     fuel: Vec<Box<dyn FuelModel>>,
 }
 
+/// Every lane's vehicles by position now, to find each vehicle's leader on its own lane
+/// after a step. The state's `gap_m` and `v_lead_mps` (and the orders' leaders) are those
+/// the step sensed, before its lane changes: a vehicle that changed lanes in the step, or
+/// that another cut in front of, would see its old lane's leader until the next step.
+struct LaneLeaders {
+    /// Per lane: `(position on the road, index)`, by position.
+    lanes: Vec<Vec<(f64, usize)>>,
+}
+
+impl LaneLeaders {
+    /// `None` on a one-lane road (the state's gaps are its leaders').
+    fn of(sim: &Sim) -> Option<Self> {
+        let col = sim.lanes_of()?;
+        let road = sim.road();
+        let x = &sim.state().x_m;
+        let n_lanes = col.iter().map(|&l| l as usize + 1).max().unwrap_or(1);
+        let mut lanes = vec![Vec::new(); n_lanes];
+        for (i, &l) in col.iter().enumerate() {
+            lanes[l as usize].push((road.wrap(x[i]), i));
+        }
+        for l in &mut lanes {
+            l.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        }
+        Some(LaneLeaders { lanes })
+    }
+
+    /// Vehicle `i`'s gap to its leader on its lane now and the leader's speed (an
+    /// infinite gap with no leader).
+    fn gap_and_speed(&self, sim: &Sim, i: usize) -> (f64, f64) {
+        let st = sim.state();
+        let road = sim.road();
+        let lane = sim.lanes_of().map_or(0, |c| c[i] as usize);
+        let order = &self.lanes[lane];
+        let xi = road.wrap(st.x_m[i]);
+        let k = order.partition_point(|&(x, j)| (x, j) <= (xi, i));
+        let j = match order.get(k) {
+            Some(&(_, j)) => j,
+            None if road.is_ring() => order[0].1,
+            None => return (f64::INFINITY, st.v_mps[i]),
+        };
+        let mut d = road.wrap(st.x_m[j] - st.x_m[i]);
+        if j == i {
+            d = road.length_m();
+        }
+        (d - st.length_m[j], st.v_mps[j])
+    }
+}
+
 /// The AVs on the road now as `(id, index)`, by increasing id.
 fn scan(sim: &Sim) -> Vec<(u32, usize)> {
     let mut out: Vec<(u32, usize)> = sim
@@ -99,16 +160,16 @@ fn scan(sim: &Sim) -> Vec<(u32, usize)> {
 }
 
 impl Config {
-    fn obs(&self, sim: &Sim, i: usize) -> [f64; 3] {
+    fn obs(&self, sim: &Sim, lanes: Option<&LaneLeaders>, i: usize) -> [f64; 3] {
         let st = sim.state();
         let v = st.v_mps[i].clamp(0.0, V_MAX_OBS_MPS);
-        let g = st.gap_m[i];
+        let (g, vl) = match lanes {
+            Some(l) => l.gap_and_speed(sim, i),
+            None => (st.gap_m[i], st.v_lead_mps[i]),
+        };
         // No leader (an open road's first vehicle): the largest gap, a leader at its own speed.
         let (g, vl) = if g.is_finite() {
-            (
-                g.clamp(0.0, self.max_gap_m),
-                st.v_lead_mps[i].clamp(0.0, V_MAX_OBS_MPS),
-            )
+            (g.clamp(0.0, self.max_gap_m), vl.clamp(0.0, V_MAX_OBS_MPS))
         } else {
             (self.max_gap_m, v)
         };
@@ -195,15 +256,30 @@ fn episode_scenario(cfg: &Config, seed: u64) -> stopgo_core::Result<Scenario> {
     // The AVs of this seed (a group with random placement draws them from it).
     let avs = sc.av_ids();
     sc.events.retain(|e| e.t_s < t - 0.5 * step);
+    let (controller, human, u_mps, u_source) = match cfg.mode {
+        AvMode::Rl => (
+            Some(ControllerSpec::External(ExternalParams {})),
+            false,
+            None,
+            None,
+        ),
+        AvMode::Human => (None, true, None, None),
+        AvMode::Law(spec) => {
+            // Without a set point: on a ring the observer's (the mean speed over the AV's
+            // previous lap), on an open road the law's own.
+            let src = (cfg.av_u_mps.is_none() && sc.road.is_ring()).then_some(USource::Observer);
+            (Some(spec), false, cfg.av_u_mps, src)
+        }
+    };
     sc.events.extend(avs.iter().map(|&id| EventSpec {
         t_s: t,
         vehicle: Some(id),
         group: None,
-        controller: Some(ControllerSpec::External(ExternalParams {})),
-        human: false,
-        u_mps: None,
+        controller,
+        human,
+        u_mps,
         u_mph: None,
-        u_source: None,
+        u_source,
         label: None,
     }));
     sc.intervals.clear();
@@ -232,12 +308,13 @@ fn new_episode(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Episode
         fuel: Vec::new(),
     };
     cfg.refresh_fuel(&mut ep);
+    let lanes = LaneLeaders::of(&ep.sim);
     ep.agents = scan(&ep.sim)
         .into_iter()
         .map(|(id, idx)| Agent {
             id,
             idx,
-            obs: cfg.obs(&ep.sim, idx),
+            obs: cfg.obs(&ep.sim, lanes.as_ref(), idx),
         })
         .collect();
     Ok(ep)
@@ -284,7 +361,13 @@ fn command(cfg: &Config, sim: &Sim, i: usize, a: f64) -> f64 {
 }
 
 fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core::Result<StepOut> {
-    for (ag, &a) in ep.agents.iter().zip(actions) {
+    // The baselines drive themselves: the actions are ignored.
+    let n_act = if cfg.mode == AvMode::Rl {
+        actions.len()
+    } else {
+        0
+    };
+    for (ag, &a) in ep.agents.iter().zip(&actions[..n_act]) {
         if a.is_nan() {
             continue; // no action: the AV keeps its last command
         }
@@ -327,6 +410,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
             global
         }
     };
+    let lanes = LaneLeaders::of(&ep.sim);
     // The agents' indices: where every one still sits at its index (a ring), no search.
     let st_ids = ep.sim.vehicle_ids();
     let same =
@@ -337,7 +421,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
     if same {
         for k in 0..n {
             let ag = ep.agents[k];
-            let obs = cfg.obs(&ep.sim, ag.idx);
+            let obs = cfg.obs(&ep.sim, lanes.as_ref(), ag.idx);
             let r = reward(ep, ag.idx);
             out.push(ag.id, obs, r, false, trunc);
             ep.agents[k].obs = obs;
@@ -354,7 +438,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
             }
             if j < now.len() && now[j].0 == ag.id {
                 let idx = now[j].1;
-                let obs = cfg.obs(&ep.sim, idx);
+                let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx);
                 out.push(ag.id, obs, reward(ep, idx), false, trunc);
                 next.push(Agent {
                     id: ag.id,
@@ -371,7 +455,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
         fresh.extend_from_slice(&now[j..]);
         for &(id, idx) in &fresh {
             out.changed = true;
-            let obs = cfg.obs(&ep.sim, idx);
+            let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx);
             out.push(id, obs, reward(ep, idx), false, trunc);
             next.push(Agent { id, idx, obs });
         }
@@ -469,7 +553,8 @@ impl MultiAgentCore {
     #[pyo3(signature = (scenario_=None, *, overrides=None, vehicles=None, warmup_s=None, horizon_s=300.0,
         step_s=None, action_mode="velocity", v_max_mps=30.0, a_max_mps2=3.0, normalize=false,
         max_gap_m=200.0, reward_speed=1.0, reward_accel=0.0, reward_fuel=0.0, reward_scope="global",
-        collision_penalty=100.0, ideal_actuation=true, safe_speed=true, threads=1))]
+        collision_penalty=100.0, ideal_actuation=true, safe_speed=true, threads=1, av_controller="rl",
+        av_u_mps=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scenario_: Option<&Bound<'_, PyAny>>,
@@ -491,7 +576,27 @@ impl MultiAgentCore {
         ideal_actuation: bool,
         safe_speed: bool,
         threads: usize,
+        av_controller: &str,
+        av_u_mps: Option<f64>,
     ) -> PyResult<Self> {
+        let mode = match av_controller {
+            "rl" => AvMode::Rl,
+            "human" => AvMode::Human,
+            other => match ControllerSpec::from_name(other) {
+                Some(ControllerSpec::External(_)) | None => {
+                    return Err(bad(format!(
+                        "av_controller: `{other}` is not rl, human or one of stopgo's laws ({})",
+                        stopgo_core::control::laws::CONTROLLER_NAMES.join(", ")
+                    )))
+                }
+                Some(spec) => AvMode::Law(spec),
+            },
+        };
+        if let Some(u) = av_u_mps {
+            check(u.is_finite() && u > 0.0, || {
+                format!("av_u_mps must be positive, got {u}")
+            })?;
+        }
         let (sc, vehicles) = match scenario_ {
             Some(s) => (scenario(s, None)?, vehicles),
             None => (
@@ -580,8 +685,17 @@ impl MultiAgentCore {
         )?;
         base.output_hz = 1.0 / step;
         let arriving = base.inflow.as_ref().is_some_and(|f| f.av_share > 0.0);
+        check(!(arriving && mode == AvMode::Human), || {
+            "av_controller=\"human\": an open road's arriving AVs (inflow.av_share) have no human form here; give rl or a law".into()
+        })?;
         if let Some(f) = base.inflow.as_mut().filter(|f| f.av_share > 0.0) {
-            f.av_controller = Some(ControllerSpec::External(ExternalParams {}));
+            f.av_controller = Some(match mode {
+                AvMode::Law(spec) => spec,
+                _ => ControllerSpec::External(ExternalParams {}),
+            });
+            if let AvMode::Law(_) = mode {
+                f.av_u_mps = av_u_mps.or(f.av_u_mps);
+            }
         }
         let warmup_steps = (warmup_s / step).round() as u64;
         check(!arriving || warmup_steps == 0, || {
@@ -605,6 +719,8 @@ impl MultiAgentCore {
             safe_speed,
             threads,
             paper_fleet,
+            mode,
+            av_u_mps,
         };
         let probe = episode_scenario(&cfg, cfg.base.seed).map_err(py_err)?;
         let possible = possible_ids(&probe, cfg.reset_steps() + cfg.horizon_steps);
@@ -711,6 +827,41 @@ impl MultiAgentCore {
     /// Every vehicle's speed now, m/s, in the state's order (a copy).
     fn speeds_mps<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         Ok(PyArray1::from_slice(py, &self.ep()?.sim.state().v_mps))
+    }
+
+    /// Every vehicle's lane now, in the state's order (0 the rightmost; all 0 on one lane).
+    fn lanes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u8>>> {
+        let sim = &self.ep()?.sim;
+        Ok(match sim.lanes_of() {
+            Some(l) => PyArray1::from_slice(py, l),
+            None => vec![0u8; sim.len()].into_pyarray(py),
+        })
+    }
+
+    /// Every vehicle's position now, m (front bumper, unwrapped), in the state's order.
+    fn positions_m<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.ep()?.sim.state().x_m))
+    }
+
+    /// Every vehicle's id now, in the state's order.
+    fn vehicle_ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        Ok(PyArray1::from_slice(py, self.ep()?.sim.vehicle_ids()))
+    }
+
+    /// Every vehicle's length now, m, in the state's order.
+    fn lengths_m<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, &self.ep()?.sim.state().length_m))
+    }
+
+    /// The lane changes so far this episode: `(t_s, vehicle_id, from_lane, to_lane)` each.
+    fn lane_changes(&self) -> PyResult<Vec<(f64, u32, u8, u8)>> {
+        Ok(self
+            .ep()?
+            .sim
+            .lane_changes()
+            .iter()
+            .map(|r| (r.t_s, r.vehicle_id, r.from_lane, r.to_lane))
+            .collect())
     }
 
     /// Simulated time now, s.
