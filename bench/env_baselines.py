@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Baselines of ``stopgo/Platoon-v0`` and of the PettingZoo env (``stopgo.multiagent``):
+"""Baselines of ``stopgo/Ring-v0``, ``stopgo/Platoon-v0`` and the PettingZoo env (``stopgo.multiagent``):
 returns and traffic metrics over several seeds, as markdown tables (mean ± std over seeds).
 
 Baselines (the environments' ``av_controller``; with any but ``"rl"`` the actions are ignored):
@@ -12,7 +12,8 @@ Baselines (the environments' ``av_controller``; with any but ``"rl"`` the action
   series; the ring: the observer's set point, the mean speed over the AV's previous lap);
 - PI with saturation: ``"pi-saturation"``.
 
-Metrics per episode: the return (the environment's default reward; the ring's shared reward,
+Ring-v0 has no ``av_controller``: its rows are Python policies (``stopgo.policies``) and
+"holding its speed" (the command is the AV's own speed). Metrics per episode: the return (the environment's default reward; the ring's shared reward,
 one agent's return), the speed std (m/s; all speed samples of the AV and its followers, or of
 every vehicle on the ring, over the episode), the mean speed of the same samples, and the mean
 fuel rate (l/h per vehicle, VT-Micro; a second environment of the same seed and a fuel-only
@@ -26,7 +27,9 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import stopgo
 from stopgo import multiagent
+from stopgo.env import RingEnv
 from stopgo.platoon import PlatoonEnv
 
 BASELINES = [
@@ -94,9 +97,44 @@ def ring_episode(av: str, seed: int, horizon_s: float) -> dict:
     }
 
 
-def table(title: str, episode, seeds: int, horizon_s: float) -> None:
+RING_BASELINES = [
+    ("holding its speed (no control)", None),
+    ("FollowerStopper (U 6.5 m/s)", lambda: stopgo.FollowerStopperPolicy(6.5)),
+    ("PI with saturation", stopgo.PiSaturationPolicy),
+]
+
+
+def ring_v0_episode(make, seed: int, horizon_s: float) -> dict:
+    env = RingEnv(horizon_s=horizon_s)
+    fuel = RingEnv(horizon_s=horizon_s, reward="fuel")
+    obs, info = env.reset(seed=seed)
+    fuel.reset(seed=seed)
+    policy = make() if make is not None else None
+    if policy is not None:
+        policy.reset()
+    ret, f, speeds, crashed, done = 0.0, [], [], False, False
+    while not done:
+        a = np.array([policy(obs) if policy is not None else obs[0]])
+        obs, r, term, trunc, _ = env.step(a)
+        _, rf, _, _, _ = fuel.step(a)
+        ret += r
+        f.append(-rf / info["vehicles"])
+        speeds.append(env.speeds_mps())
+        done = term or trunc
+        crashed |= term
+    v = np.array(speeds)
+    return {
+        "return": ret,
+        "speed std (m/s)": v.std(),
+        "mean speed (m/s)": v.mean(),
+        "fuel (l/h per vehicle)": float(np.mean(f)),
+        "collisions": int(crashed),
+    }
+
+
+def table(title: str, episode, seeds: int, horizon_s: float, baselines=BASELINES) -> None:
     rows = []
-    for name, av in BASELINES:
+    for name, av in baselines:
         eps = [episode(av, s, horizon_s) for s in range(seeds)]
         rows.append((name, eps))
     keys = list(rows[0][1][0])
@@ -120,6 +158,13 @@ def main() -> None:
     ap.add_argument("--platoon-horizon-s", type=float, default=300.0)
     ap.add_argument("--ring-horizon-s", type=float, default=300.0)
     args = ap.parse_args()
+    table(
+        "stopgo/Ring-v0, defaults (22 vehicles, 220-270 m, 75 s warm-up, velocity actions)",
+        ring_v0_episode,
+        args.seeds,
+        args.ring_horizon_s,
+        RING_BASELINES,
+    )
     table(
         "stopgo/Platoon-v0, defaults (AV + 5 IDM drivers behind the shipped series)",
         platoon_episode,
