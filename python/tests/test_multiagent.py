@@ -80,14 +80,22 @@ def test_parallel_api_lane_drop_road():
     parallel_api_test(lane_drop(), num_cycles=1500)
 
 
-def _lane_leader_obs(core, max_gap_m):
+def _lane_leader_obs(core, max_gap_m, ring_m=None):
     """Each AV's [v, gap, v_lead] from the state: its leader the nearest vehicle ahead on
-    its own lane."""
+    its own lane (on a ring of `ring_m` metres, around it)."""
     ids, x, lanes = core.vehicle_ids(), core.positions_m(), core.lanes()
     v, length = core.speeds_mps(), core.lengths_m()
+    if ring_m is not None:
+        x = np.mod(x, ring_m)
     out = {}
     for i, vid in enumerate(ids):
-        ahead = [j for j in range(len(ids)) if lanes[j] == lanes[i] and x[j] > x[i]]
+        same = [j for j in range(len(ids)) if lanes[j] == lanes[i] and j != i]
+        if ring_m is not None and same:
+            j = min(same, key=lambda j: (x[j] - x[i]) % ring_m)
+            gap = min(max((x[j] - x[i]) % ring_m - length[j], 0.0), max_gap_m)
+            out[f"av_{vid}"] = (v[i], gap, v[j])
+            continue
+        ahead = [j for j in same if x[j] > x[i]]
         if ahead:
             j = min(ahead, key=lambda j: x[j])
             gap = min(max(x[j] - length[j] - x[i], 0.0), max_gap_m)
@@ -117,6 +125,36 @@ def test_lane_drop_agents_change_lanes_and_see_their_lanes_leader():
     merged = {vid for _, vid, lane_from, lane_to in changes if lane_from == 2 and lane_to == 1}
     assert merged & agent_ids, "no AV merged out of the dropped lane"
     assert {vid for _, vid, _, _ in changes} & agent_ids
+
+
+def test_two_lane_ring_agents_see_their_lanes_leader():
+    # ring-2lane (260 m, 44 drivers, MOBIL) with every 11th vehicle an AV.
+    env = multiagent.parallel_env(
+        "ring-2lane",
+        overrides={
+            "groups": [{"name": "avs", "every": 11}],
+            "events": [
+                {
+                    "t_s": 0.0,
+                    "group": "avs",
+                    "controller": {"kind": "follower-stopper"},
+                    "u_mps": 5.0,
+                }
+            ],
+        },
+        warmup_s=20.0,
+        horizon_s=60.0,
+    )
+    core = env._core
+    env.reset(seed=1)
+    assert len(env.agents) == 4
+    rng = np.random.default_rng(2)
+    while env.agents:
+        obs, *_ = env.step({a: np.array([rng.uniform(0.0, 12.0)]) for a in env.agents})
+        want = _lane_leader_obs(core, 200.0, ring_m=260.0)
+        for a in env.agents:
+            np.testing.assert_allclose(obs[a], want[a], rtol=1e-9, atol=1e-9, err_msg=a)
+    assert core.lane_changes(), "no lane change at all"
 
 
 def test_open_road_agents_arrive_and_leave():
