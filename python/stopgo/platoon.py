@@ -231,7 +231,8 @@ class PlatoonVectorEnv(VectorEnv):
     """``num_envs`` platoons stepped in one call into Rust, without a Python loop
     (``gym.make_vec("stopgo/Platoon-v0", num_envs=64)``, or directly).
 
-    Takes :class:`PlatoonEnv`'s keywords. Autoreset is Gymnasium's next-step mode, as
+    Takes :class:`PlatoonEnv`'s keywords and ``threads`` (worker threads of a vector step,
+    capped at the platoons and the cores; default 1). Autoreset is Gymnasium's next-step mode, as
     ``Ring-v0``'s vector form: the step after an episode ends resets that platoon (its
     action ignored), returning its first observation with reward 0 and the reset's info.
     Platoon ``k`` of ``reset(seed=s)`` is seeded ``s + k``, as
@@ -242,7 +243,9 @@ class PlatoonVectorEnv(VectorEnv):
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, *, render_mode: str | None = None, **kwargs):
+    def __init__(
+        self, num_envs: int = 1, *, threads: int = 1, render_mode: str | None = None, **kwargs
+    ):
         if render_mode is not None:
             raise ValueError("PlatoonVectorEnv draws nothing")
         unknown = set(kwargs) - set(_DEFAULTS)
@@ -250,7 +253,7 @@ class PlatoonVectorEnv(VectorEnv):
             raise TypeError(f"unknown keyword(s) {sorted(unknown)}")
         opts = {**_DEFAULTS, **kwargs}
         core, self.series, single_obs, single_act = _build(opts)
-        self._batch = PlatoonBatch(int(num_envs), core)
+        self._batch = PlatoonBatch(int(num_envs), core, threads=int(threads))
         self.num_envs = int(num_envs)
         self.single_observation_space, self.single_action_space = single_obs, single_act
         self.observation_space = batch_space(single_obs, self.num_envs)

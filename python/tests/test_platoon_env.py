@@ -243,8 +243,8 @@ def test_the_vector_env_is_the_sync_vector_env_of_platoon_envs(kw):
     from gymnasium.vector import AutoresetMode, SyncVectorEnv
     from stopgo.platoon import PlatoonVectorEnv
 
-    n = 4
-    v = PlatoonVectorEnv(n, **kw)
+    n = 20 if "av_controller" in kw else 4  # 20: more than a thread's share of 8 (with_min_len)
+    v = PlatoonVectorEnv(n, threads=2 if "av_controller" in kw else 1, **kw)
     s = SyncVectorEnv(
         [lambda: PlatoonEnv(**kw) for _ in range(n)], autoreset_mode=AutoresetMode.NEXT_STEP
     )

@@ -682,6 +682,8 @@ impl PlatoonCore {
 pub struct PlatoonBatch {
     cfg: Config,
     eps: Vec<Option<Episode>>,
+    threads: usize,
+    pool: Option<rayon::ThreadPool>,
 }
 
 impl PlatoonBatch {
@@ -700,14 +702,31 @@ fn next_rng(ep: &mut Episode) -> ChaCha8Rng {
 
 #[pymethods]
 impl PlatoonBatch {
-    /// `num_envs` platoons of `like`'s configuration (series, drivers, reward, AV).
+    /// `num_envs` platoons of `like`'s configuration (series, drivers, reward, AV), a
+    /// batch step on `threads` worker threads (capped at the platoons and the cores).
     #[new]
-    fn new(num_envs: usize, like: PyRef<'_, PlatoonCore>) -> PyResult<Self> {
+    #[pyo3(signature = (num_envs, like, *, threads=1))]
+    fn new(num_envs: usize, like: PyRef<'_, PlatoonCore>, threads: usize) -> PyResult<Self> {
         check(num_envs >= 1, || "num_envs must be at least 1".into())?;
+        check(threads >= 1, || "threads must be at least 1".into())?;
+        let threads = stopgo_core::threads::capped(Some(threads), num_envs);
+        let pool = if threads.used > 1 {
+            Some(threads.pool().map_err(py_err)?)
+        } else {
+            None
+        };
         Ok(PlatoonBatch {
             cfg: like.cfg.clone(),
             eps: (0..num_envs).map(|_| None).collect(),
+            threads: threads.used,
+            pool,
         })
+    }
+
+    /// Worker threads of a batch step.
+    #[getter]
+    fn threads(&self) -> usize {
+        self.threads
     }
 
     /// Number of platoons.
@@ -803,28 +822,53 @@ impl PlatoonBatch {
         };
         let cfg = &self.cfg;
         let eps = &mut self.eps;
+        let pool = &self.pool;
         let mut obs = vec![0.0; 3 * n];
         let mut rew = vec![0.0; n];
         let mut term = vec![false; n];
         let mut trunc = vec![false; n];
         let mut reset = vec![false; n];
-        py.detach(|| -> stopgo_core::Result<()> {
-            for (k, slot) in eps.iter_mut().enumerate() {
-                let ep = slot.as_mut().expect("checked above");
-                if ep.done {
-                    let rng = next_rng(ep);
-                    *ep = new_episode(cfg, rng, None)?;
-                    reset[k] = true;
-                } else {
-                    let s = step_episode(cfg, ep, acts[k])?;
-                    ep.done = s.terminated || s.truncated;
-                    rew[k] = s.reward;
-                    term[k] = s.terminated;
-                    trunc[k] = s.truncated;
-                }
-                obs[3 * k..3 * k + 3].copy_from_slice(&ep.obs(cfg));
+        type Row<'a> = (
+            (
+                ((&'a mut Option<Episode>, &'a mut [f64]), &'a mut f64),
+                &'a f64,
+            ),
+            ((&'a mut bool, &'a mut bool), &'a mut bool),
+        );
+        let one = |((((slot, o), rw), &a), ((te, tr), rs)): Row<'_>| -> stopgo_core::Result<()> {
+            let ep = slot.as_mut().expect("checked above");
+            if ep.done {
+                let rng = next_rng(ep);
+                *ep = new_episode(cfg, rng, None)?;
+                *rs = true;
+            } else {
+                let s = step_episode(cfg, ep, a)?;
+                ep.done = s.terminated || s.truncated;
+                *rw = s.reward;
+                *te = s.terminated;
+                *tr = s.truncated;
             }
+            o.copy_from_slice(&ep.obs(cfg));
             Ok(())
+        };
+        py.detach(|| -> stopgo_core::Result<()> {
+            let items = eps
+                .iter_mut()
+                .zip(obs.chunks_mut(3))
+                .zip(rew.iter_mut())
+                .zip(acts.iter())
+                .zip(term.iter_mut().zip(trunc.iter_mut()).zip(reset.iter_mut()));
+            match pool {
+                Some(p) => p.install(|| {
+                    use rayon::prelude::*;
+                    items
+                        .collect::<Vec<_>>()
+                        .into_par_iter()
+                        .with_min_len(8)
+                        .try_for_each(one)
+                }),
+                None => items.into_iter().try_for_each(one),
+            }
         })
         .map_err(py_err)?;
         Ok((
