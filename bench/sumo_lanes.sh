@@ -187,7 +187,8 @@ for iv in ET.parse(f"{d}/loops.xml").getroot().findall("interval"):
 sg = Counter()
 for r in csv.DictReader(open(f"{d}/det.csv")):
     k = int(float(r["period_start_s"]) // 60)
-    if first_k <= k <= last_k and r["complete"] == "true":
+    # The detector's total rows (no lane); its per-lane rows beside them are not added again.
+    if first_k <= k <= last_k and r["complete"] == "true" and not r.get("lane"):
         sg[int(r["detector"])] += int(r["count"])
 trips = ET.parse(f"{d}/trip.xml").getroot().findall("tripinfo")
 ts = statistics.fmean(float(t.get("duration")) for t in trips)

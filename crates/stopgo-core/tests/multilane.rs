@@ -535,3 +535,47 @@ fn depart_speeds_and_a_ramps_av_share_hold_for_its_arrivals() {
     let share = road_avs as f64 / road as f64;
     assert!((0.2..0.4).contains(&share), "{share}");
 }
+
+/// After a step with lane changes the sensed views are the changes': a vehicle that
+/// changed reads the gap to its new lane's leader (or that lane's end), and its leader is
+/// that vehicle.
+#[test]
+fn the_views_after_a_step_follow_its_lane_changes() {
+    let mut sc = Scenario::built_in("lane-drop").unwrap();
+    sc.duration_s = 400.0;
+    let end = sc.lane_drops[0].at_m;
+    let dropped = sc.lane_drops[0].lane as u8;
+    let mut sim = Sim::new(&sc).unwrap();
+    let mut checked = 0;
+    while !sim.finished() {
+        let before = sim.lane_changes().len();
+        sim.step(&mut []).unwrap();
+        let changed: Vec<u32> = sim.lane_changes()[before..]
+            .iter()
+            .map(|r| r.vehicle_id)
+            .collect();
+        let (x, len, lanes) = (sim.positions_m(), sim.lengths_m(), sim.lanes_of().unwrap());
+        for id in changed {
+            let Some(i) = sim.vehicle_ids().iter().position(|&v| v == id) else {
+                continue;
+            };
+            // The nearest ahead on its lane, by brute force.
+            let ahead = (0..x.len())
+                .filter(|&j| j != i && lanes[j] == lanes[i] && x[j] > x[i])
+                .min_by(|&a, &b| x[a].total_cmp(&x[b]));
+            let mut want = ahead.map_or(f64::INFINITY, |j| x[j] - len[j] - x[i]);
+            if lanes[i] == dropped {
+                want = want.min(end - x[i]);
+            }
+            let got = sim.gaps_m()[i];
+            assert!(
+                got == want || (got - want).abs() < 1e-9,
+                "vehicle {id} at {}: gap {got}, want {want}",
+                x[i]
+            );
+            assert_eq!(sim.leader_index(i), ahead);
+            checked += 1;
+        }
+    }
+    assert!(checked > 50, "{checked}");
+}

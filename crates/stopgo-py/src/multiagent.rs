@@ -146,7 +146,7 @@ impl LaneLeaders {
 }
 
 /// The AVs on the road now as `(id, index)`, by increasing id.
-fn scan(sim: &Sim) -> Vec<(u32, usize)> {
+pub(crate) fn av_ids_and_indices(sim: &Sim) -> Vec<(u32, usize)> {
     let mut out: Vec<(u32, usize)> = sim
         .roles()
         .iter()
@@ -309,7 +309,7 @@ fn new_episode(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Episode
     };
     cfg.refresh_fuel(&mut ep);
     let lanes = LaneLeaders::of(&ep.sim);
-    ep.agents = scan(&ep.sim)
+    ep.agents = av_ids_and_indices(&ep.sim)
         .into_iter()
         .map(|(id, idx)| Agent {
             id,
@@ -427,7 +427,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
             ep.agents[k].obs = obs;
         }
     } else {
-        let now = scan(&ep.sim);
+        let now = av_ids_and_indices(&ep.sim);
         let mut next = Vec::with_capacity(now.len());
         let mut fresh = Vec::new();
         let mut j = 0;

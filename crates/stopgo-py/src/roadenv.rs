@@ -21,7 +21,7 @@ use pyo3::types::PyDict;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
-use stopgo_core::behaviour::car_following::{HumanModelSpec, IdmParams};
+use stopgo_core::behaviour::car_following::{CarFollowing, HumanModelSpec, Idm, IdmParams};
 use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
 use stopgo_core::engine::IDEAL_LAG_S;
 use stopgo_core::scenario::multilane::lane_ends_m;
@@ -128,20 +128,11 @@ fn ahead(cfg: &Config, sim: &Sim, i: usize) -> Option<(f64, f64)> {
     out
 }
 
-/// FLOW's IDM acceleration (flow/controllers/car_following_models.py, as the engine's).
+/// FLOW's IDM acceleration (flow/controllers/car_following_models.py): the engine's own
+/// law ([`Idm`]), on a free road where nothing is `ahead`.
 fn idm_accel(p: &IdmParams, v: f64, ahead: Option<(f64, f64)>) -> f64 {
-    let free = 1.0 - (v / p.v0_mps).powf(p.delta);
-    match ahead {
-        None => p.a_max_mps2 * free,
-        Some((gap, v_lead)) => {
-            let s_star = p.s0_m
-                + (v * p.t_headway_s
-                    + v * (v - v_lead) / (2.0 * (p.a_max_mps2 * p.b_comf_mps2).sqrt()))
-                .max(0.0);
-            let s = gap.max(1e-3);
-            p.a_max_mps2 * (free - (s_star / s).powi(2))
-        }
-    }
+    let (gap, v_lead) = ahead.unwrap_or((f64::INFINITY, v));
+    <Idm as CarFollowing>::accel(p, gap, v, v_lead)
 }
 
 /// Every vehicle's follower on its lane (index, usize::MAX where none).
@@ -153,20 +144,6 @@ fn followers(sim: &Sim) -> Vec<usize> {
         }
     }
     f
-}
-
-/// The AVs on the road now as `(id, index)`, by increasing id.
-fn avs(sim: &Sim) -> Vec<(u32, usize)> {
-    let mut out: Vec<(u32, usize)> = sim
-        .roles()
-        .iter()
-        .zip(sim.vehicle_ids())
-        .enumerate()
-        .filter(|(_, (r, _))| **r == Role::Av)
-        .map(|(i, (_, id))| (*id, i))
-        .collect();
-    out.sort_unstable_by_key(|a| a.0);
-    out
 }
 
 impl Config {
@@ -186,7 +163,7 @@ impl Config {
     /// One engine step: the slotted AVs by `actions`, the other AVs as humans.
     fn engine_step(&self, ep: &mut Episode, actions: Option<&[f64]>) -> stopgo_core::Result<()> {
         if self.mode != AvMode::Law {
-            let now = avs(&ep.sim);
+            let now = crate::multiagent::av_ids_and_indices(&ep.sim);
             let mut cmds = Vec::with_capacity(now.len());
             for &(id, i) in &now {
                 let ah = ahead(self, &ep.sim, i);
@@ -218,7 +195,7 @@ impl Config {
     /// FLOW's `additional_command`: newly arrived AVs queue, AVs that left lose their
     /// slot or place, free slots are filled from the queue.
     fn refresh_slots(&self, ep: &mut Episode) {
-        let now = avs(&ep.sim);
+        let now = crate::multiagent::av_ids_and_indices(&ep.sim);
         let on = |id: u32| now.binary_search_by_key(&id, |a| a.0).is_ok();
         for &(id, _) in &now {
             if !ep.slots.contains(&id) && !ep.queue.contains(&id) {

@@ -513,6 +513,7 @@ impl MultiLane {
         if self.models.iter().all(|m| m.never()) {
             return;
         }
+        let changes_before = counts.lane_changes;
         // Changes under way that end now, or where the lane they left ends.
         let ends = &self.ends_m;
         self.shadows
@@ -619,6 +620,12 @@ impl MultiLane {
                 follower_gap_after_m: gap_after,
                 mandatory: s.mandatory,
             });
+        }
+        // The sensed views (gaps, leaders' speeds, each lane's leaders and followers) as the
+        // changes left them, for whoever reads them between steps (the next step senses
+        // again from the same state: the same values).
+        if counts.lane_changes > changes_before {
+            self.sense(st);
         }
         self.decisions = decisions;
     }
