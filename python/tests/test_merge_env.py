@@ -116,8 +116,11 @@ def test_desired_velocity_reward_is_flows_formula():
 
 
 def test_headway_penalty_lowers_the_reward():
-    # A slotted AV closing on its leader (full acceleration) costs headway penalty.
-    kw = {"benchmark": "merge2", "safe_speed": True}
+    # A slotted AV closing on its leader (full acceleration) costs headway penalty. Without
+    # the safe-speed cap: with it the AVs keep a time headway of 1 s or more on the highway
+    # (the penalty came only from ramp AVs merging, and the ramp brings none since FLOW's
+    # brings none).
+    kw = {"benchmark": "merge2", "safe_speed": False}
     no_pen = gym.make("stopgo/Merge-v0", headway_weight=0.0, **kw)
     pen = gym.make("stopgo/Merge-v0", headway_weight=0.1, **kw)
     no_pen.reset(seed=3)
