@@ -144,6 +144,7 @@ class RingBatch:
         v_max_mps: float = 30.0,
         a_max_mps2: float = 3.0,
         history: int = 1,
+        observe: str = "sensed",
         observe_all_speeds: bool = False,
         reward_speed: float = 1.0,
         reward_accel: float = 0.0,

@@ -91,7 +91,10 @@ class RingEnv(gym.Env):
     """The ring with AVs for reinforcement learning (``gym.make("stopgo/Ring-v0")``).
 
     Observation (per AV): ``history`` stacked ``[v_av_mps, gap_m, dv_mps]``
-    (what the AV measures; oldest first), then, with ``observe_all_speeds``,
+    (oldest first): with ``observe="sensed"`` (the default) the gap and dv through
+    the AV's gap sensor (the scenario's ``av.sensing``: 30 Hz on the step grid, a
+    least-squares window, noise if configured), with ``observe="true"`` the true
+    state the step sensed; then, with ``observe_all_speeds``,
     every vehicle's speed (padded with zeros to the most vehicles). Shape
     ``(obs_dim,)`` with one AV, ``(n_avs, obs_dim)`` with several.
 
@@ -123,6 +126,7 @@ class RingEnv(gym.Env):
         reward: str | Mapping[str, float] = "speed",
         n_avs: int = 1,
         history: int = 1,
+        observe: str = "sensed",
         observe_all_speeds: bool = False,
         warmup_s: float = 75.0,
         horizon_s: float = 300.0,
@@ -158,6 +162,7 @@ class RingEnv(gym.Env):
                 v_max_mps=v_max_mps,
                 a_max_mps2=a_max_mps2,
                 history=history,
+                observe=observe,
                 observe_all_speeds=observe_all_speeds,
                 collision_penalty=collision_penalty,
                 ideal_actuation=ideal_actuation,

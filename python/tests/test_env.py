@@ -163,3 +163,28 @@ def test_settings_that_cannot_mean_what_they_say_are_refused():
         RingEnv(action_mode="accel", ideal_actuation=False)
     with pytest.raises(stopgo.StopgoError, match="fuel model"):
         RingEnv(reward="fuel", overrides={"fuel": {"kind": "none"}})
+
+
+def test_observations_are_sensed_by_default_and_true_on_request():
+    kw = dict(SMALL, overrides={"av.sensing.gap_noise_m": 0.5})
+    sensed, true = RingEnv(**kw), RingEnv(**kw, observe="true")
+    again = RingEnv(**kw)
+    for env in (sensed, true, again):
+        env.reset(seed=5)
+    differ = 0
+    for _ in range(50):
+        s, t, a = (e.step(np.array([6.0]))[0] for e in (sensed, true, again))
+        assert s[0] == t[0]  # the AV's own speed is exact
+        np.testing.assert_array_equal(s, a)  # the same seed, the same noise
+        differ += abs(s[1] - t[1]) > 1e-6
+    assert differ > 40
+    # An ideal sensor gives the true state; "true" is the state's gap.
+    ideal = RingEnv(**SMALL, overrides={"av.sensing.ideal": True})
+    plain = RingEnv(**SMALL, observe="true")
+    np.testing.assert_array_equal(ideal.reset(seed=2)[0], plain.reset(seed=2)[0])
+    for _ in range(20):
+        np.testing.assert_array_equal(
+            ideal.step(np.array([6.0]))[0], plain.step(np.array([6.0]))[0]
+        )
+    with pytest.raises(ValueError, match="observe"):
+        RingEnv(**SMALL, observe="exact")

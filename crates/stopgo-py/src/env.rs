@@ -17,6 +17,7 @@ use pyo3::types::PyDict;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
+use stopgo_core::control::sensing::GapSensor;
 use stopgo_core::engine::IDEAL_LAG_S;
 use stopgo_core::scenario::{EventSpec, Fleet};
 use stopgo_core::vehicle::fuel::FuelModel;
@@ -56,6 +57,8 @@ struct Config {
     a_max_mps2: f64,
     history: usize,
     all_speeds: bool,
+    /// Observations through each AV's gap sensor (`observe="sensed"`), or the true state.
+    sensed: bool,
     weights: Weights,
     collision_penalty: f64,
     safe_speed: bool,
@@ -77,6 +80,8 @@ struct Ring {
     steps: u64,
     /// The last `history` local observations per AV, newest last.
     past: Vec<Vec<[f64; 3]>>,
+    /// Per AV, a gap sensor of the scenario's `av.sensing` (empty: true observations).
+    sensors: Vec<GapSensor>,
     fuel: Option<Vec<Box<dyn FuelModel>>>,
     rng: ChaCha8Rng,
     /// The episode ended at the last step; the next step resets it (vector autoreset).
@@ -85,14 +90,33 @@ struct Ring {
 }
 
 impl Ring {
-    fn local(&self, i: usize) -> [f64; 3] {
+    /// AV `k` (index `i`)'s observation: its speed, gap and dv, the true state the last
+    /// step sensed or, with sensors, through its own sensor.
+    fn local(&self, k: usize, i: usize) -> [f64; 3] {
         let st = self.sim.state();
-        [st.v_mps[i], st.gap_m[i], st.v_lead_mps[i] - st.v_mps[i]]
+        let (v, g, dv) = (st.v_mps[i], st.gap_m[i], st.v_lead_mps[i] - st.v_mps[i]);
+        match self.sensors.get(k) {
+            Some(s) => {
+                let (gs, dvs) = s.estimate(g, dv);
+                [v, gs, dvs]
+            }
+            None => [v, g, dv],
+        }
+    }
+
+    /// Offers each AV's sensor the gap the last step sensed, at that step's start (when
+    /// the AV's own sensor took it).
+    fn sense(&mut self) {
+        let t = self.sim.time_s() - self.sim.step_s();
+        let st = self.sim.state();
+        for (s, &(i, _)) in self.sensors.iter_mut().zip(&self.avs) {
+            s.observe(t, st.gap_m[i]);
+        }
     }
 
     fn remember(&mut self, history: usize) {
         for (k, &(i, _)) in self.avs.clone().iter().enumerate() {
-            let o = self.local(i);
+            let o = self.local(k, i);
             let p = &mut self.past[k];
             if p.len() == history {
                 p.remove(0);
@@ -197,20 +221,35 @@ fn new_ring(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Ring> {
     let seed: u64 = rng.random();
     let sc = episode_scenario(cfg, seed, length, n)?;
     let mut sim = Sim::new(&sc)?;
-    for _ in 0..cfg.warmup_steps.max(1) {
-        sim.step(&mut [])?;
-    }
     let avs: Vec<(usize, u32)> = sc
         .events
         .iter()
         .filter_map(|e| e.vehicle)
         .map(|id| ((id_index(&sim, id)), id))
         .collect();
+    // Each AV's sensor, seeded from the episode's stream (drawn only where observations
+    // are sensed: true ones keep the stream as it was), sampling through the warm-up.
+    let sensors: Vec<GapSensor> = if cfg.sensed {
+        avs.iter()
+            .map(|_| GapSensor::new(sc.av.sensing, ChaCha8Rng::seed_from_u64(rng.random())))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut ring_sensors = sensors;
+    for _ in 0..cfg.warmup_steps.max(1) {
+        sim.step(&mut [])?;
+        let t = sim.time_s() - sim.step_s();
+        for (s, &(i, _)) in ring_sensors.iter_mut().zip(&avs) {
+            s.observe(t, sim.state().gap_m[i]);
+        }
+    }
     let fuel = sc
         .fuel
         .build(sim.vehicle_ids(), sc.vehicles.fleet == Some(Fleet::Paper));
     let mut ring = Ring {
         past: vec![Vec::with_capacity(cfg.history); avs.len()],
+        sensors: ring_sensors,
         sim,
         avs,
         steps: 0,
@@ -282,6 +321,7 @@ fn step_ring(cfg: &Config, ring: &mut Ring, actions: &[f64]) -> stopgo_core::Res
         }),
         Err(e) => Err(e),
         Ok(()) => {
+            ring.sense();
             ring.remember(cfg.history);
             Ok(StepResult {
                 reward: ring.reward(cfg),
@@ -337,7 +377,7 @@ impl RingBatch {
     #[new]
     #[pyo3(signature = (num_rings=1, *, scenario_=None, overrides=None, n_avs=1, warmup_s=75.0, horizon_s=300.0,
         ring_length_m=(220.0, 270.0), vehicles=(22, 22), step_s=0.1, action_mode="velocity",
-        v_max_mps=30.0, a_max_mps2=3.0, history=1, observe_all_speeds=false,
+        v_max_mps=30.0, a_max_mps2=3.0, history=1, observe="sensed", observe_all_speeds=false,
         reward_speed=1.0, reward_accel=0.0, reward_fuel=0.0, collision_penalty=100.0,
         ideal_actuation=true, safe_speed=true, threads=1))]
     #[allow(clippy::too_many_arguments)]
@@ -355,6 +395,7 @@ impl RingBatch {
         v_max_mps: f64,
         a_max_mps2: f64,
         history: usize,
+        observe: &str,
         observe_all_speeds: bool,
         reward_speed: f64,
         reward_accel: f64,
@@ -414,6 +455,15 @@ impl RingBatch {
         base.step_s = step_s;
         base.av.ideal_actuation = ideal_actuation;
         let action = parse_action(action_mode)?;
+        let sensed = match observe {
+            "sensed" => true,
+            "true" => false,
+            _ => {
+                return Err(PyValueError::new_err(format!(
+                    "observe: `{observe}` is not sensed or true"
+                )))
+            }
+        };
         check(action != ActionMode::Accel || ideal_actuation, || {
             "action_mode=\"accel\" needs ideal_actuation=True: through the low-level controller and plant a commanded acceleration is not what the AV does".into()
         })?;
@@ -433,6 +483,7 @@ impl RingBatch {
             a_max_mps2,
             history,
             all_speeds: observe_all_speeds,
+            sensed,
             weights: Weights {
                 speed: reward_speed,
                 accel: reward_accel,
