@@ -262,6 +262,7 @@ class MultiAgentCore:
         threads: int = 1,
         av_controller: str = "rl",
         av_u_mps: float | None = None,
+        observe: str = "sensed",
     ) -> Self: ...
     @property
     def is_ring(self) -> bool: ...

@@ -57,10 +57,16 @@ class MultiAgentEnv(ParallelEnv):
     An agent left out of the actions (or given NaN) keeps its last command.
 
     Observation (per agent, a ``Box`` of 3 float64): ``[v_mps, gap_m, v_lead_mps]``, the
-    AV's true speed, gap and leader's speed (SI units as ``Ring-v0``'s; ``normalize=True``
-    divides speeds by 30 m/s and the gap by 100 m as ``Platoon-v0`` does). Gaps are capped
-    at ``max_gap_m`` (200 m); an AV with no leader (the first on an open road) sees
-    ``max_gap_m`` and a leader at its own speed.
+    AV's speed, gap and leader's speed (SI units as ``Ring-v0``'s; ``normalize=True``
+    divides speeds by 30 m/s and the gap by 100 m as ``Platoon-v0`` does). With
+    ``observe="sensed"`` (default) the gap and leader speed are what the AV measures, as in
+    ``Platoon-v0``: each agent's own gap sensor of the scenario's ``[av.sensing]``
+    (``rate_hz``, at most once a step; ``window_s`` of least-squares smoothing, whose slope
+    is the dv added to the AV's speed; ``gap_noise_m``; ``ideal``), its noise drawn from
+    the AV's own sensor stream of the episode's seed; the speed is exact. An AV with no
+    leader offers its sensor 250 m (a radar's range) at its own speed. ``observe="true"``:
+    the true gap and leader speed (with no leader ``max_gap_m`` and the AV's own speed).
+    Gaps are capped at ``max_gap_m`` (200 m).
 
     Reward (``reward`` as ``Ring-v0``'s: ``"speed"``, ``"accel"``, ``"fuel"`` or weights):
     with ``reward_scope="global"`` (default) every agent gets the same reward, the weighted
@@ -101,6 +107,7 @@ class MultiAgentEnv(ParallelEnv):
         threads: int = 1,
         av_controller: str = "rl",
         av_u_mps: float | None = None,
+        observe: str = "sensed",
         render_mode: str | None = None,
     ):
         if render_mode is not None:
@@ -138,6 +145,7 @@ class MultiAgentEnv(ParallelEnv):
             threads=int(threads),
             av_controller=str(av_controller),
             av_u_mps=None if av_u_mps is None else float(av_u_mps),
+            observe=str(observe),
         )
         self.render_mode = render_mode
         ids = self._core.possible_ids().tolist()

@@ -7,8 +7,10 @@
 //! `external` law (the scenario's events from then on are dropped); an open road's
 //! arriving AVs (`inflow.av_share`) enter under it. The agents are the AVs on the road,
 //! found by their role in the state arrays and kept by id, so vehicles that enter, leave
-//! or change places in the arrays only change which rows a step returns. One joint step
-//! is one call: actions in, arrays of every agent's observation, reward and ends out.
+//! or change places in the arrays only change which rows a step returns. Each agent's gap
+//! and leader speed go through a [`GapSensor`] of its own (the scenario's AV sensing
+//! settings, as `Platoon-v0`'s), or are the true state. One joint step is one call:
+//! actions in, arrays of every agent's observation, reward and ends out.
 
 use crate::convert::scenario;
 use crate::py_err;
@@ -18,8 +20,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
 use stopgo_core::control::laws::{ControllerSpec, ExternalParams};
-use stopgo_core::engine::IDEAL_LAG_S;
+use stopgo_core::control::sensing::{GapSensor, SensingSpec};
+use stopgo_core::engine::{IDEAL_LAG_S, NO_LEADER_SENSED_GAP_M};
 use stopgo_core::scenario::inflow::{Arrivals, Demand};
 use stopgo_core::scenario::{EventSpec, Fleet, Placement, USource};
 use stopgo_core::vehicle::fuel::FuelModel;
@@ -75,14 +79,19 @@ struct Config {
     paper_fleet: bool,
     mode: AvMode,
     av_u_mps: Option<f64>,
+    /// Whether the gap and leader speed go through the agents' sensors (`observe="sensed"`).
+    sensed: bool,
+    /// The sensors' settings: the scenario's `av.sensing`, sampled at most once a step.
+    sensing: SensingSpec,
 }
 
-/// One agent: its AV's id, its index in the state arrays now, its last observation.
-#[derive(Clone, Copy)]
+/// One agent: its AV's id, its index in the state arrays now, its last observation and
+/// its gap sensor (with `observe="sensed"`).
 struct Agent {
     id: u32,
     idx: usize,
     obs: [f64; 3],
+    sensor: Option<GapSensor>,
 }
 
 struct Episode {
@@ -92,15 +101,19 @@ struct Episode {
     steps: u64,
     done: bool,
     rng: ChaCha8Rng,
+    /// The episode's scenario seed (drawn from `rng`'s stream): the agents' sensors draw
+    /// their noise from its streams, one per vehicle id.
+    seed: u64,
     /// Fuel models of the vehicles `fuel_ids` (index-aligned), rebuilt when they change.
     fuel_ids: Vec<u32>,
     fuel: Vec<Box<dyn FuelModel>>,
 }
 
 /// Every lane's vehicles by position now, to find each vehicle's leader on its own lane
-/// after a step. The state's `gap_m` and `v_lead_mps` (and the orders' leaders) are those
-/// the step sensed, before its lane changes: a vehicle that changed lanes in the step, or
-/// that another cut in front of, would see its old lane's leader until the next step.
+/// after a step. Written when the state's `gap_m` and `v_lead_mps` on several lanes were
+/// those the step sensed before its lane changes; the engine now senses the lanes again at
+/// the step's end, so they agree, and this stays as the observation's own reading of the
+/// positions (the true observation is unchanged by it).
 struct LaneLeaders {
     /// Per lane: `(position on the road, index)`, by position.
     lanes: Vec<Vec<(f64, usize)>>,
@@ -160,12 +173,81 @@ pub(crate) fn av_ids_and_indices(sim: &Sim) -> Vec<(u32, usize)> {
 }
 
 impl Config {
-    fn obs(&self, sim: &Sim, lanes: Option<&LaneLeaders>, i: usize) -> [f64; 3] {
+    /// Vehicle `i`'s true gap and leader speed as the observation reads them (an infinite
+    /// gap without a leader), and the time they belong to. On one lane the state's, which
+    /// the step sensed at its start (before the move), so one step before now; on several
+    /// lanes the leader on the vehicle's lane from the positions now.
+    fn true_gap(&self, sim: &Sim, lanes: Option<&LaneLeaders>, i: usize) -> (f64, f64, f64) {
+        match lanes {
+            Some(l) => {
+                let (g, vl) = l.gap_and_speed(sim, i);
+                (g, vl, sim.time_s())
+            }
+            None => {
+                let st = sim.state();
+                (
+                    st.gap_m[i],
+                    st.v_lead_mps[i],
+                    sim.time_s() - self.base.step_s,
+                )
+            }
+        }
+    }
+
+    /// A new sensor for the AV `id` of the episode of `seed`: its noise from the AV's own
+    /// sensor stream of the seed (as `stopgo.run`'s sensed observations).
+    fn sensor(&self, seed: u64, id: u32) -> GapSensor {
+        let k = stopgo_core::random::AV_SENSOR + u64::from(id.saturating_sub(1));
+        GapSensor::new(self.sensing, stopgo_core::random::stream(seed, k))
+    }
+
+    /// An agent's sensor as it appears: with `observe="sensed"`, a new one.
+    fn new_sensor(&self, seed: u64, id: u32) -> Option<GapSensor> {
+        self.sensed.then(|| self.sensor(seed, id))
+    }
+
+    /// Offers vehicle `i`'s true gap to its sensor (without a leader the sensor's range,
+    /// [`NO_LEADER_SENSED_GAP_M`], as the engine's AV sensors read); returns the gap and
+    /// leader speed it was offered.
+    fn feed(
+        &self,
+        sim: &Sim,
+        lanes: Option<&LaneLeaders>,
+        i: usize,
+        s: &mut GapSensor,
+    ) -> (f64, f64) {
+        let (g, vl, t) = self.true_gap(sim, lanes, i);
+        let (g, vl) = if g.is_finite() {
+            (g, vl)
+        } else {
+            (NO_LEADER_SENSED_GAP_M, sim.state().v_mps[i])
+        };
+        s.observe(t, g);
+        (g, vl)
+    }
+
+    /// Vehicle `i`'s observation; with a sensor, the gap it has now is offered to it first
+    /// and the gap and leader speed (the AV's own plus the sensed dv) are its estimate.
+    fn obs(
+        &self,
+        sim: &Sim,
+        lanes: Option<&LaneLeaders>,
+        i: usize,
+        sensor: Option<&mut GapSensor>,
+    ) -> [f64; 3] {
         let st = sim.state();
         let v = st.v_mps[i].clamp(0.0, V_MAX_OBS_MPS);
-        let (g, vl) = match lanes {
-            Some(l) => l.gap_and_speed(sim, i),
-            None => (st.gap_m[i], st.v_lead_mps[i]),
+        let (g, vl) = match sensor {
+            Some(s) => {
+                let (g, vl) = self.feed(sim, lanes, i, s);
+                let v_own = st.v_mps[i];
+                let (gs, dv) = s.estimate(g, vl - v_own);
+                (gs, v_own + dv)
+            }
+            None => {
+                let (g, vl, _) = self.true_gap(sim, lanes, i);
+                (g, vl)
+            }
         };
         // No leader (an open road's first vehicle): the largest gap, a leader at its own speed.
         let (g, vl) = if g.is_finite() {
@@ -291,12 +373,25 @@ fn episode_scenario(cfg: &Config, seed: u64) -> stopgo_core::Result<Scenario> {
 
 fn new_episode(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Episode> {
     let sc = episode_scenario(cfg, rng.random())?;
+    let seed = sc.seed;
     let mut sim = Sim::new(&sc)?;
     if cfg.threads > 1 {
         sim.set_threads(stopgo_core::threads::for_vehicles(cfg.threads, sim.len()).used)?;
     }
-    for _ in 0..cfg.reset_steps() {
+    // The AVs' sensors run through the warm-up's last steps, as many as their buffer holds
+    // (the last of them the agents' first observation), so that it starts with a full window.
+    let n = cfg.reset_steps();
+    let window = ((cfg.sensing.window_s * cfg.sensing.rate_hz).round() as u64).max(2);
+    let mut sensors: BTreeMap<u32, GapSensor> = BTreeMap::new();
+    for k in 0..n {
         sim.step(&mut [])?;
+        if cfg.sensed && k + 1 < n && k + 1 + window >= n {
+            let lanes = LaneLeaders::of(&sim);
+            for (id, idx) in av_ids_and_indices(&sim) {
+                let s = sensors.entry(id).or_insert_with(|| cfg.sensor(seed, id));
+                cfg.feed(&sim, lanes.as_ref(), idx, s);
+            }
+        }
     }
     let mut ep = Episode {
         sim,
@@ -304,6 +399,7 @@ fn new_episode(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Episode
         steps: 0,
         done: false,
         rng,
+        seed,
         fuel_ids: Vec::new(),
         fuel: Vec::new(),
     };
@@ -311,10 +407,14 @@ fn new_episode(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Episode
     let lanes = LaneLeaders::of(&ep.sim);
     ep.agents = av_ids_and_indices(&ep.sim)
         .into_iter()
-        .map(|(id, idx)| Agent {
-            id,
-            idx,
-            obs: cfg.obs(&ep.sim, lanes.as_ref(), idx),
+        .map(|(id, idx)| {
+            let mut sensor = sensors.remove(&id).or_else(|| cfg.new_sensor(seed, id));
+            Agent {
+                id,
+                idx,
+                obs: cfg.obs(&ep.sim, lanes.as_ref(), idx, sensor.as_mut()),
+                sensor,
+            }
         })
         .collect();
     Ok(ep)
@@ -388,6 +488,7 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
             for ag in &ep.agents {
                 out.push(ag.id, ag.obs, -cfg.collision_penalty, true, false);
             }
+            // Clearing the agents drops their sensors.
             out.changed = !ep.agents.is_empty();
             ep.agents.clear();
             ep.done = true;
@@ -420,44 +521,49 @@ fn step_episode(cfg: &Config, ep: &mut Episode, actions: &[f64]) -> stopgo_core:
     out.obs.reserve(3 * n);
     if same {
         for k in 0..n {
-            let ag = ep.agents[k];
-            let obs = cfg.obs(&ep.sim, lanes.as_ref(), ag.idx);
-            let r = reward(ep, ag.idx);
-            out.push(ag.id, obs, r, false, trunc);
-            ep.agents[k].obs = obs;
+            let ag = &mut ep.agents[k];
+            let (id, idx) = (ag.id, ag.idx);
+            let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx, ag.sensor.as_mut());
+            ag.obs = obs;
+            let r = reward(ep, idx);
+            out.push(id, obs, r, false, trunc);
         }
     } else {
         let now = av_ids_and_indices(&ep.sim);
         let mut next = Vec::with_capacity(now.len());
         let mut fresh = Vec::new();
         let mut j = 0;
-        for ag in &ep.agents {
+        for mut ag in std::mem::take(&mut ep.agents) {
             while j < now.len() && now[j].0 < ag.id {
                 fresh.push(now[j]);
                 j += 1;
             }
             if j < now.len() && now[j].0 == ag.id {
                 let idx = now[j].1;
-                let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx);
+                let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx, ag.sensor.as_mut());
                 out.push(ag.id, obs, reward(ep, idx), false, trunc);
-                next.push(Agent {
-                    id: ag.id,
-                    idx,
-                    obs,
-                });
+                next.push(Agent { idx, obs, ..ag });
                 j += 1;
             } else {
-                // Left the road: its last observation; the shared reward, or nothing of its own.
+                // Left the road: its last observation; the shared reward, or nothing of its
+                // own. Its sensor goes with it.
                 out.changed = true;
                 out.push(ag.id, ag.obs, global, true, false);
             }
         }
         fresh.extend_from_slice(&now[j..]);
         for &(id, idx) in &fresh {
+            // An AV that entered: its sensor starts with this step's gap.
             out.changed = true;
-            let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx);
+            let mut sensor = cfg.new_sensor(ep.seed, id);
+            let obs = cfg.obs(&ep.sim, lanes.as_ref(), idx, sensor.as_mut());
             out.push(id, obs, reward(ep, idx), false, trunc);
-            next.push(Agent { id, idx, obs });
+            next.push(Agent {
+                id,
+                idx,
+                obs,
+                sensor,
+            });
         }
         next.sort_unstable_by_key(|a| a.id);
         ep.agents = next;
@@ -554,7 +660,7 @@ impl MultiAgentCore {
         step_s=None, action_mode="velocity", v_max_mps=30.0, a_max_mps2=3.0, normalize=false,
         max_gap_m=200.0, reward_speed=1.0, reward_accel=0.0, reward_fuel=0.0, reward_scope="global",
         collision_penalty=100.0, ideal_actuation=true, safe_speed=true, threads=1, av_controller="rl",
-        av_u_mps=None))]
+        av_u_mps=None, observe="sensed"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         scenario_: Option<&Bound<'_, PyAny>>,
@@ -578,7 +684,13 @@ impl MultiAgentCore {
         threads: usize,
         av_controller: &str,
         av_u_mps: Option<f64>,
+        observe: &str,
     ) -> PyResult<Self> {
+        let sensed = match observe {
+            "sensed" => true,
+            "true" => false,
+            _ => return Err(bad(format!("observe: `{observe}` is not sensed or true"))),
+        };
         let mode = match av_controller {
             "rl" => AvMode::Rl,
             "human" => AvMode::Human,
@@ -702,6 +814,10 @@ impl MultiAgentCore {
             format!("warmup_s: an open road's arriving AVs (inflow.av_share) are agents from their entry, so there is no warm-up: give warmup_s=0, got {warmup_s}")
         })?;
         let paper_fleet = base.vehicles.fleet == Some(Fleet::Paper);
+        // The sensors are offered the gap once a step: at most one sample a step, so that
+        // their window (0.3 s by default) holds the samples of its length of time.
+        let mut sensing = base.av.sensing;
+        sensing.rate_hz = sensing.rate_hz.min(1.0 / step);
         let cfg = Config {
             base,
             warmup_steps,
@@ -721,6 +837,8 @@ impl MultiAgentCore {
             paper_fleet,
             mode,
             av_u_mps,
+            sensed,
+            sensing,
         };
         let probe = episode_scenario(&cfg, cfg.base.seed).map_err(py_err)?;
         let possible = possible_ids(&probe, cfg.reset_steps() + cfg.horizon_steps);
