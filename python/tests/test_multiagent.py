@@ -106,7 +106,7 @@ def _lane_leader_obs(core, max_gap_m, ring_m=None):
 
 
 def test_lane_drop_agents_change_lanes_and_see_their_lanes_leader():
-    env = lane_drop(reward_scope="local")
+    env = lane_drop(reward_scope="local", observe="true")
     core = env._core
     obs, _ = env.reset(seed=2)
     rng = np.random.default_rng(1)
@@ -144,6 +144,7 @@ def test_two_lane_ring_agents_see_their_lanes_leader():
         },
         warmup_s=20.0,
         horizon_s=60.0,
+        observe="true",
     )
     core = env._core
     env.reset(seed=1)
@@ -289,6 +290,7 @@ def test_aec_form():
         (dict(scenario="open-road", overrides={"inflow.av_share": 0.1}, warmup_s=10.0), "warmup_s"),
         (dict(overrides={"vehicles.count": "many"}), "vehicles.count"),
         (dict(render_mode="human"), "render_mode"),
+        (dict(observe="radar"), "observe"),
     ],
 )
 def test_bad_options_raise_one_line(kw, match):
@@ -340,3 +342,112 @@ def test_baselines_ignore_the_actions(av, kw):
 def test_human_baseline_refuses_arriving_avs():
     with pytest.raises(Exception, match="human"):
         multiagent.parallel_env("open-road", **OPEN, av_controller="human")
+
+
+# Sensed observations (the default) against the true state.
+
+
+def _rollout(env, seed, steps, v_cmd=8.0):
+    """Every step's observations `{agent: obs}` (the reset's first) under constant
+    commands, which do not depend on the observations: the traffic is the same whatever
+    the env observes."""
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for _ in range(steps):
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: np.array([v_cmd]) for a in env.agents})
+        out.append(obs)
+    return out
+
+
+def _same(xs, ys):
+    return len(xs) == len(ys) and all(
+        x.keys() == y.keys() and all(np.array_equal(x[a], y[a]) for a in x) for x, y in zip(xs, ys)
+    )
+
+
+def test_observe_true_is_the_state_at_the_steps_start():
+    # On one lane the true observation is the gap and leader speed the step sensed at its
+    # start (before the move), and the AV's speed now.
+    env = multiagent.parallel_env(warmup_s=5.0, observe="true")
+    core = env._core
+    env.reset(seed=2)
+    for _ in range(30):
+        before = _lane_leader_obs(core, 200.0, ring_m=2600.0)
+        obs, *_ = env.step({a: np.array([9.0]) for a in env.agents})
+        v = dict(zip(core.vehicle_ids().tolist(), core.speeds_mps()))
+        for a in env.agents:
+            _, gap, v_lead = before[a]
+            np.testing.assert_allclose(obs[a], [v[int(a[3:])], gap, v_lead], rtol=1e-12, atol=1e-5)
+
+
+def test_sensed_gaps_are_noisy_and_reproducible():
+    noisy = {"overrides": {"av.sensing.gap_noise_m": 0.5}, "vehicles": 44, "warmup_s": 5.0}
+    sensed = _rollout(multiagent.parallel_env(**noisy), 3, 100)
+    again = _rollout(multiagent.parallel_env(**noisy), 3, 100)
+    true = _rollout(multiagent.parallel_env(**noisy, observe="true"), 3, 100)
+    other = _rollout(multiagent.parallel_env(**noisy), 4, 100)
+    assert _same(sensed, again)
+    assert not _same(sensed, other)
+    s = np.array([[o[a] for a in sorted(o)] for o in sensed])
+    t = np.array([[o[a] for a in sorted(o)] for o in true])
+    # The AV's own speed is exact; the gap carries the noise (0.5 m, smoothed over 3
+    # samples) and the leader speed its slope.
+    assert np.array_equal(s[..., 0], t[..., 0])
+    err = np.abs(s[..., 1] - t[..., 1])
+    assert 0.05 < err.mean() < 1.0 and (err > 0).mean() > 0.99
+    assert np.abs(s[..., 2] - t[..., 2]).mean() > 0.1
+    # Without noise (the default) the sensed gap is the smoothed true one: close, not equal.
+    quiet = {"vehicles": 44, "warmup_s": 5.0}
+    s0 = _rollout(multiagent.parallel_env(**quiet), 3, 100)
+    t0 = _rollout(multiagent.parallel_env(**quiet, observe="true"), 3, 100)
+    s0 = np.array([[o[a] for a in sorted(o)] for o in s0])
+    t0 = np.array([[o[a] for a in sorted(o)] for o in t0])
+    assert np.abs(s0[..., 1] - t0[..., 1]).max() < 0.5
+    assert not np.array_equal(s0[..., 1:], t0[..., 1:])
+
+
+def test_ideal_sensing_gives_the_true_state():
+    ideal = {"overrides": {"av.sensing.ideal": True}, "vehicles": 44, "warmup_s": 5.0}
+    sensed = _rollout(multiagent.parallel_env(**ideal), 1, 60)
+    true = _rollout(multiagent.parallel_env(**ideal, observe="true"), 1, 60)
+    assert len(sensed) == len(true) == 61
+    for x, y in zip(sensed, true):
+        assert x.keys() == y.keys()
+        for a in x:
+            # The leader speed is the AV's own plus the true dv: equal to rounding.
+            np.testing.assert_allclose(x[a], y[a], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("make", [open_road, lane_drop], ids=["open-road", "lane-drop"])
+def test_sensors_come_and_go_with_the_agents(make):
+    # Noisy sensors on roads whose AVs arrive and leave: the same arrays from the same seed,
+    # the same agents as the true observation's, and a new agent's sensor starts afresh.
+    base = OPEN if make is open_road else LANE_DROP
+    noisy = {"overrides": {**base["overrides"], "av.sensing.gap_noise_m": 0.3}}
+    sensed = _rollout(make(**noisy), 5, 2000, v_cmd=14.0)
+    assert _same(sensed, _rollout(make(**noisy), 5, 2000, v_cmd=14.0))
+    true = _rollout(make(**noisy, observe="true"), 5, 2000, v_cmd=14.0)
+    assert [x.keys() for x in sensed] == [x.keys() for x in true]
+    # Without noise (the engine's own AV sensors then drive a little differently).
+    quiet = _rollout(make(), 5, 2000, v_cmd=14.0)
+    quiet_true = _rollout(make(observe="true"), 5, 2000, v_cmd=14.0)
+    assert [x.keys() for x in quiet] == [x.keys() for x in quiet_true]
+    space = make().observation_space("av_1")
+    for x, y in zip(sensed, true):
+        for a in x:
+            assert np.all(np.isfinite(x[a])) and space.contains(x[a]), (a, x[a])
+            assert x[a][0] == y[a][0]
+    seen, fresh = set(quiet[0]), 0
+    for k, (q, y) in enumerate(zip(quiet, quiet_true)):
+        for a in q:
+            assert space.contains(q[a]), (a, q[a])
+            if k and a not in seen and y[a][1] < 200.0:
+                # Entered in this step: the sensor's one sample, so (without noise) the
+                # true gap and no dv (the leader at the AV's speed).
+                assert q[a][1] == y[a][1] and q[a][2] == q[a][0]
+                fresh += 1
+        seen |= set(q)
+    assert fresh >= 5
+    assert len(seen) > len(quiet[0]) + 5
