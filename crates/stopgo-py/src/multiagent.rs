@@ -111,9 +111,11 @@ struct Episode {
 
 /// Every lane's vehicles by position now, to find each vehicle's leader on its own lane
 /// after a step. Written when the state's `gap_m` and `v_lead_mps` on several lanes were
-/// those the step sensed before its lane changes; the engine now senses the lanes again at
-/// the step's end, so they agree, and this stays as the observation's own reading of the
-/// positions (the true observation is unchanged by it).
+/// those the step sensed before its lane changes. The engine now senses the lanes again at
+/// the step's end, and the two agree bit for bit but where this finds no vehicle ahead on
+/// the lane and the state still gives one a few hundred metres on (5 of 44,453 readings
+/// over a lane-drop and a two-lane ring episode): kept, so the true observation is the
+/// one it was.
 struct LaneLeaders {
     /// Per lane: `(position on the road, index)`, by position.
     lanes: Vec<Vec<(f64, usize)>>,
