@@ -52,29 +52,29 @@ def human_decel(path):
     return lo, 100.0 * hard / max(n, 1)
 
 
+def ring_run(stopgo, scen, seed, traj):
+    """One run of a ring scenario written to traj: (seed, wave speed km/h of the last waves
+    interval or None, max inst. std, onset, hardest human decel, % of human samples < -4,
+    collisions)."""
+    out = sh([stopgo, "run", scen, "--seed", str(seed), "--out", traj])
+    collisions = int(out.split("collisions:")[1].split()[0])
+    a = json.loads(sh([stopgo, "analyze", traj, "--format", "json"]))
+    speeds = [i["wave_speed_mps"] for i in a["intervals"] if i.get("wave_speed_mps") is not None]
+    lo, hard = human_decel(traj)
+    return (
+        seed,
+        speeds[-1] * 3.6 if speeds else None,
+        a["max_inst_std_mps"],
+        a["onset_s"],
+        lo,
+        hard,
+        collisions,
+    )
+
+
 def sugiyama(stopgo, cal, seeds, tmp):
-    rows = []
-    for seed in seeds:
-        traj = os.path.join(tmp, "sugiyama.csv")
-        out = sh([stopgo, "run", scenario(cal, "sugiyama"), "--seed", str(seed), "--out", traj])
-        collisions = int(out.split("collisions:")[1].split()[0])
-        a = json.loads(sh([stopgo, "analyze", traj, "--format", "json"]))
-        speeds = [
-            i["wave_speed_mps"] for i in a["intervals"] if i.get("wave_speed_mps") is not None
-        ]
-        lo, hard = human_decel(traj)
-        rows.append(
-            (
-                seed,
-                speeds[-1] * 3.6 if speeds else None,
-                a["max_inst_std_mps"],
-                a["onset_s"],
-                lo,
-                hard,
-                collisions,
-            )
-        )
-    return rows
+    traj = os.path.join(tmp, "sugiyama.csv")
+    return [ring_run(stopgo, scenario(cal, "sugiyama"), seed, traj) for seed in seeds]
 
 
 def experiment(stopgo, cal, exp, tmp):
