@@ -500,6 +500,8 @@ def report(results, args, argv):
         for n in names
     )
     lines.append(row + " |")
+    n_pts = [str(len(results[n]["scores"])) if best[n] else "-" for n in names]
+    lines.append("| points scored | | " + " | ".join(n_pts) + " |")
     tol = {
         "WS std": "25 %",
         "WS braking": "25 %",
@@ -590,13 +592,26 @@ def main(argv=None):
                 params = d["params"]
                 scores = {tuple(x["point"]): [tuple(t) for t in x["targets"]] for x in d["points"]}
                 log(f"{name}: {len(scores)} points read from {cache}")
+                fine_cache = os.path.join(args.out, f"{name}-refine.json")
+                if os.path.exists(fine_cache):
+                    with open(fine_cache) as f:
+                        d = json.load(f)
+                    fine = {
+                        tuple(x["point"]): [tuple(t) for t in x["targets"]] for x in d["points"]
+                    }
+                    scores.update(fine)
+                    log(f"{name}: {len(fine)} refined points read from {fine_cache}")
+                    continue_refine = False
+                else:
+                    continue_refine = True
             else:
                 params, meas = measure_model(
                     args, name, base, grid, os.path.join(args.out, name), log
                 )
                 scores = {pt: score_point(m) for pt, m in meas.items()}
                 save(cache, params, scores, meas)
-            if args.refine:
+                continue_refine = True
+            if args.refine and continue_refine:
                 best = min(scores, key=lambda k: rank_key(scores[k]))
                 fine = refined_grid(grid, best)
                 log(f"{name}: refining around {best}: {fine}")
