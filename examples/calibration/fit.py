@@ -28,7 +28,14 @@ Where the numbers come from:
 Each target gets a score, |error| / tolerance, so a score <= 1 is "met"; a point's overall
 score is the count of targets met (higher is better), then the mean of the scores capped at 5.
 
+The IDM-family models run with field-speed's braking bound (`--min-accel`, -6 m/s^2), ov-ftl with
+the built-in scenarios' human settings. Collisions are recorded (`on_collision = "continue"`),
+scored as a target, and leave the point's other numbers untrustworthy. `--refine` adds one 3 x 3
+grid at half the steps around each model's best point; every point's targets and measures go to
+OUT/MODEL.json (and OUT/MODEL-refine.json), which `--reuse` reads instead of running again.
+
     python3 examples/calibration/fit.py --models ov-ftl,idm --seeds 3 --out /tmp/fit
+    python3 examples/calibration/fit.py --reuse --out examples/calibration/fit-results
 """
 
 import argparse
