@@ -220,7 +220,7 @@ fn new_ring(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Ring> {
     };
     let seed: u64 = rng.random();
     let sc = episode_scenario(cfg, seed, length, n)?;
-    let mut sim = Sim::new(&sc)?;
+    let sim = Sim::new(&sc)?;
     let avs: Vec<(usize, u32)> = sc
         .events
         .iter()
@@ -236,20 +236,12 @@ fn new_ring(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Ring> {
     } else {
         Vec::new()
     };
-    let mut ring_sensors = sensors;
-    for _ in 0..cfg.warmup_steps.max(1) {
-        sim.step(&mut [])?;
-        let t = sim.time_s() - sim.step_s();
-        for (s, &(i, _)) in ring_sensors.iter_mut().zip(&avs) {
-            s.observe(t, sim.state().gap_m[i]);
-        }
-    }
     let fuel = sc
         .fuel
         .build(sim.vehicle_ids(), sc.vehicles.fleet == Some(Fleet::Paper));
     let mut ring = Ring {
         past: vec![Vec::with_capacity(cfg.history); avs.len()],
-        sensors: ring_sensors,
+        sensors,
         sim,
         avs,
         steps: 0,
@@ -258,6 +250,10 @@ fn new_ring(cfg: &Config, mut rng: ChaCha8Rng) -> stopgo_core::Result<Ring> {
         done: false,
         episode_return: 0.0,
     };
+    for _ in 0..cfg.warmup_steps.max(1) {
+        ring.sim.step(&mut [])?;
+        ring.sense();
+    }
     ring.remember(cfg.history);
     Ok(ring)
 }

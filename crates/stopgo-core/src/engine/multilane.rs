@@ -141,12 +141,13 @@ impl MultiLane {
         let there = |l: usize| self.ends_m[l] > x_new_m && self.starts_m[l] <= 0.0;
         if mode == DepartLane::Random {
             use rand::Rng;
-            let lanes: Vec<usize> = (0..self.orders.lanes()).filter(|&l| there(l)).collect();
-            if lanes.is_empty() {
+            let open = (0..self.orders.lanes()).filter(|&l| there(l));
+            let count = open.clone().count();
+            if count == 0 {
                 return (0, f64::NEG_INFINITY, None);
             }
             let mut r = crate::random::stream(seed, crate::random::DEPART_LANE + (id - 1) as u64);
-            let l = lanes[r.random_range(0..lanes.len())];
+            let l = open.clone().nth(r.random_range(0..count)).unwrap_or(0);
             let (room, last) = self.room_on(st, l, x_new_m);
             return (l, room, last);
         }
@@ -521,14 +522,15 @@ impl MultiLane {
         self.sense(st);
         // The desired speeds not known yet (vehicles new since the last step), where a
         // model uses them.
-        let v0_needed = self.models.iter().any(|m| m.uses_desired_speed());
-        for (i, v0) in self.v0_mps.iter_mut().enumerate().filter(|_| v0_needed) {
-            if v0.is_nan() {
-                *v0 = humans
-                    .groups
-                    .iter()
-                    .find(|g| g.members().binary_search(&i).is_ok())
-                    .map_or(f64::INFINITY, |g| g.equilibrium_speed_of(i, 1e12));
+        if self.models.iter().any(|m| m.uses_desired_speed()) {
+            for (i, v0) in self.v0_mps.iter_mut().enumerate() {
+                if v0.is_nan() {
+                    *v0 = humans
+                        .groups
+                        .iter()
+                        .find(|g| g.members().binary_search(&i).is_ok())
+                        .map_or(f64::INFINITY, |g| g.equilibrium_speed_of(i, 1e12));
+                }
             }
         }
         let lanes = self.orders.lanes();
@@ -847,35 +849,15 @@ kind = "none"
     #[test]
     fn a_change_under_way_leads_on_both_lanes_until_it_ends() {
         // Lane 0: C far behind, A closing on slow B; lane 1 empty. A changes at once.
-        let text = String::from(
-            r#"
-name = "t"
-duration_s = 10.0
-step_s = 0.1
-[road]
-kind = "open"
-length_m = 2000.0
-lanes = 2
-[vehicles]
-count = 3
-length_m = 5.0
-start = "explicit"
-lanes = [0, 0, 0]
-positions_m = [0.0, 100.0, 160.0]
-speeds_mps = [10.0, 20.0, 5.0]
-[human.model]
-kind = "idm"
-[noise]
-kind = "none"
-[fuel]
-kind = "none"
-[lane_change]
-kind = "mobil"
-"#,
-        );
+        let cars = [(0, 0.0, 10.0), (0, 100.0, 20.0), (0, 160.0, 5.0)];
         for duration in [0.0, 3.0] {
-            let sc =
-                Scenario::from_toml_str(&format!("{text}duration_s = {duration}\n"), "t").unwrap();
+            let mut sc = scenario(false, 2, &cars);
+            sc.lane_change = Some(LaneChangeSpec::Mobil(
+                crate::behaviour::lane_change::MobilParams {
+                    duration_s: duration,
+                    ..Default::default()
+                },
+            ));
             let mut sim = Sim::new(&sc).unwrap();
             let idx = |sim: &Sim, id: u32| sim.state.ids.iter().position(|&k| k == id).unwrap();
             let mut changed_at = None;
